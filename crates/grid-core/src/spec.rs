@@ -1,0 +1,277 @@
+//! The geometry of a grid: its box and its per-axis resolution (paper §II:
+//! "subdivide the space being traced into equally sized subvolumes or
+//! voxels"). The paper uses n×n×n cubes; per-axis resolution (nx, ny, nz) is
+//! the modern generalisation, and [`GridSpec::cubic`] picks it so voxels are
+//! as near cubes as the box allows. [`GridSpec::uniform`] keeps n×n×n.
+//!
+//! Voxel (i, j, k) has linear index `p = i + nx·(j + ny·k)`; the next-cell
+//! loop keeps `p` up to date by adding the strides `±1`, `±nx`, `±nx·ny`.
+
+use core::ops::Range;
+
+use glam::{DVec3, Vec3};
+
+use crate::error::GridError;
+
+/// Largest resolution along one axis. Keeps the fixed-point range proof (see
+/// [`crate::FRACTION_BITS`]) simple and the bit table addressable on 32-bit
+/// targets.
+pub const MAX_AXIS_RESOLUTION: u32 = 1 << 16;
+
+/// Largest number of voxels (2^31): linear indices fit in `u32` and in
+/// `usize` on every supported target, and the bit table stays below 256 MiB.
+pub const MAX_VOXELS: u64 = 1 << 31;
+
+/// Voxels used for overlap tests are grown by this fraction of a voxel on
+/// every side. The ray's entry and exit of a voxel are computed in a
+/// different way (fixed-point walk, f32 plane hits) than the builder's exact
+/// f64 overlap tests; listing primitives that come this close keeps the two
+/// views consistent at voxel walls at the cost of a few extra references.
+pub const OVERLAP_MARGIN: f64 = 1e-4;
+
+/// An axis-aligned box with finite corners and `min <= max` on every axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    min: Vec3,
+    max: Vec3,
+}
+
+impl Aabb {
+    /// Makes a box, rejecting non-finite corners and `min > max`.
+    pub fn new(min: Vec3, max: Vec3) -> Result<Aabb, GridError> {
+        if !min.is_finite() || !max.is_finite() || min.cmpgt(max).any() {
+            return Err(GridError::BadBounds {
+                min: min.to_array(),
+                max: max.to_array(),
+            });
+        }
+        Ok(Aabb { min, max })
+    }
+
+    /// The smallest box holding all `points`, or `None` for no points or a
+    /// non-finite point.
+    pub fn around(points: impl IntoIterator<Item = Vec3>) -> Option<Aabb> {
+        let mut min = Vec3::INFINITY;
+        let mut max = Vec3::NEG_INFINITY;
+        for p in points {
+            if !p.is_finite() {
+                return None;
+            }
+            min = min.min(p);
+            max = max.max(p);
+        }
+        Aabb::new(min, max).ok()
+    }
+
+    /// Minimum corner.
+    pub fn min(&self) -> Vec3 {
+        self.min
+    }
+
+    /// Maximum corner.
+    pub fn max(&self) -> Vec3 {
+        self.max
+    }
+
+    /// `max - min`.
+    pub fn extent(&self) -> Vec3 {
+        self.max - self.min
+    }
+
+    /// The box grown by `margin` on every side (a negative margin is not
+    /// allowed to invert it).
+    pub fn padded(&self, margin: Vec3) -> Aabb {
+        let min = self.min - margin.max(Vec3::ZERO);
+        let max = self.max + margin.max(Vec3::ZERO);
+        Aabb { min, max }
+    }
+}
+
+/// A grid's box and resolution. Every value is valid: a box with positive
+/// extent on every axis, 1 ≤ n ≤ [`MAX_AXIS_RESOLUTION`] per axis and at
+/// most [`MAX_VOXELS`] voxels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridSpec {
+    bounds: Aabb,
+    resolution: [u32; 3],
+}
+
+impl GridSpec {
+    /// A grid over `bounds` with `resolution` = [nx, ny, nz] voxels.
+    pub fn new(bounds: Aabb, resolution: [u32; 3]) -> Result<GridSpec, GridError> {
+        if bounds.extent().cmple(Vec3::ZERO).any() {
+            return Err(GridError::BadBounds {
+                min: bounds.min.to_array(),
+                max: bounds.max.to_array(),
+            });
+        }
+        let voxels = resolution.iter().map(|&n| u64::from(n)).product::<u64>();
+        if resolution
+            .iter()
+            .any(|&n| n == 0 || n > MAX_AXIS_RESOLUTION)
+            || voxels > MAX_VOXELS
+        {
+            return Err(GridError::BadResolution { resolution });
+        }
+        Ok(GridSpec { bounds, resolution })
+    }
+
+    /// The paper's n×n×n grid (voxels are cubes only if the box is one).
+    pub fn uniform(bounds: Aabb, n: u32) -> Result<GridSpec, GridError> {
+        GridSpec::new(bounds, [n; 3])
+    }
+
+    /// About `target_voxels` voxels, as near cubic as the box allows: each
+    /// axis gets `round(extent / side)` voxels (at least 1) for the cube side
+    /// `side = (volume / target)^(1/3)`, capped at the supported maximum.
+    pub fn cubic(bounds: Aabb, target_voxels: u64) -> Result<GridSpec, GridError> {
+        let e = bounds.extent().as_dvec3();
+        if e.cmple(DVec3::ZERO).any() {
+            return Err(GridError::BadBounds {
+                min: bounds.min.to_array(),
+                max: bounds.max.to_array(),
+            });
+        }
+        let target = target_voxels.clamp(1, MAX_VOXELS) as f64;
+        let side = libm::cbrt(e.x * e.y * e.z / target);
+        let mut res = [0u32; 3];
+        for (a, r) in res.iter_mut().enumerate() {
+            let n = libm::round(e[a] / side).clamp(1.0, f64::from(MAX_AXIS_RESOLUTION));
+            *r = n as u32;
+        }
+        // Rounding up on three axes can overshoot the voxel cap; shrink the
+        // largest axis until it fits.
+        while res.iter().map(|&n| u64::from(n)).product::<u64>() > MAX_VOXELS {
+            let a = (0..3).max_by_key(|&a| res[a]).unwrap_or(0);
+            res[a] -= res[a].div_ceil(8).max(1);
+        }
+        GridSpec::new(bounds, res)
+    }
+
+    /// The box the grid covers.
+    pub fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    /// [nx, ny, nz].
+    pub fn resolution(&self) -> [u32; 3] {
+        self.resolution
+    }
+
+    /// nx·ny·nz.
+    pub fn voxel_count(&self) -> usize {
+        self.resolution.iter().map(|&n| n as usize).product()
+    }
+
+    /// Size of one voxel along each axis, in f64.
+    pub(crate) fn cell_size(&self) -> DVec3 {
+        let n = DVec3::new(
+            f64::from(self.resolution[0]),
+            f64::from(self.resolution[1]),
+            f64::from(self.resolution[2]),
+        );
+        self.bounds.extent().as_dvec3() / n
+    }
+
+    /// Linear index strides: `[1, nx, nx·ny]`.
+    pub(crate) fn strides(&self) -> [usize; 3] {
+        let [nx, ny, _] = self.resolution;
+        [1, nx as usize, nx as usize * ny as usize]
+    }
+
+    /// Linear index of voxel (i, j, k).
+    pub fn linear_index(&self, v: [u32; 3]) -> usize {
+        let s = self.strides();
+        v[0] as usize * s[0] + v[1] as usize * s[1] + v[2] as usize * s[2]
+    }
+
+    /// Voxel (i, j, k) of a linear index.
+    pub fn voxel_of(&self, p: usize) -> [u32; 3] {
+        let [nx, ny, _] = self.resolution.map(|n| n as usize);
+        [
+            (p % nx) as u32,
+            (p / nx % ny) as u32,
+            (p / (nx * ny)) as u32,
+        ]
+    }
+
+    /// The closed box used to decide which primitives a voxel lists: the
+    /// voxel grown by [`OVERLAP_MARGIN`] of its size on every side.
+    pub fn overlap_box(&self, v: [u32; 3]) -> (DVec3, DVec3) {
+        let cell = self.cell_size();
+        let lo = self.bounds.min.as_dvec3()
+            + DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])) * cell;
+        let margin = cell * OVERLAP_MARGIN;
+        (lo - margin, lo + cell + margin)
+    }
+
+    /// The voxels whose overlap boxes can touch the box `[lo, hi]`: per-axis
+    /// index ranges, clamped to the grid. Empty if the box lies outside.
+    pub fn voxel_range(&self, lo: Vec3, hi: Vec3) -> [Range<u32>; 3] {
+        let cell = self.cell_size();
+        let min = self.bounds.min.as_dvec3();
+        core::array::from_fn(|a| {
+            let n = self.resolution[a];
+            let first = libm::floor((f64::from(lo[a]) - min[a]) / cell[a] - OVERLAP_MARGIN);
+            let last = libm::floor((f64::from(hi[a]) - min[a]) / cell[a] + OVERLAP_MARGIN);
+            // Also catches NaN from a degenerate box.
+            if last < 0.0
+                || first > f64::from(n - 1)
+                || first.partial_cmp(&last).is_none_or(|o| o.is_gt())
+            {
+                return 0..0;
+            }
+            let first = first.max(0.0) as u32;
+            let last = last.min(f64::from(n - 1)) as u32;
+            first..last + 1
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit() -> Aabb {
+        Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap()
+    }
+
+    #[test]
+    fn rejects_bad_specs() {
+        assert!(Aabb::new(Vec3::ONE, Vec3::ZERO).is_err());
+        assert!(Aabb::new(Vec3::ZERO, Vec3::splat(f32::INFINITY)).is_err());
+        let flat = Aabb::new(Vec3::ZERO, Vec3::new(1.0, 0.0, 1.0)).unwrap();
+        assert!(GridSpec::new(flat, [2, 2, 2]).is_err());
+        assert!(GridSpec::new(unit(), [0, 1, 1]).is_err());
+        assert!(GridSpec::new(unit(), [MAX_AXIS_RESOLUTION + 1, 1, 1]).is_err());
+        assert!(GridSpec::new(unit(), [1 << 11, 1 << 11, 1 << 10]).is_err());
+    }
+
+    #[test]
+    fn cubic_follows_extent() {
+        let b = Aabb::new(Vec3::ZERO, Vec3::new(4.0, 2.0, 1.0)).unwrap();
+        let s = GridSpec::cubic(b, 8 * 64).unwrap();
+        assert_eq!(s.resolution(), [16, 8, 4]);
+        let huge = GridSpec::cubic(b, u64::MAX).unwrap();
+        assert!(huge.voxel_count() as u64 <= MAX_VOXELS);
+    }
+
+    #[test]
+    fn index_round_trip() {
+        let s = GridSpec::new(unit(), [3, 5, 7]).unwrap();
+        for p in 0..s.voxel_count() {
+            assert_eq!(s.linear_index(s.voxel_of(p)), p);
+        }
+    }
+
+    #[test]
+    fn voxel_range_clamps() {
+        let s = GridSpec::uniform(unit(), 10).unwrap();
+        let r = s.voxel_range(Vec3::splat(0.25), Vec3::splat(0.35));
+        assert_eq!(r[0], 2..4);
+        let outside = s.voxel_range(Vec3::splat(2.0), Vec3::splat(3.0));
+        assert!(outside[0].is_empty());
+        let all = s.voxel_range(Vec3::splat(-1.0), Vec3::splat(2.0));
+        assert_eq!(all[1], 0..10);
+    }
+}

@@ -1,0 +1,492 @@
+//! The next-cell traversal of paper §II: "The complete algorithm, including
+//! hashing and using sx, sy and sz for termination".
+//!
+//! Per ray, [`Walk::new`] does the paper's "Initialization": the ray is
+//! clipped to the grid box and to `[tmin, tmax]`, and for each axis it sets
+//! the increment `∂ = q/|c|` (the distance between two crossings of that
+//! axis's walls), the distance `d` to the first crossing (`(⌊x⌋+1−x)·∂` or
+//! `(x−⌊x⌋)·∂`), the stride `p±` added to the linear cell index `p`, and the
+//! termination limit `s`. All distances are [`Fixed`] integers.
+//!
+//! The loop then needs only integer additions and comparisons: no
+//! multiplication or division, and no (i, j, k) — just `p`.
+//!
+//! # Termination
+//! We use the limits sx, sy, sz rather than the paper's alternative, a
+//! boundary layer of set bits around the grid. The boundary layer saves the
+//! comparison but costs a hash probe at every exit and a bigger bit table,
+//! and it cannot stop a ray at `tmax` inside the grid; the limits can, and
+//! they make the walk provably stay inside the grid: `s = d₀ + k·∂` where `k`
+//! is the exact number of walls between the entry and exit cells on that
+//! axis, so an axis can never be stepped more than `k` times.
+//!
+//! Following the paper's optimisation "It is worth keeping three copies of
+//! the code, each with only one termination test", [`Walk::run`] picks the
+//! axis whose limit comes first and runs a copy of the loop that tests only
+//! that limit. (With the axis order x, y, z breaking ties, an axis other than
+//! the exit axis is only stepped while its `d` is below its own limit — see
+//! the comments in `walk`.) Rounding may leave a crossing on another axis a
+//! hair before the exit axis's limit; `finish` takes those last steps with
+//! all three tests, so the walk always ends in the exit cell.
+
+use core::ops::ControlFlow;
+
+use glam::DVec3;
+
+use crate::bits::BitTable;
+use crate::fixed::Fixed;
+use crate::ray::Ray;
+use crate::spec::GridSpec;
+use crate::stats::{Stats, count};
+
+const X: usize = 0;
+const Y: usize = 1;
+const Z: usize = 2;
+
+/// What the walk calls for the voxels it visits, in ray order.
+pub(crate) trait Visit {
+    /// Also call [`Visit::voxel`] for empty voxels (for diagnostics).
+    const ALL_VOXELS: bool;
+    /// Count the walk's operations (see [`crate::stats`]).
+    const COUNT: bool;
+
+    /// Voxel `p` is visited; the ray is inside it between the fixed-point
+    /// distances `enter` and `exit`. Return `Break` to stop the walk.
+    fn voxel(&mut self, p: usize, occupied: bool, enter: Fixed, exit: Fixed) -> ControlFlow<()>;
+}
+
+/// A ray set up for the next-cell loop.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Walk {
+    /// Linear index of the current voxel.
+    p: usize,
+    /// Distances to the next wall crossing on each axis (dx, dy, dz).
+    d: [Fixed; 3],
+    /// Distances between crossings (∂x, ∂y, ∂z).
+    delta: [Fixed; 3],
+    /// Termination limits (sx, sy, sz).
+    s: [Fixed; 3],
+    /// Strides added to `p` per crossing (px, py, pz), as wrapping adds.
+    step: [usize; 3],
+    /// The axis whose limit comes first.
+    exit_axis: usize,
+    /// Ray parameter where the walk starts (the span's start).
+    t0: f64,
+    /// Length of the span in ray parameter units.
+    span: f64,
+    /// `1 / span`, or a huge finite value for a zero span.
+    inv_span: f64,
+}
+
+impl Walk {
+    /// The paper's per-ray "Initialization", or `None` if the ray misses the
+    /// grid box within `[tmin, tmax]`.
+    pub(crate) fn new(spec: &GridSpec, ray: &Ray) -> Option<Walk> {
+        // Grid space: voxels are unit cubes, as the paper assumes. f64 keeps
+        // far-from-origin scenes exact: (origin - min) of two f32 is exact.
+        let inv_cell = DVec3::ONE / spec.cell_size();
+        let n = spec.resolution().map(f64::from);
+        let o = (ray.origin().as_dvec3() - spec.bounds().min().as_dvec3()) * inv_cell;
+        let c = ray.direction().as_dvec3() * inv_cell;
+
+        let mut t0 = f64::from(ray.tmin());
+        let mut t1 = f64::from(ray.tmax());
+        for a in 0..3 {
+            if c[a] == 0.0 {
+                if !(o[a] >= 0.0 && o[a] <= n[a]) {
+                    return None;
+                }
+            } else {
+                let ta = -o[a] / c[a];
+                let tb = (n[a] - o[a]) / c[a];
+                t0 = t0.max(ta.min(tb));
+                t1 = t1.min(ta.max(tb));
+            }
+        }
+        // Empty interval, or NaN from an infinite tmin/tmax against a slab.
+        if t0.partial_cmp(&t1).is_none_or(|o| o.is_gt()) {
+            return None;
+        }
+        let span = t1 - t0;
+        let inv_span = if span > 0.0 {
+            (1.0 / span).min(f64::MAX)
+        } else {
+            f64::MAX
+        };
+
+        let entry = o + c * t0;
+        let exit = o + c * t1;
+        let strides = spec.strides();
+        let mut cell = [0u32; 3];
+        let mut walk = Walk {
+            p: 0,
+            d: [Fixed::NEVER; 3],
+            delta: [Fixed::NEVER; 3],
+            s: [Fixed::NEVER; 3],
+            step: [0; 3],
+            exit_axis: X,
+            t0,
+            span,
+            inv_span,
+        };
+        for a in 0..3 {
+            let last = n[a] - 1.0;
+            let i0 = libm::floor(entry[a]).clamp(0.0, last);
+            let i1 = libm::floor(exit[a]).clamp(0.0, last);
+            cell[a] = i0 as u32;
+            if c[a] == 0.0 {
+                continue;
+            }
+            let (first, walls, stride) = if c[a] > 0.0 {
+                ((i0 + 1.0 - entry[a]) / c[a], i1 - i0, strides[a])
+            } else {
+                ((entry[a] - i0) / -c[a], i0 - i1, strides[a].wrapping_neg())
+            };
+            walk.d[a] = Fixed::from_spans(first.max(0.0) * inv_span);
+            walk.delta[a] = Fixed::increment_from_spans(inv_span / c[a].abs());
+            walk.s[a] = walk.d[a].plus_steps(walls.max(0.0) as u32, walk.delta[a]);
+            walk.step[a] = stride;
+        }
+        walk.p = spec.linear_index(cell);
+        // First axis (x, y, z order) with the smallest limit: see `walk`.
+        walk.exit_axis = (0..3).fold(X, |e, a| if walk.s[a] < walk.s[e] { a } else { e });
+        Some(walk)
+    }
+
+    /// A ray parameter as a fixed-point distance from the span's start.
+    #[inline]
+    pub(crate) fn fixed_at(&self, t: f32) -> Fixed {
+        Fixed::from_spans((f64::from(t) - self.t0) * self.inv_span)
+    }
+
+    /// A fixed-point distance as a ray parameter.
+    pub(crate) fn t_at(&self, f: Fixed) -> f64 {
+        self.t0 + f.to_spans() * self.span
+    }
+
+    /// Walks the voxels along the ray, calling `v` for each non-empty one
+    /// (or each one, if `V::ALL_VOXELS`), until `v` breaks or the ray leaves
+    /// the grid or passes `tmax`.
+    #[inline]
+    pub(crate) fn run<V: Visit>(self, bits: &BitTable, v: &mut V, c: &mut Stats) {
+        let _ = match self.exit_axis {
+            X => self.walk::<X, V>(bits, v, c),
+            Y => self.walk::<Y, V>(bits, v, c),
+            _ => self.walk::<Z, V>(bits, v, c),
+        };
+    }
+
+    /// The loop, specialised for one exit axis `EXIT`.
+    ///
+    /// Why only `EXIT`'s limit needs testing: `EXIT` is the first axis with
+    /// the smallest limit, and `d[EXIT] <= s[EXIT]` always (it only grows by
+    /// ∂ from below `s`, and `s = d₀ + k·∂`). The branches give ties to x,
+    /// then y, then z. An axis `a` before `EXIT` is stepped only when
+    /// `d[a] <= d[EXIT] <= s[EXIT] < s[a]`; an axis after it only when
+    /// `d[a] < d[EXIT] <= s[EXIT] <= s[a]`. Either way `d[a] < s[a]`: that
+    /// axis still has walls left inside the grid.
+    #[inline(always)]
+    fn walk<const EXIT: usize, V: Visit>(
+        self,
+        bits: &BitTable,
+        v: &mut V,
+        c: &mut Stats,
+    ) -> ControlFlow<()> {
+        let [mut dx, mut dy, mut dz] = self.d;
+        let [ddx, ddy, ddz] = self.delta;
+        let [sx, sy, sz] = self.s;
+        let [px, py, pz] = self.step;
+        let mut p = self.p;
+        // Where the ray entered the current voxel: the last crossing.
+        let mut enter = Fixed::ZERO;
+        loop {
+            // Bit test: an empty voxel costs only this (§II "Hashing").
+            count!(V::COUNT, c.bit_tests += 1);
+            let occupied = bits.contains(p);
+            if occupied || V::ALL_VOXELS {
+                v.voxel(p, occupied, enter, dx.min(dy).min(dz))?;
+            }
+            // Next cell: whichever wall comes first is crossed.
+            if dx <= dy && dx <= dz {
+                if EXIT == X && dx >= sx {
+                    break;
+                }
+                p = p.wrapping_add(px);
+                enter = dx;
+                dx = dx + ddx;
+            } else if dy <= dz {
+                if EXIT == Y && dy >= sy {
+                    break;
+                }
+                p = p.wrapping_add(py);
+                enter = dy;
+                dy = dy + ddy;
+            } else {
+                if EXIT == Z && dz >= sz {
+                    break;
+                }
+                p = p.wrapping_add(pz);
+                enter = dz;
+                dz = dz + ddz;
+            }
+            count!(V::COUNT, c.voxels_stepped += 1);
+        }
+        Walk {
+            p,
+            d: [dx, dy, dz],
+            ..self
+        }
+        .finish(bits, v, c)
+    }
+
+    /// The last steps after the exit axis reached its limit: any axis with
+    /// walls left (only possible through rounding at the exit point) is
+    /// stepped in order, each tested against its own limit.
+    fn finish<V: Visit>(mut self, bits: &BitTable, v: &mut V, c: &mut Stats) -> ControlFlow<()> {
+        loop {
+            let mut axis = None;
+            for a in 0..3 {
+                if self.d[a] < self.s[a] && axis.is_none_or(|b: usize| self.d[a] < self.d[b]) {
+                    axis = Some(a);
+                }
+            }
+            let Some(a) = axis else {
+                return ControlFlow::Continue(());
+            };
+            self.p = self.p.wrapping_add(self.step[a]);
+            let enter = self.d[a];
+            self.d[a] = self.d[a] + self.delta[a];
+            count!(V::COUNT, c.voxels_stepped += 1);
+            count!(V::COUNT, c.bit_tests += 1);
+            let occupied = bits.contains(self.p);
+            if occupied || V::ALL_VOXELS {
+                let exit = self.d[0].min(self.d[1]).min(self.d[2]);
+                v.voxel(self.p, occupied, enter, exit)?;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::Aabb;
+    use alloc::vec::Vec;
+    use glam::Vec3;
+    use proptest::prelude::*;
+
+    /// Records every voxel the walk visits.
+    struct Record {
+        cells: Vec<(usize, Fixed, Fixed)>,
+    }
+
+    impl Visit for Record {
+        const ALL_VOXELS: bool = true;
+        const COUNT: bool = true;
+        fn voxel(&mut self, p: usize, _: bool, enter: Fixed, exit: Fixed) -> ControlFlow<()> {
+            self.cells.push((p, enter, exit));
+            ControlFlow::Continue(())
+        }
+    }
+
+    fn walk_cells(spec: &GridSpec, ray: &Ray) -> Option<Vec<(usize, Fixed, Fixed)>> {
+        let walk = Walk::new(spec, ray)?;
+        let mut r = Record { cells: Vec::new() };
+        walk.run(
+            &BitTable::new(spec.voxel_count()),
+            &mut r,
+            &mut Stats::default(),
+        );
+        Some(r.cells)
+    }
+
+    /// The oracle: all wall crossings computed directly in f64 and sorted.
+    /// Returns None when two crossings, or a crossing and an end of the
+    /// span, are closer than `gap` spans (the ray passes near an edge or a
+    /// corner, where either order is right).
+    fn exact_cells(spec: &GridSpec, ray: &Ray, gap: f64) -> Option<Vec<usize>> {
+        let inv_cell = DVec3::ONE / spec.cell_size();
+        let n = spec.resolution().map(f64::from);
+        let o = (ray.origin().as_dvec3() - spec.bounds().min().as_dvec3()) * inv_cell;
+        let c = ray.direction().as_dvec3() * inv_cell;
+        let (mut t0, mut t1) = (f64::from(ray.tmin()), f64::from(ray.tmax()));
+        for a in 0..3 {
+            if c[a] != 0.0 {
+                let (ta, tb) = (-o[a] / c[a], (n[a] - o[a]) / c[a]);
+                t0 = t0.max(ta.min(tb));
+                t1 = t1.min(ta.max(tb));
+            } else if !(0.0..=n[a]).contains(&o[a]) {
+                return Some(Vec::new());
+            }
+        }
+        if t0.partial_cmp(&t1).is_none_or(|o| o.is_gt()) {
+            return Some(Vec::new());
+        }
+        let span = t1 - t0;
+        let mut cell = [0i64; 3];
+        let mut events: Vec<(f64, usize)> = Vec::new();
+        for a in 0..3 {
+            let last = n[a] - 1.0;
+            let i0 = libm::floor(o[a] + c[a] * t0).clamp(0.0, last) as i64;
+            let i1 = libm::floor(o[a] + c[a] * t1).clamp(0.0, last) as i64;
+            cell[a] = i0;
+            if c[a] > 0.0 {
+                for w in i0 + 1..=i1 {
+                    events.push(((w as f64 - o[a]) / c[a], a));
+                }
+            } else if c[a] < 0.0 {
+                for w in (i1 + 1..=i0).rev() {
+                    events.push(((w as f64 - o[a]) / c[a], a));
+                }
+            }
+        }
+        events.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut times: Vec<f64> = events.iter().map(|e| e.0).collect();
+        times.push(t0);
+        times.push(t1);
+        times.sort_by(f64::total_cmp);
+        if times.windows(2).any(|w| w[1] - w[0] < gap * span) && !events.is_empty() {
+            return None;
+        }
+        let idx = |cell: [i64; 3]| spec.linear_index(cell.map(|x| x as u32));
+        let mut out = alloc::vec![idx(cell)];
+        for (_, a) in events {
+            cell[a] += if c[a] > 0.0 { 1 } else { -1 };
+            out.push(idx(cell));
+        }
+        Some(out)
+    }
+
+    fn component() -> impl Strategy<Value = f32> {
+        prop_oneof![1 => Just(0.0f32), 6 => -1.0f32..1.0]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(3000))]
+
+        /// The walk visits exactly the cells of the exact f64 walk.
+        #[test]
+        fn walk_matches_exact(
+            res in (1u32..24, 1u32..24, 1u32..24),
+            lo in (-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0),
+            size in (0.1f32..10.0, 0.1f32..10.0, 0.1f32..10.0),
+            o in (-0.5f32..1.5, -0.5f32..1.5, -0.5f32..1.5),
+            target in (0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0),
+            keep in (component(), component(), component()),
+            tmin in prop_oneof![Just(0.0f32), -1.0f32..1.0],
+            tmax in prop_oneof![Just(f32::INFINITY), 0.0f32..3.0],
+        ) {
+            let lo = Vec3::new(lo.0, lo.1, lo.2);
+            let size = Vec3::new(size.0, size.1, size.2);
+            let spec = GridSpec::new(Aabb::new(lo, lo + size).unwrap(), [res.0, res.1, res.2]).unwrap();
+            let origin = lo + Vec3::new(o.0, o.1, o.2) * size;
+            // Aim at a point of the box, then zero some components (keep = 0)
+            // for axis-parallel rays.
+            let mask = Vec3::new(keep.0, keep.1, keep.2).cmpne(Vec3::ZERO);
+            let aim = lo + Vec3::new(target.0, target.1, target.2) * size - origin;
+            let dir = Vec3::select(mask, aim, Vec3::ZERO);
+            let Ok(ray) = Ray::new(origin, dir, tmin, tmax) else { return Ok(()) };
+            let Some(want) = exact_cells(&spec, &ray, 1e-6) else { return Ok(()) };
+            let got = walk_cells(&spec, &ray).unwrap_or_default();
+            let got_cells: Vec<usize> = got.iter().map(|c| c.0).collect();
+            prop_assert_eq!(&got_cells, &want);
+            // Spans are contiguous and ordered.
+            for w in got.windows(2) {
+                prop_assert_eq!(w[0].2, w[1].1);
+                prop_assert!(w[0].1 <= w[0].2);
+            }
+        }
+
+        /// Near edges and corners the order may differ, but the walk is
+        /// always a 6-connected path inside the grid that ends in the exit cell.
+        #[test]
+        fn walk_is_connected_near_corners(
+            n in 1u32..12,
+            o in (0u32..12, 0u32..12, 0u32..12),
+            d in (-3i32..4, -3i32..4, -3i32..4),
+        ) {
+            // Rays from voxel corners along integer directions pass through
+            // edges and corners all the time.
+            let spec = GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::splat(n as f32)).unwrap(), n).unwrap();
+            let origin = Vec3::new(o.0 as f32, o.1 as f32, o.2 as f32).min(Vec3::splat(n as f32));
+            let dir = Vec3::new(d.0 as f32, d.1 as f32, d.2 as f32);
+            let Ok(ray) = Ray::from_origin(origin, dir) else { return Ok(()) };
+            let Some(cells) = walk_cells(&spec, &ray) else { return Ok(()) };
+            for w in cells.windows(2) {
+                let (a, b) = (spec.voxel_of(w[0].0), spec.voxel_of(w[1].0));
+                let dist: u32 = (0..3).map(|i| a[i].abs_diff(b[i])).sum();
+                prop_assert_eq!(dist, 1);
+            }
+        }
+    }
+
+    #[test]
+    fn axis_parallel_and_outside_rays() {
+        let spec = GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap(), 4).unwrap();
+        // From outside along +x through the middle row: 4 cells.
+        let ray = Ray::from_origin(Vec3::new(-1.0, 0.3, 0.6), Vec3::X).unwrap();
+        let cells: Vec<usize> = walk_cells(&spec, &ray)
+            .unwrap()
+            .iter()
+            .map(|c| c.0)
+            .collect();
+        let row: Vec<usize> = (0..4).map(|i| spec.linear_index([i, 1, 2])).collect();
+        assert_eq!(cells, row);
+        // Backwards from inside, stopped by tmax after one wall.
+        let ray = Ray::new(Vec3::new(0.9, 0.3, 0.6), -Vec3::X, 0.0, 0.3).unwrap();
+        let cells: Vec<usize> = walk_cells(&spec, &ray)
+            .unwrap()
+            .iter()
+            .map(|c| c.0)
+            .collect();
+        assert_eq!(
+            cells,
+            [spec.linear_index([3, 1, 2]), spec.linear_index([2, 1, 2])]
+        );
+        // Missing the box, and parallel to it outside a slab.
+        assert!(
+            walk_cells(
+                &spec,
+                &Ray::from_origin(Vec3::new(-1.0, 2.0, 0.5), Vec3::X).unwrap()
+            )
+            .is_none()
+        );
+        assert!(
+            walk_cells(
+                &spec,
+                &Ray::from_origin(Vec3::new(2.0, 0.5, 0.5), Vec3::X).unwrap()
+            )
+            .is_none()
+        );
+        // tmin beyond the box.
+        assert!(
+            walk_cells(
+                &spec,
+                &Ray::new(Vec3::new(-1.0, 0.5, 0.5), Vec3::X, 5.0, 6.0).unwrap()
+            )
+            .is_none()
+        );
+        // A ray grazing a corner of the box: one cell, no hang.
+        let ray = Ray::from_origin(Vec3::new(0.0, -1.0, 0.5), Vec3::new(1.0, 1.0, 0.0)).unwrap();
+        let cells = walk_cells(&spec, &ray).unwrap();
+        assert_eq!(cells.len(), 1);
+        assert_eq!(cells[0].0, spec.linear_index([3, 0, 2]));
+        // Along the main diagonal, through every voxel corner: a connected
+        // path of 3·4 − 2 voxels from (0, 0, 0) to (3, 3, 3).
+        let ray = Ray::from_origin(Vec3::splat(-1.0), Vec3::ONE).unwrap();
+        let cells = walk_cells(&spec, &ray).unwrap();
+        assert_eq!(cells.len(), 10);
+        assert_eq!(cells[0].0, 0);
+        assert_eq!(cells[9].0, spec.linear_index([3, 3, 3]));
+    }
+
+    #[test]
+    fn huge_grid_long_ray() {
+        let n = crate::MAX_AXIS_RESOLUTION;
+        let spec = GridSpec::new(Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap(), [n, 2, 2]).unwrap();
+        let ray = Ray::from_origin(Vec3::new(-1.0, 0.2, 0.7), Vec3::new(1.0, 0.1, 0.05)).unwrap();
+        let cells = walk_cells(&spec, &ray).unwrap();
+        let want = exact_cells(&spec, &ray, 0.0).unwrap();
+        assert_eq!(cells.iter().map(|c| c.0).collect::<Vec<_>>(), want);
+    }
+}

@@ -1,0 +1,714 @@
+//! Watertight ray/triangle intersection after Woop, Benthin & Wald,
+//! "Watertight Ray/Triangle Intersection", JCGT 2(1), 2013: the object test
+//! the paper's traversal (§II) runs on each triangle a voxel lists.
+//!
+//! The vertices are moved into a ray space where the ray starts at the
+//! origin and runs along +z: translate by the ray origin, permute the axes so
+//! the dominant direction axis becomes z, and shear so the direction becomes
+//! (0, 0, 1). The 2D edge functions U, V, W of the sheared triangle then tell
+//! on which side of each edge the ray passes.
+//!
+//! Invariants that make the test watertight:
+//! - A vertex's sheared coordinates depend only on the vertex and the ray, so
+//!   two triangles that share an edge see the very same sheared edge.
+//! - Each edge function is `a·b − c·d` of sheared coordinates. Rounding is
+//!   monotone, so in f32 it either has the exact sign or is 0.0; on 0.0 it is
+//!   recomputed in f64, where the products of f32 values are exact and the
+//!   sign is exact. Reversing an edge negates its function exactly. A ray
+//!   through a shared edge or vertex therefore sees consistent signs in all
+//!   triangles around it and cannot slip between them.
+//! - A hit counts when `tmin <= t <= tmax`, decided on the returned `t`; the
+//!   early-out before the division never rejects a `t` that would pass.
+//! - Zero-area triangles (see [`is_degenerate`]) never hit.
+
+use glam::{DVec3, Vec3};
+
+/// The smallest positive f32 (a subnormal): the step from 0.0 to the next
+/// float, for [`next_up`] and [`next_down`].
+const SMALLEST_SUBNORMAL: f32 = f32::from_bits(1);
+
+/// Per-ray constants of the watertight test (axis permutation kx,ky,kz and
+/// shear Sx,Sy,Sz), computed once per ray.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ShearedRay {
+    origin: Vec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl ShearedRay {
+    /// `dir` is guaranteed finite and non-zero by the caller.
+    pub(crate) fn new(origin: Vec3, dir: Vec3) -> Self {
+        let a = dir.abs();
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        // Mirroring z (a negative dominant component) flips the handedness of
+        // ray space; swapping x and y flips it back, so the triangle's winding
+        // keeps its meaning in the sign of det.
+        if dir[kz] < 0.0 {
+            core::mem::swap(&mut kx, &mut ky);
+        }
+        let dz = dir[kz];
+        ShearedRay {
+            origin,
+            kx,
+            ky,
+            kz,
+            sx: dir[kx] / dz,
+            sy: dir[ky] / dz,
+            sz: 1.0 / dz,
+        }
+    }
+
+    /// A vertex in ray space: sheared x and y, and the unscaled z (the z
+    /// scale is applied only once the edge tests have passed).
+    #[inline]
+    fn shear(&self, p: Vec3) -> [f32; 3] {
+        let a = p - self.origin;
+        let az = a[self.kz];
+        [a[self.kx] - self.sx * az, a[self.ky] - self.sy * az, az]
+    }
+}
+
+/// A hit: ray parameter t (in units of the ray direction, point = origin +
+/// t*dir) and barycentrics u (weight of vertex 1) and v (weight of vertex 2):
+/// point = (1-u-v)*v0 + u*v1 + v*v2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct TriHit {
+    /// Ray parameter of the hit.
+    pub(crate) t: f32,
+    /// Barycentric weight of vertex 1.
+    pub(crate) u: f32,
+    /// Barycentric weight of vertex 2.
+    pub(crate) v: f32,
+}
+
+/// Both faces count. Returns Some only when tmin <= t <= tmax (inclusive).
+/// Zero-area triangles never hit.
+pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<TriHit> {
+    let a = ray.shear(v[0]);
+    let b = ray.shear(v[1]);
+    let c = ray.shear(v[2]);
+    let [ax, ay, az] = a;
+    let [bx, by, bz] = b;
+    let [cx, cy, cz] = c;
+
+    // U is the edge function of edge v1→v2 (the weight of v0), V of v2→v0,
+    // W of v0→v1; each has the shape q.x·p.y − q.y·p.x for edge p→q.
+    let eu = cx * by - cy * bx;
+    let ev = ax * cy - ay * cx;
+    let ew = bx * ay - by * ax;
+    let det = eu + ev + ew;
+    // 0.0 hides the sign of an edge function (the paper's fallback); a
+    // non-finite det means a product overflowed f32.
+    if eu == 0.0 || ev == 0.0 || ew == 0.0 || !det.is_finite() {
+        return intersect_f64(ray.sz, [a, b, c], v, tmin, tmax);
+    }
+    if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
+        return None;
+    }
+    // Here U, V and W are non-zero and share a sign, so det is non-zero.
+
+    let t_num = eu * (ray.sz * az) + ev * (ray.sz * bz) + ew * (ray.sz * cz);
+    if !t_num.is_finite() {
+        return intersect_f64(ray.sz, [a, b, c], v, tmin, tmax);
+    }
+    // The paper's xorf: move det's sign onto T and compare before dividing.
+    let (t_pos, det_abs) = if det < 0.0 {
+        (-t_num, -det)
+    } else {
+        (t_num, det)
+    };
+    if !may_lie_within(t_pos, det_abs, tmin, tmax) {
+        return None;
+    }
+    let rcp = 1.0 / det;
+    accept(v, t_num / det, ev * rcp, ew * rcp, tmin, tmax)
+}
+
+/// The paper's double-precision fallback. It works on the same f32 sheared
+/// coordinates as the fast path, so both paths agree on every sign they both
+/// see: f32 products are exact in f64, and so is the sign of their difference.
+#[cold]
+fn intersect_f64(
+    sz: f32,
+    sheared: [[f32; 3]; 3],
+    v: &[Vec3; 3],
+    tmin: f32,
+    tmax: f32,
+) -> Option<TriHit> {
+    let [[ax, ay, az], [bx, by, bz], [cx, cy, cz]] = sheared.map(|p| p.map(f64::from));
+    let eu = cx * by - cy * bx;
+    let ev = ax * cy - ay * cx;
+    let ew = bx * ay - by * ax;
+    if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
+        return None;
+    }
+    let det = eu + ev + ew;
+    if det == 0.0 {
+        return None;
+    }
+    // The z scale in f64 as well: in f32 it may be what overflowed.
+    let sz = f64::from(sz);
+    let t_num = eu * (sz * az) + ev * (sz * bz) + ew * (sz * cz);
+    accept(
+        v,
+        (t_num / det) as f32,
+        (ev / det) as f32,
+        (ew / det) as f32,
+        tmin,
+        tmax,
+    )
+}
+
+/// The final, authoritative checks on a candidate hit.
+#[inline]
+fn accept(v: &[Vec3; 3], t: f32, u: f32, w: f32, tmin: f32, tmax: f32) -> Option<TriHit> {
+    // The range check also rejects NaN; an infinite t (T/det overflowed) is no
+    // point on the ray.
+    if !t.is_finite() || !(tmin..=tmax).contains(&t) || is_degenerate(v) {
+        return None;
+    }
+    Some(TriHit { t, u, v: w })
+}
+
+/// Could `t = t_pos / det_abs` (with `det_abs > 0`) pass `tmin <= t <=
+/// tmax` once rounded to f32? False only when it certainly cannot: if
+/// `t_pos < next_down(tmin)·det_abs` exactly, the quotient is below
+/// `next_down(tmin)` and, rounding being monotone, so is its f32 value.
+/// Likewise above. Products of two f32 values are exact in f64.
+#[inline]
+fn may_lie_within(t_pos: f32, det_abs: f32, tmin: f32, tmax: f32) -> bool {
+    let t_pos = f64::from(t_pos);
+    let det_abs = f64::from(det_abs);
+    t_pos >= f64::from(next_down(tmin)) * det_abs && t_pos <= f64::from(next_up(tmax)) * det_abs
+}
+
+/// The next f32 above `x` (`+inf` and NaN stay put). `f32::next_up` is
+/// newer than the workspace's minimum Rust version.
+fn next_up(x: f32) -> f32 {
+    if x.is_nan() || x == f32::INFINITY {
+        x
+    } else if x == 0.0 {
+        SMALLEST_SUBNORMAL
+    } else if x > 0.0 {
+        f32::from_bits(x.to_bits() + 1)
+    } else {
+        f32::from_bits(x.to_bits() - 1)
+    }
+}
+
+/// The next f32 below `x` (`-inf` and NaN stay put).
+fn next_down(x: f32) -> f32 {
+    -next_up(-x)
+}
+
+/// True when the triangle has exactly zero area (cross product of edges is
+/// zero, computed in f64 from the f32 vertices).
+///
+/// Exactly collinear vertices are always caught when the f64 edge vectors
+/// are exact, i.e. when on each axis the coordinates' exponents differ by at
+/// most 29 (for example no 1.0 next to 1e-9 on the same axis; 0.0 is always
+/// fine): equal real products then round to equal f64 values. A triangle so
+/// thin that its products round equal also counts as degenerate.
+pub fn is_degenerate(v: &[Vec3; 3]) -> bool {
+    let v0 = v[0].as_dvec3();
+    let e1 = v[1].as_dvec3() - v0;
+    let e2 = v[2].as_dvec3() - v0;
+    e1.cross(e2) == DVec3::ZERO
+}
+
+/// The watertight ray/triangle test on its own (both faces, hits with
+/// `tmin <= t <= tmax`), for callers with their own acceleration structure
+/// or as a reference. `primitive` in the result is 0. The grid shares the
+/// per-ray shear between all the triangles a ray meets; this function sets
+/// it up on every call.
+pub fn intersect_triangle(ray: &crate::Ray, vertices: &[Vec3; 3]) -> Option<crate::Hit> {
+    let sheared = ShearedRay::new(ray.origin(), ray.direction());
+    intersect(&sheared, vertices, ray.tmin(), ray.tmax()).map(|h| crate::Hit {
+        t: h.t,
+        primitive: 0,
+        u: h.u,
+        v: h.v,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::vec::Vec;
+    use glam::Mat3;
+    use proptest::prelude::*;
+
+    const INF: f32 = f32::INFINITY;
+
+    /// Möller–Trumbore in f64: `(t, u, v, cos)` where u, v weigh vertices 1
+    /// and 2 and `cos` is |cos| of the angle between the ray and the normal
+    /// (small means grazing). None when exactly parallel or degenerate.
+    fn reference(o: Vec3, d: Vec3, v: &[Vec3; 3]) -> Option<(f64, f64, f64, f64)> {
+        let (o, d) = (o.as_dvec3(), d.as_dvec3());
+        let [v0, v1, v2] = v.map(|p| p.as_dvec3());
+        let (e1, e2) = (v1 - v0, v2 - v0);
+        let p = d.cross(e2);
+        let det = e1.dot(p);
+        if det == 0.0 {
+            return None;
+        }
+        let s = o - v0;
+        let u = s.dot(p) / det;
+        let q = s.cross(e1);
+        let w = d.dot(q) / det;
+        let t = e2.dot(q) / det;
+        let cos = det.abs() / (d.length() * e1.cross(e2).length());
+        Some((t, u, w, cos))
+    }
+
+    fn hit(o: Vec3, d: Vec3, v: &[Vec3; 3]) -> Option<TriHit> {
+        intersect(&ShearedRay::new(o, d), v, 0.0, INF)
+    }
+
+    /// Rays aimed at a point given by barycentrics (b1, b2), possibly outside
+    /// the triangle; `scale` sets t ≈ 1/scale (negative: the triangle is
+    /// behind the origin).
+    fn aimed_ray(o: Vec3, v: &[Vec3; 3], b1: f64, b2: f64, scale: f64) -> (Vec3, f64) {
+        let [v0, v1, v2] = v.map(|p| p.as_dvec3());
+        let target = v0 + b1 * (v1 - v0) + b2 * (v2 - v0);
+        (((target - o.as_dvec3()) * scale).as_vec3(), scale)
+    }
+
+    fn vec3_in(r: f32) -> impl Strategy<Value = Vec3> {
+        prop::array::uniform3(-r..r).prop_map(Vec3::from_array)
+    }
+
+    fn triangle_in(r: f32) -> impl Strategy<Value = [Vec3; 3]> {
+        prop::array::uniform3(vec3_in(r))
+    }
+
+    /// Margin (in barycentric units) keeping a compared ray off the edges,
+    /// where f32 and f64 may legitimately disagree.
+    const EDGE_MARGIN: f64 = 1e-3;
+    /// Rays closer to grazing than this are not compared with the reference.
+    const MIN_COS: f64 = 1e-2;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        #[test]
+        fn agrees_with_f64_reference(
+            v in triangle_in(10.0),
+            o in vec3_in(10.0),
+            b1 in -0.25f64..1.0,
+            b2 in -0.25f64..1.0,
+            scale in prop_oneof![Just(1.0f64), Just(1e-3), Just(1e3), Just(0.37), Just(-1.0)],
+        ) {
+            let (d, scale) = aimed_ray(o, &v, b1, b2, scale);
+            prop_assume!(d.abs().max_element() >= f32::MIN_POSITIVE);
+            let Some((t_ref, u_ref, v_ref, cos)) = reference(o, d, &v) else {
+                return Ok(());
+            };
+            // Grazing rays are not compared (not a reject: they are common
+            // enough to trip proptest's reject limit on long runs).
+            if cos <= MIN_COS {
+                return Ok(());
+            }
+            let got = hit(o, d, &v);
+            let w_ref = 1.0 - u_ref - v_ref;
+            let inside = u_ref > EDGE_MARGIN && v_ref > EDGE_MARGIN && w_ref > EDGE_MARGIN;
+            let outside = u_ref < -EDGE_MARGIN || v_ref < -EDGE_MARGIN || w_ref < -EDGE_MARGIN;
+            if outside || scale < 0.0 {
+                prop_assert!(got.is_none(), "{got:?} but reference {t_ref} {u_ref} {v_ref}");
+            } else if inside {
+                let h = got.ok_or_else(|| TestCaseError::fail("missed"))?;
+                let t_err = (f64::from(h.t) - t_ref).abs();
+                prop_assert!(t_err <= 1e-4 * t_ref.abs(), "{h:?} vs {t_ref}");
+                prop_assert!((f64::from(h.u) - u_ref).abs() <= 1e-3, "{h:?} vs {u_ref}");
+                prop_assert!((f64::from(h.v) - v_ref).abs() <= 1e-3, "{h:?} vs {v_ref}");
+                // The hit point on the ray and from the barycentrics agree.
+                let [v0, v1, v2] = v.map(|p| p.as_dvec3());
+                let (hu, hv) = (f64::from(h.u), f64::from(h.v));
+                let from_bary = (1.0 - hu - hv) * v0 + hu * v1 + hv * v2;
+                let on_ray = o.as_dvec3() + f64::from(h.t) * d.as_dvec3();
+                prop_assert!((from_bary - on_ray).length() <= 1e-2, "{from_bary} vs {on_ray}");
+                // The other winding is hit at the same t with u and v swapped.
+                let flipped = hit(o, d, &[v[0], v[2], v[1]])
+                    .ok_or_else(|| TestCaseError::fail("missed the flipped triangle"))?;
+                prop_assert!((flipped.t - h.t).abs() <= 1e-6 * h.t.abs(), "{flipped:?} vs {h:?}");
+                prop_assert!((flipped.u - h.v).abs() <= 1e-5 && (flipped.v - h.u).abs() <= 1e-5);
+            }
+        }
+
+        #[test]
+        fn interval_is_inclusive(
+            v in triangle_in(10.0),
+            o in vec3_in(10.0),
+            b1 in 0.05f64..0.45,
+            b2 in 0.05f64..0.45,
+            scale in prop_oneof![Just(1.0f64), Just(1e-3), Just(1e3), Just(0.7)],
+        ) {
+            let (d, _) = aimed_ray(o, &v, b1, b2, scale);
+            prop_assume!(d.abs().max_element() >= f32::MIN_POSITIVE);
+            let ray = ShearedRay::new(o, d);
+            let Some(h) = intersect(&ray, &v, 0.0, INF) else {
+                return Ok(());
+            };
+            prop_assert_eq!(intersect(&ray, &v, h.t, h.t), Some(h));
+            prop_assert_eq!(intersect(&ray, &v, h.t, INF), Some(h));
+            prop_assert_eq!(intersect(&ray, &v, f32::NEG_INFINITY, h.t), Some(h));
+            prop_assert_eq!(intersect(&ray, &v, next_up(h.t), INF), None);
+            prop_assert_eq!(intersect(&ray, &v, 0.0, next_down(h.t)), None);
+        }
+
+        #[test]
+        fn degenerate_never_hit(
+            base in prop::array::uniform3(-64i32..64),
+            step in prop::array::uniform3(-8i32..8),
+            ks in prop::array::uniform3(-3i32..4),
+            exp in -20i32..20,
+            o in vec3_in(100.0),
+            aim in 0usize..4,
+        ) {
+            // Integer coordinates times a power of two: exactly collinear.
+            let unit = libm::ldexpf(1.0, exp);
+            let p = |k: i32| {
+                Vec3::from_array(core::array::from_fn(|a| (base[a] + k * step[a]) as f32 * unit))
+            };
+            let v = ks.map(p);
+            prop_assert!(is_degenerate(&v));
+            let targets = [v[0], v[1], v[2], (v[0] + v[1]) * 0.5];
+            let d = targets[aim] - o;
+            prop_assume!(d.abs().max_element() >= f32::MIN_POSITIVE);
+            prop_assert_eq!(hit(o, d, &v), None);
+        }
+
+        #[test]
+        fn shared_edge_never_leaks(
+            p in vec3_in(1000.0),
+            e1 in vec3_in(10.0),
+            e2 in vec3_in(10.0),
+            s in 0.01f32..0.99,
+            alpha in -1.0f32..2.0,
+            beta in -1.0f32..2.0,
+            height in prop_oneof![0.1f32..10.0, -10.0f32..-0.1],
+        ) {
+            let n = e1.cross(e2);
+            prop_assume!(e1.length() >= 1.0 && e2.length() >= 1.0);
+            prop_assume!(n.length() >= 0.1 * e1.length() * e2.length());
+            // A quad a b c d split along its diagonal a–c.
+            let (a, b, c, d) = (p, p + e1, p + e1 + e2, p + e2);
+            let t1 = [a, b, c];
+            let t2 = [a, c, d];
+            let target = a + s * (c - a);
+            let size = e1.length().max(e2.length());
+            let o = p + alpha * e1 + beta * e2 + height * size * n.normalize();
+            let dir = target - o;
+            prop_assume!(dir.abs().max_element() >= f32::MIN_POSITIVE);
+            let hits = [t1, t2].iter().filter(|t| hit(o, dir, t).is_some()).count();
+            prop_assert!(hits >= 1, "ray from {o} at {target} slipped through the edge");
+        }
+    }
+
+    #[test]
+    fn both_faces_hit() {
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let target = Vec3::new(0.25, 0.25, 0.0);
+        for v in [v, [v[0], v[2], v[1]]] {
+            for z in [1.0f32, -1.0] {
+                let o = Vec3::new(0.1, 0.2, z);
+                let h = hit(o, target - o, &v).expect("hit");
+                assert!((h.t - 1.0).abs() <= 1e-6, "{h:?}");
+            }
+        }
+        let h = hit(Vec3::new(0.25, 0.25, 2.0), Vec3::NEG_Z, &v).expect("hit");
+        assert_eq!(
+            h,
+            TriHit {
+                t: 2.0,
+                u: 0.25,
+                v: 0.25
+            }
+        );
+        // Behind the origin or outside: no hit.
+        assert_eq!(hit(Vec3::new(0.25, 0.25, 2.0), Vec3::Z, &v), None);
+        assert_eq!(hit(Vec3::new(0.75, 0.75, 2.0), Vec3::NEG_Z, &v), None);
+    }
+
+    #[test]
+    fn degenerate_triangles() {
+        let collinear = [
+            Vec3::ZERO,
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::new(3.0, 6.0, 9.0),
+        ];
+        let repeated = [Vec3::ONE, Vec3::ONE, Vec3::new(2.0, 0.0, 1.0)];
+        let point = [Vec3::splat(0.5); 3];
+        for v in [collinear, repeated, point] {
+            assert!(is_degenerate(&v));
+            for target in [v[0], v[1], v[2], (v[0] + v[2]) * 0.5] {
+                for o in [
+                    Vec3::new(5.0, -3.0, 1.0),
+                    Vec3::new(-0.3, 0.1, 0.7),
+                    Vec3::ZERO,
+                ] {
+                    let d = target - o;
+                    if d != Vec3::ZERO {
+                        assert_eq!(hit(o, d, &v), None, "{v:?} from {o}");
+                    }
+                }
+            }
+        }
+        // Tiny and thin, but not zero: still a triangle.
+        let tiny = [
+            Vec3::ZERO,
+            Vec3::new(1e-30, 0.0, 0.0),
+            Vec3::new(0.0, 1e-30, 0.0),
+        ];
+        assert!(!is_degenerate(&tiny));
+        let sliver = [
+            Vec3::ZERO,
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.5, 1e-6, 0.0),
+        ];
+        assert!(!is_degenerate(&sliver));
+        let h = hit(Vec3::new(0.5, 2e-7, 1.0), Vec3::NEG_Z, &sliver);
+        assert!(h.is_some());
+    }
+
+    #[test]
+    fn interval_bounds() {
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        // Dyadic coordinates: every step is exact and t is exactly 1.5.
+        let ray = ShearedRay::new(Vec3::new(0.25, 0.25, 3.0), Vec3::new(0.0, 0.0, -2.0));
+        assert_eq!(intersect(&ray, &v, 0.0, INF).map(|h| h.t), Some(1.5));
+        assert!(intersect(&ray, &v, 1.5, 1.5).is_some());
+        assert!(intersect(&ray, &v, 0.0, next_down(1.5)).is_none());
+        assert!(intersect(&ray, &v, next_up(1.5), INF).is_none());
+        assert!(intersect(&ray, &v, 2.0, 1.0).is_none());
+        // Negative t is reachable when the interval allows it.
+        let back = ShearedRay::new(Vec3::new(0.25, 0.25, 3.0), Vec3::new(0.0, 0.0, 2.0));
+        assert_eq!(
+            intersect(&back, &v, f32::NEG_INFINITY, 0.0).map(|h| h.t),
+            Some(-1.5)
+        );
+        assert!(intersect(&back, &v, 0.0, INF).is_none());
+    }
+
+    #[test]
+    fn next_float_steps() {
+        assert_eq!(next_up(1.0), 1.0 + f32::EPSILON);
+        assert_eq!(next_down(1.0), 1.0 - f32::EPSILON / 2.0);
+        assert_eq!(next_up(0.0), SMALLEST_SUBNORMAL);
+        assert_eq!(next_down(0.0), -SMALLEST_SUBNORMAL);
+        assert_eq!(next_up(-SMALLEST_SUBNORMAL), -0.0);
+        assert_eq!(next_up(f32::MAX), INF);
+        assert_eq!(next_up(INF), INF);
+        assert_eq!(next_down(f32::NEG_INFINITY), f32::NEG_INFINITY);
+        assert_eq!(next_up(f32::NEG_INFINITY), -f32::MAX);
+    }
+
+    #[test]
+    fn huge_coordinates_do_not_produce_bogus_hits() {
+        // Edge products overflow f32 here; the f64 path takes over.
+        let big = 1e30f32;
+        let v = [
+            Vec3::new(-big, -big, 0.0),
+            Vec3::new(big, -big, 0.0),
+            Vec3::new(0.0, big, 0.0),
+        ];
+        let h = hit(Vec3::new(0.0, 0.0, 1e30), Vec3::new(0.0, 0.0, -1.0), &v).expect("hit");
+        assert_eq!(h.t, 1e30);
+        assert!(
+            (h.u - 0.25).abs() < 1e-6 && (h.v - 0.5).abs() < 1e-6,
+            "{h:?}"
+        );
+        assert_eq!(
+            hit(Vec3::new(3e30, 0.0, 1e30), Vec3::new(0.0, 0.0, -1.0), &v),
+            None
+        );
+    }
+
+    /// A closed triangle mesh with every vertex shared bit-for-bit: vertices
+    /// come from integer lattice points through one deterministic map.
+    struct Mesh {
+        triangles: Vec<[Vec3; 3]>,
+    }
+
+    impl Mesh {
+        /// The octahedron |x|+|y|+|z| = n with each face cut into n² triangles.
+        fn octahedron(n: i32, map: &dyn Fn([i32; 3]) -> Vec3) -> Mesh {
+            let mut triangles = Vec::new();
+            for s in 0..8 {
+                let sign = |bit: i32| if s & (1 << bit) == 0 { 1 } else { -1 };
+                let (sx, sy, sz) = (sign(0), sign(1), sign(2));
+                let p = |i: i32, j: i32| map([sx * (n - i - j), sy * i, sz * j]);
+                for i in 0..n {
+                    for j in 0..n - i {
+                        triangles.push([p(i, j), p(i + 1, j), p(i, j + 1)]);
+                        if i + j < n - 1 {
+                            triangles.push([p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)]);
+                        }
+                    }
+                }
+            }
+            Mesh { triangles }
+        }
+
+        /// The surface of the cube [0, n]³ with each face cut into n² quads,
+        /// each split into two triangles.
+        fn cube(n: i32, map: &dyn Fn([i32; 3]) -> Vec3) -> Mesh {
+            let mut triangles = Vec::new();
+            for axis in 0..3 {
+                for side in [0, n] {
+                    let p = |u: i32, w: i32| {
+                        let mut l = [0; 3];
+                        l[axis] = side;
+                        l[(axis + 1) % 3] = u;
+                        l[(axis + 2) % 3] = w;
+                        map(l)
+                    };
+                    for u in 0..n {
+                        for w in 0..n {
+                            // Alternate the diagonal so both kinds of shared edge occur.
+                            if (u + w) % 2 == 0 {
+                                triangles.push([p(u, w), p(u + 1, w), p(u + 1, w + 1)]);
+                                triangles.push([p(u, w), p(u + 1, w + 1), p(u, w + 1)]);
+                            } else {
+                                triangles.push([p(u, w), p(u + 1, w), p(u, w + 1)]);
+                                triangles.push([p(u + 1, w), p(u + 1, w + 1), p(u, w + 1)]);
+                            }
+                        }
+                    }
+                }
+            }
+            Mesh { triangles }
+        }
+
+        /// Every vertex and every edge midpoint (with repeats).
+        fn targets(&self) -> Vec<Vec3> {
+            let mut out = Vec::new();
+            for t in &self.triangles {
+                for k in 0..3 {
+                    out.push(t[k]);
+                    out.push((t[k] + t[(k + 1) % 3]) * 0.5);
+                }
+            }
+            out
+        }
+
+        fn hits(&self, o: Vec3, d: Vec3) -> usize {
+            let ray = ShearedRay::new(o, d);
+            self.triangles
+                .iter()
+                .filter(|t| intersect(&ray, t, 0.0, INF).is_some())
+                .count()
+        }
+
+        /// Rays from `o` at every vertex and edge midpoint that hit nothing.
+        fn escapes(&self, o: Vec3) -> Vec<Vec3> {
+            self.targets()
+                .into_iter()
+                .filter(|&target| self.hits(o, target - o) == 0)
+                .collect()
+        }
+    }
+
+    fn lattice(l: [i32; 3]) -> Vec3 {
+        Vec3::new(l[0] as f32, l[1] as f32, l[2] as f32)
+    }
+
+    /// A rotation with no special angles, so no edge is axis-parallel.
+    fn tilt() -> Mat3 {
+        Mat3::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1)
+    }
+
+    #[test]
+    fn octahedron_is_watertight() {
+        const N: i32 = 8;
+        let flat = |l: [i32; 3]| lattice(l) / N as f32;
+        let sphere = |l: [i32; 3]| lattice(l).normalize();
+        let moved = |l: [i32; 3]| {
+            tilt() * (lattice(l) * (0.37 / N as f32)) + Vec3::new(1234.5, -77.25, 3.0)
+        };
+        let origins = [
+            Vec3::ZERO,
+            Vec3::new(0.1, 0.2, -0.15),
+            Vec3::new(-0.3, 0.05, 0.2),
+            Vec3::new(0.0, 0.0, 0.5),
+        ];
+        for (name, map) in [
+            ("flat", &flat as &dyn Fn([i32; 3]) -> Vec3),
+            ("sphere", &sphere),
+        ] {
+            let mesh = Mesh::octahedron(N, map);
+            for o in origins {
+                assert_eq!(mesh.escapes(o), Vec::<Vec3>::new(), "{name} from {o}");
+            }
+        }
+        let mesh = Mesh::octahedron(N, &moved);
+        for o in origins {
+            let o = tilt() * (o * 0.37) + Vec3::new(1234.5, -77.25, 3.0);
+            assert_eq!(mesh.escapes(o), Vec::<Vec3>::new(), "moved from {o}");
+        }
+        // So small that every f32 edge product underflows to 0.0: only the
+        // f64 fallback sees any sign at all.
+        const TINY: f32 = 1e-24;
+        let tiny = |l: [i32; 3]| tilt() * (lattice(l) * (TINY / N as f32));
+        let mesh = Mesh::octahedron(N, &tiny);
+        for o in origins {
+            let o = tilt() * (o * TINY);
+            assert_eq!(mesh.escapes(o), Vec::<Vec3>::new(), "tiny from {o}");
+        }
+    }
+
+    #[test]
+    fn cube_is_watertight() {
+        const N: i32 = 6;
+        let to_local = |p: Vec3| p * (2.0 / N as f32) - Vec3::ONE;
+        let axis_aligned = |l: [i32; 3]| to_local(lattice(l));
+        let tilted =
+            |l: [i32; 3]| tilt() * to_local(lattice(l)) * 1e-3 + Vec3::new(-0.5, 0.25, 1e2);
+        let origins = [
+            Vec3::ZERO,
+            Vec3::new(0.3, -0.6, 0.2),
+            Vec3::new(-0.9, 0.9, -0.9),
+            Vec3::new(1.0 / 3.0, 0.0, 0.0),
+        ];
+        let mesh = Mesh::cube(N, &axis_aligned);
+        for o in origins {
+            assert_eq!(mesh.escapes(o), Vec::<Vec3>::new(), "axis-aligned from {o}");
+        }
+        let mesh = Mesh::cube(N, &tilted);
+        for o in origins {
+            let o = tilt() * o * 1e-3 + Vec3::new(-0.5, 0.25, 1e2);
+            assert_eq!(mesh.escapes(o), Vec::<Vec3>::new(), "tilted from {o}");
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        #[test]
+        fn cube_is_watertight_for_random_rays(
+            o in prop::array::uniform3(-0.99f32..0.99),
+            d in vec3_in(1.0),
+        ) {
+            prop_assume!(d.abs().max_element() >= 1e-3);
+            const N: i32 = 4;
+            const SHIFT: Vec3 = Vec3::new(10.0, 0.0, -3.0);
+            let map = |l: [i32; 3]| tilt() * (lattice(l) * (2.0 / N as f32) - Vec3::ONE) + SHIFT;
+            let mesh = Mesh::cube(N, &map);
+            let o = tilt() * Vec3::from_array(o) + SHIFT;
+            prop_assert!(mesh.hits(o, d) >= 1, "ray from {o} along {d} escaped");
+        }
+    }
+}

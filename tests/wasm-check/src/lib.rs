@@ -1,0 +1,192 @@
+//! A fixed scene built and traced the same way natively and in WebAssembly.
+//!
+//! [`fixture_hits`] builds a subdivided icosahedron plus a few polygons with
+//! the `scene` builder, traces a fixed set of rays (a small deterministic
+//! generator, no platform randomness) and encodes every answer. Compiled to
+//! `wasm32-unknown-unknown`, the exports [`run`] and [`result_ptr`] hand the
+//! same bytes to a JavaScript host; `tests/tests/wasm.rs` runs that build
+//! under Node and compares the bytes with the native ones.
+
+use std::sync::OnceLock;
+
+use glam::Vec3;
+use grid_core::{GridSpec, Layout, Polygon, Ray, Scratch};
+use scene::{BuildOptions, build_grid, grid_bounds};
+
+/// Rays traced per layout.
+pub const RAYS: u32 = 4096;
+
+/// A tiny linear congruential generator: identical on every target.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next_f32(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
+    }
+
+    fn vec3(&mut self) -> Vec3 {
+        Vec3::new(self.next_f32(), self.next_f32(), self.next_f32())
+    }
+}
+
+/// An icosahedron subdivided `levels` times, on the unit sphere.
+fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let v = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .map(|p| Vec3::from_array(p).normalize());
+    let f = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let mut tris: Vec<[Vec3; 3]> = f.iter().map(|t| t.map(|i: usize| v[i])).collect();
+    for _ in 0..levels {
+        tris = tris
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = (
+                    (a + b).normalize(),
+                    (b + c).normalize(),
+                    (c + a).normalize(),
+                );
+                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    tris
+}
+
+/// Builds the fixture and traces it: for each layout and ray, the closest
+/// hit's primitive (u32, `u32::MAX` for a miss), its t and barycentrics
+/// (f32 bit patterns), and the any-hit answer, all little-endian; then the
+/// serialised hashed grid.
+pub fn fixture_hits() -> Vec<u8> {
+    let mut triangles = icosphere(3);
+    let mut rng = Lcg(0x5eed);
+    // A few loose triangles around the sphere.
+    for _ in 0..64 {
+        let c = rng.vec3() * 4.0 - Vec3::splat(2.0);
+        triangles.push([c, c + rng.vec3() * 0.5, c + rng.vec3() * 0.5]);
+    }
+    // A concave planar L-shape and a square, for the polygon path.
+    let polygons = vec![
+        Polygon::new(
+            0,
+            vec![
+                Vec3::new(-2.0, -1.5, -2.0),
+                Vec3::new(2.0, -1.5, -2.0),
+                Vec3::new(2.0, -1.5, -1.0),
+                Vec3::new(-1.0, -1.5, -1.0),
+                Vec3::new(-1.0, -1.5, 2.0),
+                Vec3::new(-2.0, -1.5, 2.0),
+            ],
+        ),
+        Polygon::new(
+            1,
+            vec![
+                Vec3::new(1.5, -1.0, -1.0),
+                Vec3::new(1.5, 1.0, -1.0),
+                Vec3::new(1.5, 1.0, 1.0),
+                Vec3::new(1.5, -1.0, 1.0),
+            ],
+        ),
+    ]
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>();
+    let mut out = Vec::new();
+    let Ok(polygons) = polygons else {
+        return out;
+    };
+    let Some(bounds) = grid_bounds(&triangles, &polygons) else {
+        return out;
+    };
+    for layout in [Layout::Hashed, Layout::Dense] {
+        let Ok(spec) = GridSpec::cubic(bounds, 12 * 12 * 12) else {
+            return out;
+        };
+        let options = BuildOptions {
+            layout,
+            ..BuildOptions::default()
+        };
+        let Ok(grid) = build_grid(triangles.clone(), polygons.clone(), spec, &options) else {
+            return out;
+        };
+        let mut scratch = Scratch::new();
+        let mut rng = Lcg(0xfeed);
+        for _ in 0..RAYS {
+            let origin = rng.vec3() * 6.0 - Vec3::splat(3.0);
+            let target = rng.vec3() * 2.0 - Vec3::ONE;
+            let Ok(ray) = Ray::from_origin(origin, target - origin) else {
+                continue;
+            };
+            let hit = grid.closest_hit(&ray, &mut scratch);
+            let (id, t, u, v) = hit.map_or((u32::MAX, f32::INFINITY, 0.0, 0.0), |h| {
+                (h.primitive, h.t, h.u, h.v)
+            });
+            for word in [
+                id,
+                t.to_bits(),
+                u.to_bits(),
+                v.to_bits(),
+                u32::from(grid.any_hit(&ray, &mut scratch)),
+            ] {
+                out.extend_from_slice(&word.to_le_bytes());
+            }
+        }
+        if layout == Layout::Hashed {
+            out.extend_from_slice(&grid.to_bytes());
+        }
+    }
+    out
+}
+
+static RESULT: OnceLock<Vec<u8>> = OnceLock::new();
+
+/// WebAssembly export: computes the fixture and returns its length in bytes.
+// SAFETY: `no_mangle` is unsafe only because two symbols of one name would
+// clash at link time; these names are unique to this crate.
+#[unsafe(no_mangle)]
+pub extern "C" fn run() -> u32 {
+    RESULT.get_or_init(fixture_hits).len() as u32
+}
+
+/// WebAssembly export: where the bytes computed by [`run`] start in memory.
+// SAFETY: as for `run`.
+#[unsafe(no_mangle)]
+pub extern "C" fn result_ptr() -> *const u8 {
+    RESULT.get_or_init(fixture_hits).as_ptr()
+}
