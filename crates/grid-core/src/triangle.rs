@@ -23,21 +23,17 @@
 
 use glam::{DVec3, Vec3};
 
-/// The smallest positive f32 (a subnormal): the step from 0.0 to the next
-/// float, for [`next_up`] and [`next_down`].
-const SMALLEST_SUBNORMAL: f32 = f32::from_bits(1);
-
 /// Per-ray constants of the watertight test (axis permutation kx,ky,kz and
 /// shear Sx,Sy,Sz), computed once per ray.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ShearedRay {
     origin: Vec3,
+    dir: Vec3,
     kx: usize,
     ky: usize,
     kz: usize,
     sx: f32,
     sy: f32,
-    sz: f32,
 }
 
 impl ShearedRay {
@@ -62,22 +58,22 @@ impl ShearedRay {
         let dz = dir[kz];
         ShearedRay {
             origin,
+            dir,
             kx,
             ky,
             kz,
             sx: dir[kx] / dz,
             sy: dir[ky] / dz,
-            sz: 1.0 / dz,
         }
     }
 
-    /// A vertex in ray space: sheared x and y, and the unscaled z (the z
-    /// scale is applied only once the edge tests have passed).
+    /// A vertex in ray space, sheared so the ray runs along +z through the
+    /// origin: its x and y (z is not needed, see `accept`).
     #[inline]
-    fn shear(&self, p: Vec3) -> [f32; 3] {
+    fn shear(&self, p: Vec3) -> [f32; 2] {
         let a = p - self.origin;
         let az = a[self.kz];
-        [a[self.kx] - self.sx * az, a[self.ky] - self.sy * az, az]
+        [a[self.kx] - self.sx * az, a[self.ky] - self.sy * az]
     }
 }
 
@@ -100,9 +96,9 @@ pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -
     let a = ray.shear(v[0]);
     let b = ray.shear(v[1]);
     let c = ray.shear(v[2]);
-    let [ax, ay, az] = a;
-    let [bx, by, bz] = b;
-    let [cx, cy, cz] = c;
+    let [ax, ay] = a;
+    let [bx, by] = b;
+    let [cx, cy] = c;
 
     // U is the edge function of edge v1→v2 (the weight of v0), V of v2→v0,
     // W of v0→v1; each has the shape q.x·p.y − q.y·p.x for edge p→q.
@@ -113,28 +109,17 @@ pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -
     // 0.0 hides the sign of an edge function (the paper's fallback); a
     // non-finite det means a product overflowed f32.
     if eu == 0.0 || ev == 0.0 || ew == 0.0 || !det.is_finite() {
-        return intersect_f64(ray.sz, [a, b, c], v, tmin, tmax);
+        return intersect_f64([a, b, c], ray, v, tmin, tmax);
     }
     if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
         return None;
     }
     // Here U, V and W are non-zero and share a sign, so det is non-zero.
 
-    let t_num = eu * (ray.sz * az) + ev * (ray.sz * bz) + ew * (ray.sz * cz);
-    if !t_num.is_finite() {
-        return intersect_f64(ray.sz, [a, b, c], v, tmin, tmax);
-    }
-    // The paper's xorf: move det's sign onto T and compare before dividing.
-    let (t_pos, det_abs) = if det < 0.0 {
-        (-t_num, -det)
-    } else {
-        (t_num, det)
-    };
-    if !may_lie_within(t_pos, det_abs, tmin, tmax) {
-        return None;
-    }
+    // The edge functions decided inside or outside, watertight; t comes
+    // from the plane in f64 (see `accept`), so no f32 T is needed here.
     let rcp = 1.0 / det;
-    accept(v, t_num / det, ev * rcp, ew * rcp, tmin, tmax)
+    accept(ray, v, ev * rcp, ew * rcp, tmin, tmax)
 }
 
 /// The paper's double-precision fallback. It works on the same f32 sheared
@@ -142,13 +127,13 @@ pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -
 /// see: f32 products are exact in f64, and so is the sign of their difference.
 #[cold]
 fn intersect_f64(
-    sz: f32,
-    sheared: [[f32; 3]; 3],
+    sheared: [[f32; 2]; 3],
+    ray: &ShearedRay,
     v: &[Vec3; 3],
     tmin: f32,
     tmax: f32,
 ) -> Option<TriHit> {
-    let [[ax, ay, az], [bx, by, bz], [cx, cy, cz]] = sheared.map(|p| p.map(f64::from));
+    let [[ax, ay], [bx, by], [cx, cy]] = sheared.map(|p| p.map(f64::from));
     let eu = cx * by - cy * bx;
     let ev = ax * cy - ay * cx;
     let ew = bx * ay - by * ax;
@@ -159,59 +144,33 @@ fn intersect_f64(
     if det == 0.0 {
         return None;
     }
-    // The z scale in f64 as well: in f32 it may be what overflowed.
-    let sz = f64::from(sz);
-    let t_num = eu * (sz * az) + ev * (sz * bz) + ew * (sz * cz);
-    accept(
-        v,
-        (t_num / det) as f32,
-        (ev / det) as f32,
-        (ew / det) as f32,
-        tmin,
-        tmax,
-    )
+    accept(ray, v, (ev / det) as f32, (ew / det) as f32, tmin, tmax)
 }
 
-/// The final, authoritative checks on a candidate hit.
+/// The final, authoritative checks on a candidate the edge functions put
+/// inside, and its t.
+///
+/// t is computed from the triangle's plane in f64, `t = N·(v0 − o) / N·d`
+/// with `N = (v1 − v0) × (v2 − v0)`: the sheared-z interpolation of the
+/// watertight test cancels badly for long thin triangles seen from nearby
+/// (off by several percent for a 10 m by 1 cm sliver 3 mm from a shadow
+/// ray's origin), while f32 inputs make every product here exact and the
+/// sums nearly so. The same cross product tells whether the triangle has
+/// zero area, which never hits.
 #[inline]
-fn accept(v: &[Vec3; 3], t: f32, u: f32, w: f32, tmin: f32, tmax: f32) -> Option<TriHit> {
-    // The range check also rejects NaN; an infinite t (T/det overflowed) is no
-    // point on the ray.
-    if !t.is_finite() || !(tmin..=tmax).contains(&t) || is_degenerate(v) {
+fn accept(ray: &ShearedRay, v: &[Vec3; 3], u: f32, w: f32, tmin: f32, tmax: f32) -> Option<TriHit> {
+    let v0 = v[0].as_dvec3();
+    let n = (v[1].as_dvec3() - v0).cross(v[2].as_dvec3() - v0);
+    let denom = n.dot(ray.dir.as_dvec3());
+    if n == DVec3::ZERO || denom == 0.0 {
+        return None;
+    }
+    let t = (n.dot(v0 - ray.origin.as_dvec3()) / denom) as f32;
+    // The range check also rejects NaN; an infinite t is no point on the ray.
+    if !t.is_finite() || !(tmin..=tmax).contains(&t) {
         return None;
     }
     Some(TriHit { t, u, v: w })
-}
-
-/// Could `t = t_pos / det_abs` (with `det_abs > 0`) pass `tmin <= t <=
-/// tmax` once rounded to f32? False only when it certainly cannot: if
-/// `t_pos < next_down(tmin)·det_abs` exactly, the quotient is below
-/// `next_down(tmin)` and, rounding being monotone, so is its f32 value.
-/// Likewise above. Products of two f32 values are exact in f64.
-#[inline]
-fn may_lie_within(t_pos: f32, det_abs: f32, tmin: f32, tmax: f32) -> bool {
-    let t_pos = f64::from(t_pos);
-    let det_abs = f64::from(det_abs);
-    t_pos >= f64::from(next_down(tmin)) * det_abs && t_pos <= f64::from(next_up(tmax)) * det_abs
-}
-
-/// The next f32 above `x` (`+inf` and NaN stay put). `f32::next_up` is
-/// newer than the workspace's minimum Rust version.
-fn next_up(x: f32) -> f32 {
-    if x.is_nan() || x == f32::INFINITY {
-        x
-    } else if x == 0.0 {
-        SMALLEST_SUBNORMAL
-    } else if x > 0.0 {
-        f32::from_bits(x.to_bits() + 1)
-    } else {
-        f32::from_bits(x.to_bits() - 1)
-    }
-}
-
-/// The next f32 below `x` (`-inf` and NaN stay put).
-fn next_down(x: f32) -> f32 {
-    -next_up(-x)
 }
 
 /// True when the triangle has exactly zero area (cross product of edges is
@@ -365,8 +324,8 @@ mod tests {
             prop_assert_eq!(intersect(&ray, &v, h.t, h.t), Some(h));
             prop_assert_eq!(intersect(&ray, &v, h.t, INF), Some(h));
             prop_assert_eq!(intersect(&ray, &v, f32::NEG_INFINITY, h.t), Some(h));
-            prop_assert_eq!(intersect(&ray, &v, next_up(h.t), INF), None);
-            prop_assert_eq!(intersect(&ray, &v, 0.0, next_down(h.t)), None);
+            prop_assert_eq!(intersect(&ray, &v, h.t.next_up(), INF), None);
+            prop_assert_eq!(intersect(&ray, &v, 0.0, h.t.next_down()), None);
         }
 
         #[test]
@@ -491,8 +450,8 @@ mod tests {
         let ray = ShearedRay::new(Vec3::new(0.25, 0.25, 3.0), Vec3::new(0.0, 0.0, -2.0));
         assert_eq!(intersect(&ray, &v, 0.0, INF).map(|h| h.t), Some(1.5));
         assert!(intersect(&ray, &v, 1.5, 1.5).is_some());
-        assert!(intersect(&ray, &v, 0.0, next_down(1.5)).is_none());
-        assert!(intersect(&ray, &v, next_up(1.5), INF).is_none());
+        assert!(intersect(&ray, &v, 0.0, 1.5f32.next_down()).is_none());
+        assert!(intersect(&ray, &v, 1.5f32.next_up(), INF).is_none());
         assert!(intersect(&ray, &v, 2.0, 1.0).is_none());
         // Negative t is reachable when the interval allows it.
         let back = ShearedRay::new(Vec3::new(0.25, 0.25, 3.0), Vec3::new(0.0, 0.0, 2.0));
@@ -501,19 +460,6 @@ mod tests {
             Some(-1.5)
         );
         assert!(intersect(&back, &v, 0.0, INF).is_none());
-    }
-
-    #[test]
-    fn next_float_steps() {
-        assert_eq!(next_up(1.0), 1.0 + f32::EPSILON);
-        assert_eq!(next_down(1.0), 1.0 - f32::EPSILON / 2.0);
-        assert_eq!(next_up(0.0), SMALLEST_SUBNORMAL);
-        assert_eq!(next_down(0.0), -SMALLEST_SUBNORMAL);
-        assert_eq!(next_up(-SMALLEST_SUBNORMAL), -0.0);
-        assert_eq!(next_up(f32::MAX), INF);
-        assert_eq!(next_up(INF), INF);
-        assert_eq!(next_down(f32::NEG_INFINITY), f32::NEG_INFINITY);
-        assert_eq!(next_up(f32::NEG_INFINITY), -f32::MAX);
     }
 
     #[test]

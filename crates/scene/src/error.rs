@@ -44,6 +44,15 @@ pub enum SceneError {
         /// How many `v` lines it has.
         vertices: usize,
     },
+    /// The grid could not be built (for instance it would exceed the memory
+    /// budget even at the coarsest resolution).
+    #[error("{file}: {source}")]
+    Grid {
+        /// The scene the grid was for.
+        file: String,
+        /// What grid-core said.
+        source: grid_core::GridError,
+    },
     /// A mesh given as arrays (not read from a file) is inconsistent.
     #[error("invalid mesh: {message}")]
     InvalidMesh {

@@ -30,16 +30,20 @@
 
 mod build;
 mod cost;
+mod default_scene;
 mod error;
 mod material;
 mod mesh;
 mod obj;
+mod prepare;
 
 pub use build::{
     BOUNDS_PADDING, BuildOptions, DEFAULT_MEMORY_BUDGET, build_grid, empty_bounds, grid_bounds,
 };
 pub use cost::{CostModel, Geometry, Resolution, ResolutionChoice, build_bytes, choose_resolution};
+pub use default_scene::{DEFAULT_SCENE_NAME, default_scene};
 pub use error::{IndexKind, LoadWarning, ParseErrorKind, SceneError};
 pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
+pub use prepare::{GridOptions, MeshGrid};

@@ -1,0 +1,63 @@
+//! Loading a scene and building its grid, timed, as every subcommand does.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
+
+use crate::cli::GridArgs;
+
+/// A loaded scene with its grid and how long each step took.
+pub struct Loaded {
+    pub name: String,
+    pub mesh: Mesh,
+    pub grid: MeshGrid,
+    pub load_ms: f64,
+    pub build_ms: f64,
+}
+
+/// Loads `path` (or the built-in scene) and builds its grid.
+pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -> Result<Loaded> {
+    let options = if polygons {
+        LoadOptions::POLYGONS
+    } else {
+        LoadOptions::TRIANGLES
+    };
+    let start = Instant::now();
+    let (name, mesh) = match path {
+        Some(p) => (p.display().to_string(), load_obj(p, &options)?),
+        None => (
+            scene::DEFAULT_SCENE_NAME.to_string(),
+            default_scene(&options)?,
+        ),
+    };
+    let load_ms = start.elapsed().as_secs_f64() * 1e3;
+    if !quiet {
+        for w in mesh.warnings() {
+            eprintln!("{w}");
+        }
+    }
+    let start = Instant::now();
+    let grid_options = GridOptions {
+        resolution: grid.resolution,
+        layout: grid.layout(),
+        memory_budget: grid.memory_budget,
+        ..GridOptions::default()
+    };
+    let built = MeshGrid::build(&mesh, &name, &grid_options)
+        .with_context(|| format!("building the grid for {name}"))?;
+    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    if !quiet {
+        for note in &built.notes {
+            eprintln!("{name}: note: {note}");
+        }
+    }
+    Ok(Loaded {
+        name,
+        mesh,
+        grid: built,
+        load_ms,
+        build_ms,
+    })
+}

@@ -1,0 +1,28 @@
+//! `gridtrace`: the headless command line. One module per subcommand;
+//! this file only parses the arguments and reports errors.
+
+mod bake;
+mod cli;
+mod info;
+mod load;
+mod summary;
+mod trace;
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let cli = cli::Cli::parse();
+    let result = match &cli.command {
+        cli::Command::Trace(args) => trace::run(&cli.global, args),
+        cli::Command::Info(args) => info::run(&cli.global, args),
+        cli::Command::Bake(args) => bake::run(&cli.global, args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the error and its causes.
+            eprintln!("gridtrace: error: {}", format!("{e:#}").replace('\n', " "));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,115 @@
+//! The end-of-run summary: human-readable on stderr, or one JSON object on
+//! stdout with `--json`, so scripts and benchmarks can read it.
+
+use grid_core::MemoryBytes;
+use serde::Serialize;
+
+use crate::cli::Global;
+use crate::load::Loaded;
+
+/// Memory by component (equation 13's terms).
+#[derive(Serialize, Debug, Clone, Copy)]
+pub struct Memory {
+    pub bit_table: usize,
+    pub hash: usize,
+    pub references: usize,
+    pub objects: usize,
+    pub total: usize,
+}
+
+impl From<MemoryBytes> for Memory {
+    fn from(m: MemoryBytes) -> Memory {
+        Memory {
+            bit_table: m.bit_table,
+            hash: m.hash,
+            references: m.references,
+            objects: m.objects,
+            total: m.total(),
+        }
+    }
+}
+
+/// What every subcommand reports about the scene and its grid.
+#[derive(Serialize, Debug, Clone)]
+pub struct GridSummary {
+    pub scene: String,
+    pub triangles: usize,
+    pub primitives: usize,
+    pub load_ms: f64,
+    pub build_ms: f64,
+    pub resolution: [u32; 3],
+    pub layout: String,
+    pub occupied_voxels: usize,
+    pub references: usize,
+    pub memory_bytes: Memory,
+    pub bytes_per_triangle: f64,
+    pub predicted_references: f64,
+    pub predicted_bytes: f64,
+    pub predicted_ns_per_ray: f64,
+    pub notes: Vec<String>,
+}
+
+impl GridSummary {
+    pub fn of(l: &Loaded) -> GridSummary {
+        let g = &l.grid.grid;
+        let memory = Memory::from(g.memory_bytes());
+        let triangles = l.mesh.triangle_count();
+        GridSummary {
+            scene: l.name.clone(),
+            triangles,
+            primitives: g.triangles().len() + g.polygons().len(),
+            load_ms: l.load_ms,
+            build_ms: l.build_ms,
+            resolution: g.spec().resolution(),
+            layout: format!("{:?}", g.layout()).to_lowercase(),
+            occupied_voxels: g.occupied_voxels(),
+            references: g.references(),
+            memory_bytes: memory,
+            bytes_per_triangle: memory.total as f64 / triangles.max(1) as f64,
+            predicted_references: l.grid.choice.predicted_references,
+            predicted_bytes: l.grid.choice.predicted_bytes,
+            predicted_ns_per_ray: l.grid.choice.predicted_ns_per_ray,
+            notes: l.grid.notes.clone(),
+        }
+    }
+
+    /// The human-readable lines.
+    pub fn lines(&self) -> Vec<String> {
+        let m = &self.memory_bytes;
+        let [nx, ny, nz] = self.resolution;
+        vec![
+            format!(
+                "scene        {} ({} triangles, {} primitives in the grid)",
+                self.scene, self.triangles, self.primitives
+            ),
+            format!("load         {:.1} ms", self.load_ms),
+            format!("build        {:.1} ms", self.build_ms),
+            format!(
+                "grid         {nx} x {ny} x {nz} = {} voxels ({}), {} occupied",
+                u64::from(nx) * u64::from(ny) * u64::from(nz),
+                self.layout,
+                self.occupied_voxels
+            ),
+            format!(
+                "references   {} (model predicted {:.0})",
+                self.references, self.predicted_references
+            ),
+            format!(
+                "memory       {} bytes = bit table {} + hash {} + references {} + objects {} ({:.1} bytes/triangle)",
+                m.total, m.bit_table, m.hash, m.references, m.objects, self.bytes_per_triangle
+            ),
+        ]
+    }
+}
+
+/// Prints a summary: JSON on stdout, or lines on stderr unless quiet.
+pub fn emit<T: Serialize>(global: &Global, value: &T, lines: &[String]) -> anyhow::Result<()> {
+    if global.json {
+        println!("{}", serde_json::to_string(value)?);
+    } else if !global.quiet {
+        for l in lines {
+            eprintln!("{l}");
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,215 @@
+//! The `gridtrace` binary end to end: the protocol's files, the JSON
+//! summary, baking, and one-line errors with a non-zero exit on bad input.
+
+#![allow(clippy::unwrap_used)] // A panic is how a test reports failure.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn shared(p: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared")
+        .join(p)
+}
+
+fn gridtrace(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gridtrace"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gridtrace-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+fn hits(path: &PathBuf) -> Vec<(u32, f32)> {
+    std::fs::read(path)
+        .expect("hit file")
+        .chunks_exact(8)
+        .map(|r| {
+            (
+                u32::from_le_bytes([r[0], r[1], r[2], r[3]]),
+                f32::from_le_bytes([r[4], r[5], r[6], r[7]]),
+            )
+        })
+        .collect()
+}
+
+fn one_line_error(out: &Output) -> String {
+    assert!(!out.status.success(), "expected failure");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "one line expected: {err}"
+    );
+    assert!(err.starts_with("gridtrace: error: "), "{err}");
+    err
+}
+
+#[test]
+fn trace_writes_protocol_hits_and_json() {
+    let scene = shared("scenes/bunny_lowres.obj");
+    let rays = shared("bench/rays/bunny_lowres/primary.rays");
+    let out = tmp("primary.hits");
+    let run = gridtrace(&[
+        "trace",
+        scene.to_str().unwrap(),
+        rays.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+        "--threads",
+        "2",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("one JSON object");
+    for key in [
+        "load_ms",
+        "build_ms",
+        "trace_ms",
+        "rays",
+        "mrays_per_s",
+        "threads",
+        "resolution",
+        "references",
+        "memory_bytes",
+        "bytes_per_triangle",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}: {json}");
+    }
+    assert_eq!(json["rays"], 16384);
+    assert_eq!(json["threads"], 2);
+    assert_eq!(json["resolution"].as_array().map(Vec::len), Some(3));
+    let ours = hits(&out);
+    let embree = hits(&shared("bench/rays/bunny_lowres/primary.embree.hits"));
+    assert_eq!(ours.len(), embree.len());
+    let agree = ours
+        .iter()
+        .zip(&embree)
+        .filter(|(a, b)| match (a.0 == u32::MAX, b.0 == u32::MAX) {
+            (true, true) => true,
+            (false, false) => (a.1 - b.1).abs() <= 1e-4 * a.1.abs().max(1.0),
+            _ => false,
+        })
+        .count();
+    assert!(agree as f64 >= 0.9999 * ours.len() as f64, "{agree} agree");
+}
+
+#[test]
+fn any_hit_marks_occluded_rays() {
+    let scene = shared("scenes/teapot.obj");
+    let rays = shared("bench/rays/teapot/shadow.rays");
+    let out = tmp("shadow.hits");
+    let run = gridtrace(&[
+        "-q",
+        "trace",
+        scene.to_str().unwrap(),
+        rays.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--any-hit",
+        "--layout",
+        "dense",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(run.stderr.is_empty(), "-q prints nothing");
+    let embree = hits(&shared("bench/rays/teapot/shadow.embree.hits"));
+    let ours = hits(&out);
+    let same = ours
+        .iter()
+        .zip(&embree)
+        .filter(|(a, b)| (a.0 == u32::MAX) == (b.0 == u32::MAX))
+        .count();
+    assert!(same as f64 >= 0.9999 * ours.len() as f64);
+    assert!(
+        ours.iter()
+            .all(|h| (h.0 == u32::MAX && h.1 == f32::INFINITY) || h.1 == 0.0)
+    );
+}
+
+#[test]
+fn info_and_bake() {
+    let run = gridtrace(&["info", "--json"]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
+    assert_eq!(json["n"], 36);
+    assert!(json["mean_area"].as_f64().unwrap_or(0.0) > 0.0);
+    let out = tmp("cornell.grid");
+    let run = gridtrace(&[
+        "-q",
+        "bake",
+        "-o",
+        out.to_str().unwrap(),
+        "--resolution",
+        "8",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let grid = grid_core::Grid::from_bytes(&std::fs::read(&out).expect("written")).expect("loads");
+    grid.validate().expect("valid");
+    assert_eq!(grid.triangles().len(), 36);
+}
+
+#[test]
+fn bad_input_is_a_one_line_error() {
+    let scene = shared("scenes/teapot.obj");
+    let out = tmp("bad.hits");
+    // A ray file that is not a whole number of rays.
+    let short = tmp("short.rays");
+    std::fs::write(&short, [0u8; 33]).expect("write");
+    let err = one_line_error(&gridtrace(&[
+        "trace",
+        scene.to_str().unwrap(),
+        short.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]));
+    assert!(err.contains("33 bytes"), "{err}");
+    // A zero direction, named by its index.
+    let zero = tmp("zero.rays");
+    let mut bytes = vec![0u8; 64];
+    bytes[16..20].copy_from_slice(&1.0f32.to_le_bytes());
+    bytes[60..64].copy_from_slice(&f32::INFINITY.to_le_bytes());
+    std::fs::write(&zero, bytes).expect("write");
+    let err = one_line_error(&gridtrace(&[
+        "trace",
+        scene.to_str().unwrap(),
+        zero.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]));
+    assert!(err.contains("ray 1") && err.contains("direction"), "{err}");
+    // A malformed OBJ names its line.
+    let obj = tmp("bad.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 nan\nf 1 2 3\n").expect("write");
+    let err = one_line_error(&gridtrace(&["info", obj.to_str().unwrap()]));
+    assert!(err.contains("bad.obj:3"), "{err}");
+    // Missing files and bad options.
+    let err = one_line_error(&gridtrace(&["info", "/nonexistent/x.obj"]));
+    assert!(err.contains("x.obj"), "{err}");
+    assert!(!gridtrace(&["info", "--resolution", "0"]).status.success());
+    assert!(
+        !gridtrace(&["info", "--memory-budget", "lots"])
+            .status
+            .success()
+    );
+}

@@ -1,0 +1,39 @@
+//! The built-in scene: Morgan McGuire's OBJ version of the Cornell box
+//! ("Created by Guedis Cardenas and Morgan McGuire at Williams College,
+//! 2011. Released into the Public Domain."), compiled into the binary so
+//! that `gridtrace render` with no file, and the viewer, always have
+//! something to show — also in a web page with no file system.
+
+use crate::error::SceneError;
+use crate::mesh::Mesh;
+use crate::obj::{LoadOptions, load_obj_bytes};
+
+/// The name the built-in scene reports in messages.
+pub const DEFAULT_SCENE_NAME: &str = "CornellBox-Original.obj (built in)";
+
+const OBJ: &[u8] = include_bytes!("../assets/CornellBox-Original.obj");
+const MTL: &[u8] = include_bytes!("../assets/CornellBox-Original.mtl");
+
+/// Loads the built-in Cornell box.
+pub fn default_scene(options: &LoadOptions) -> Result<Mesh, SceneError> {
+    load_obj_bytes(
+        DEFAULT_SCENE_NAME,
+        OBJ,
+        &|name| (name == "CornellBox-Original.mtl").then(|| MTL.to_vec()),
+        options,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loads_with_materials() {
+        let mesh = default_scene(&LoadOptions::default()).unwrap();
+        assert_eq!(mesh.triangle_count(), 36);
+        assert!(mesh.materials().iter().any(|m| m.is_emissive()));
+        // The MTL file was found (the original has one stray `v` line, which is only a warning).
+        assert!(mesh.materials().len() >= 7, "{:?}", mesh.warnings());
+    }
+}
