@@ -8,70 +8,7 @@ use std::collections::HashSet;
 use glam::Vec3;
 use grid_core::{GridSpec, Layout, Ray, Scratch};
 use scene::{BuildOptions, build_grid, grid_bounds};
-
-/// An icosahedron subdivided `levels` times, vertices on the unit sphere
-/// (shared vertices are bit-identical, so the mesh is closed).
-fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
-    let t = (1.0 + 5f32.sqrt()) / 2.0;
-    let v = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .map(|p| Vec3::from_array(p).normalize());
-    let f = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    let mut tris: Vec<[Vec3; 3]> = f.iter().map(|t| t.map(|i: usize| v[i])).collect();
-    for _ in 0..levels {
-        tris = tris
-            .iter()
-            .flat_map(|&[a, b, c]| {
-                // Midpoints are computed from the sorted pair so both
-                // triangles sharing an edge get the same bits.
-                let mid = |p: Vec3, q: Vec3| {
-                    let (p, q) = if p.to_array() < q.to_array() {
-                        (p, q)
-                    } else {
-                        (q, p)
-                    };
-                    (p + q).normalize()
-                };
-                let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
-                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
-            })
-            .collect();
-    }
-    tris
-}
+use wasm_check::icosphere;
 
 /// Every vertex and every edge midpoint (computed in f32 as a ray target).
 fn targets(tris: &[[Vec3; 3]]) -> Vec<Vec3> {

@@ -29,6 +29,8 @@ pub struct Global {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Render a picture (the built-in Cornell box if no scene is given).
+    Render(RenderArgs),
     /// Trace a ray file (shared/bench/PROTOCOL.md) and write the hit file.
     Trace(TraceArgs),
     /// Scene statistics and the grid `auto` would choose.
@@ -98,6 +100,75 @@ fn parse_bytes(s: &str) -> Result<u64, String> {
 }
 
 #[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// The scene (Wavefront OBJ with its MTL); the built-in Cornell box if omitted.
+    pub scene: Option<PathBuf>,
+    /// Where to write the PNG.
+    #[arg(short, long, default_value = "render.png")]
+    pub output: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub height: u32,
+    /// Camera position (default: framing the scene's box).
+    #[arg(long, value_parser = parse_vec3)]
+    pub eye: Option<[f32; 3]>,
+    /// Point looked at (default: the box's centre).
+    #[arg(long, value_parser = parse_vec3)]
+    pub target: Option<[f32; 3]>,
+    /// Up direction.
+    #[arg(long, value_parser = parse_vec3)]
+    pub up: Option<[f32; 3]>,
+    /// Vertical field of view in degrees.
+    #[arg(long)]
+    pub fov: Option<f32>,
+    /// What to write: the shaded image, normals, depth, or heatmaps of the
+    /// primary rays' voxels stepped (steps) or intersection checks (tests).
+    #[arg(long, default_value = "shaded")]
+    pub aov: render::Aov,
+    /// Bounces after the primary hit.
+    #[arg(long, default_value_t = 5)]
+    pub max_depth: u32,
+    /// No shadow rays.
+    #[arg(long)]
+    pub no_shadows: bool,
+    /// No reflection rays.
+    #[arg(long)]
+    pub no_reflections: bool,
+    /// No refraction (transparent surfaces are drawn opaque).
+    #[arg(long)]
+    pub no_refraction: bool,
+    /// Factor on the radiance before display.
+    #[arg(long, default_value_t = 1.0)]
+    pub exposure: f32,
+    /// Worker threads (default: all cores); the image is the same for any number.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Load faces with more than three corners as polygons (the paper's polygon path).
+    #[arg(long)]
+    pub polygons: bool,
+    #[command(flatten)]
+    pub grid: GridArgs,
+}
+
+/// `x,y,z`.
+fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("bad vector {s:?}: expected x,y,z"))?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!(
+            "bad vector {s:?}: expected three finite numbers x,y,z"
+        )),
+    }
+}
+
+#[derive(Args, Debug)]
 pub struct TraceArgs {
     /// The scene (Wavefront OBJ).
     pub scene: PathBuf,
@@ -152,6 +223,14 @@ mod tests {
         assert_eq!(parse_bytes("1000"), Ok(1000));
         for bad in ["", "0", "x", "1Q", "99999999999T"] {
             assert!(parse_bytes(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn vectors() {
+        assert_eq!(parse_vec3("1, 2,3.5"), Ok([1.0, 2.0, 3.5]));
+        for bad in ["", "1,2", "1,2,3,4", "a,b,c", "nan,0,0", "inf,0,0"] {
+            assert!(parse_vec3(bad).is_err(), "{bad}");
         }
     }
 }

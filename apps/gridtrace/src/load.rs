@@ -11,6 +11,8 @@ use crate::cli::GridArgs;
 /// A loaded scene with its grid and how long each step took.
 pub struct Loaded {
     pub name: String,
+    /// The built-in Cornell box (no file was given).
+    pub built_in: bool,
     pub mesh: Mesh,
     pub grid: MeshGrid,
     pub load_ms: f64,
@@ -55,6 +57,7 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
     }
     Ok(Loaded {
         name,
+        built_in: path.is_none(),
         mesh,
         grid: built,
         load_ms,

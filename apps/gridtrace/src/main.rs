@@ -5,6 +5,7 @@ mod bake;
 mod cli;
 mod info;
 mod load;
+mod render;
 mod summary;
 mod trace;
 
@@ -13,6 +14,7 @@ use clap::Parser;
 fn main() -> std::process::ExitCode {
     let cli = cli::Cli::parse();
     let result = match &cli.command {
+        cli::Command::Render(args) => render::run(&cli.global, args),
         cli::Command::Trace(args) => trace::run(&cli.global, args),
         cli::Command::Info(args) => info::run(&cli.global, args),
         cli::Command::Bake(args) => bake::run(&cli.global, args),

@@ -27,13 +27,17 @@ impl BitTable {
         self.bits.set(p, true);
     }
 
-    /// Is voxel `p` non-empty? The hot-loop test: one word load, shift, mask.
-    #[inline(always)]
+    /// Is voxel `p` non-empty?
+    #[inline]
     pub(crate) fn contains(&self, p: usize) -> bool {
-        // Reading the raw words avoids bitvec's proxy types in the inner loop;
-        // `p` is always a valid voxel index (the walk never leaves the grid).
-        let word = self.bits.as_raw_slice()[p / usize::BITS as usize];
-        (word >> (p % usize::BITS as usize)) & 1 != 0
+        self.words().contains(p)
+    }
+
+    /// The raw words, for the hot loop: fetched once per ray, because
+    /// bitvec's `as_raw_slice` decodes its tagged pointer on every call.
+    #[inline]
+    pub(crate) fn words(&self) -> BitWords<'_> {
+        BitWords(self.bits.as_raw_slice())
     }
 
     /// Number of set bits.
@@ -49,6 +53,21 @@ impl BitTable {
     /// Bytes of storage (the paper's `s_b n³`).
     pub(crate) fn memory_bytes(&self) -> usize {
         core::mem::size_of_val(self.bits.as_raw_slice())
+    }
+}
+
+/// The bit table's words, borrowed for one ray's walk.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BitWords<'a>(&'a [usize]);
+
+impl BitWords<'_> {
+    /// Is voxel `p` non-empty? The hot-loop test: one word load, shift, mask.
+    /// `p` is always a valid voxel index (the walk never leaves the grid), so
+    /// the slice's bounds check never fails and is well predicted.
+    #[inline(always)]
+    pub(crate) fn contains(self, p: usize) -> bool {
+        let word = self.0[p / usize::BITS as usize];
+        (word >> (p % usize::BITS as usize)) & 1 != 0
     }
 }
 

@@ -197,12 +197,13 @@ impl Walk {
         let [sx, sy, sz] = self.s;
         let [px, py, pz] = self.step;
         let mut p = self.p;
+        let bits_words = bits.words();
         // Where the ray entered the current voxel: the last crossing.
         let mut enter = Fixed::ZERO;
         loop {
             // Bit test: an empty voxel costs only this (§II "Hashing").
             count!(V::COUNT, c.bit_tests += 1);
-            let occupied = bits.contains(p);
+            let occupied = bits_words.contains(p);
             if occupied || V::ALL_VOXELS {
                 v.voxel(p, occupied, enter, dx.min(dy).min(dz))?;
             }

@@ -166,11 +166,12 @@ fn accept(ray: &ShearedRay, v: &[Vec3; 3], u: f32, w: f32, tmin: f32, tmax: f32)
         return None;
     }
     let t = (n.dot(v0 - ray.origin.as_dvec3()) / denom) as f32;
-    // The range check also rejects NaN; an infinite t is no point on the ray.
-    if !t.is_finite() || !(tmin..=tmax).contains(&t) {
-        return None;
-    }
-    Some(TriHit { t, u, v: w })
+    // The reported t is what must lie in [tmin, tmax]. The comparison is
+    // total_cmp's, in which -0.0 < +0.0: a surface a hair behind the origin
+    // (t rounding to -0.0) is not taken for one at tmin = 0. A NaN or
+    // infinite t is no point on the ray.
+    let in_range = t.total_cmp(&tmin).is_ge() && t.total_cmp(&tmax).is_le();
+    (t.is_finite() && in_range).then_some(TriHit { t, u, v: w })
 }
 
 /// True when the triangle has exactly zero area (cross product of edges is
@@ -656,5 +657,24 @@ mod tests {
             let o = tilt() * Vec3::from_array(o) + SHIFT;
             prop_assert!(mesh.hits(o, d) >= 1, "ray from {o} along {d} escaped");
         }
+    }
+
+    /// A surface a hair behind the origin is not hit at tmin = 0 (its t
+    /// would round to -0.0 in f32, which compares equal to 0).
+    #[test]
+    fn just_behind_the_origin_is_no_hit() {
+        let v = [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        let behind = Vec3::new(0.0, 0.0, 1e-30);
+        let ray = ShearedRay::new(behind, Vec3::Z);
+        assert_eq!(intersect(&ray, &v, 0.0, f32::INFINITY), None);
+        let ahead = ShearedRay::new(-behind, Vec3::Z);
+        assert_eq!(
+            intersect(&ahead, &v, 0.0, f32::INFINITY).map(|h| h.t),
+            Some(1e-30)
+        );
     }
 }

@@ -4,6 +4,9 @@
 //! that `gridtrace render` with no file, and the viewer, always have
 //! something to show — also in a web page with no file system.
 
+use glam::Vec3;
+
+use crate::camera::Camera;
 use crate::error::SceneError;
 use crate::mesh::Mesh;
 use crate::obj::{LoadOptions, load_obj_bytes};
@@ -22,6 +25,20 @@ pub fn default_scene(options: &LoadOptions) -> Result<Mesh, SceneError> {
         &|name| (name == "CornellBox-Original.mtl").then(|| MTL.to_vec()),
         options,
     )
+}
+
+/// The classic view of the built-in Cornell box: from the open front,
+/// level with the middle of the box.
+pub fn default_camera() -> Camera {
+    // The box spans x -1..1, y 0..2, z -1..1; from z = 3.9 a 39° field of
+    // view shows its whole opening.
+    Camera::new(
+        Vec3::new(0.0, 1.0, 3.9),
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::Y,
+        39.0,
+    )
+    .unwrap_or_else(|_| unreachable!("a fixed, valid camera"))
 }
 
 #[cfg(test)]

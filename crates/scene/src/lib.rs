@@ -2,7 +2,8 @@
 //!
 //! Everything between a model file and a traceable grid: OBJ/MTL loading
 //! (`obj`, `mesh`, `material`), building grids from primitives (`build`),
-//! and the paper's cost model for choosing the resolution (`cost`).
+//! the paper's cost model for choosing the resolution (`cost`), and what a
+//! renderer needs besides: cameras (`camera`) and point lights (`light`).
 //! Depends on `grid-core`; never on egui, image or clap.
 //!
 //! OBJ and MTL text is read by our own single-pass parser rather than by
@@ -29,9 +30,11 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod build;
+mod camera;
 mod cost;
 mod default_scene;
 mod error;
+mod light;
 mod material;
 mod mesh;
 mod obj;
@@ -40,9 +43,11 @@ mod prepare;
 pub use build::{
     BOUNDS_PADDING, BuildOptions, DEFAULT_MEMORY_BUDGET, build_grid, empty_bounds, grid_bounds,
 };
+pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use cost::{CostModel, Geometry, Resolution, ResolutionChoice, build_bytes, choose_resolution};
-pub use default_scene::{DEFAULT_SCENE_NAME, default_scene};
+pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
 pub use error::{IndexKind, LoadWarning, ParseErrorKind, SceneError};
+pub use light::{PointLight, default_light, lights_from_emitters};
 pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};

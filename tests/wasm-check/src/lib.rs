@@ -33,8 +33,9 @@ impl Lcg {
     }
 }
 
-/// An icosahedron subdivided `levels` times, on the unit sphere.
-fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
+/// An icosahedron subdivided `levels` times, vertices on the unit sphere
+/// (shared vertices are bit-identical, so the mesh is closed).
+pub fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
     let t = (1.0 + 5f32.sqrt()) / 2.0;
     let v = [
         [-1.0, t, 0.0],
@@ -78,11 +79,17 @@ fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
         tris = tris
             .iter()
             .flat_map(|&[a, b, c]| {
-                let (ab, bc, ca) = (
-                    (a + b).normalize(),
-                    (b + c).normalize(),
-                    (c + a).normalize(),
-                );
+                // Midpoints are computed from the sorted pair so both
+                // triangles sharing an edge get the same bits.
+                let mid = |p: Vec3, q: Vec3| {
+                    let (p, q) = if p.to_array() < q.to_array() {
+                        (p, q)
+                    } else {
+                        (q, p)
+                    };
+                    (p + q).normalize()
+                };
+                let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
                 [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
             })
             .collect();

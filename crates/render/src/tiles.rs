@@ -1,0 +1,287 @@
+//! The frame loop: the image cut into square tiles, traced in parallel with
+//! rayon, one [`Scratch`] per worker thread, and put back together.
+//!
+//! Not from the paper. Invariant: the frame is the same bit for bit whatever
+//! the number of threads and the order tiles finish in, because each
+//! pixel's value depends only on the pixel and the totals are integer sums.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
+
+use glam::Vec3;
+use grid_core::Scratch;
+use rayon::prelude::*;
+use scene::Camera;
+
+use crate::frame::{Aov, Frame, Totals, heat_colour, srgb_to_linear, srgb8_to_linear};
+use crate::shade::{Options, Sample, Tracer};
+use crate::world::Scene;
+
+/// The deepest recursion [`RenderSettings::max_depth`] is allowed to ask
+/// for: each bounce is a stack frame, and past a few dozen bounces Whitted
+/// rays carry no visible weight anyway.
+pub const MAX_DEPTH_LIMIT: u32 = 32;
+
+/// Display grey of the farthest hit in the depth AOV (the nearest is
+/// white, a miss black), so the far end stays distinct from the background.
+const DEPTH_FAR_GREY: f32 = 0.15;
+
+/// How to render a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSettings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// What to show.
+    pub aov: Aov,
+    /// Bounces after the primary hit (0: no reflection or refraction rays),
+    /// at most [`MAX_DEPTH_LIMIT`].
+    pub max_depth: u32,
+    /// Trace shadow rays.
+    pub shadows: bool,
+    /// Trace mirror and Fresnel reflection.
+    pub reflections: bool,
+    /// Trace refraction; when off, transparent materials are drawn opaque.
+    pub refraction: bool,
+    /// Tile side in pixels (0 is taken as 1); rounded up to a multiple of
+    /// `downscale`.
+    pub tile: u32,
+    /// 1 traces every pixel; k > 1 traces one ray per k × k block (through
+    /// the block's centre) and fills the block with it, for quick previews.
+    /// 0 is taken as 1.
+    pub downscale: u32,
+    /// Factor on the shaded radiance before display (1: as computed).
+    /// Non-finite or negative values are taken as 1.
+    pub exposure: f32,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            width: 640,
+            height: 480,
+            aov: Aov::Shaded,
+            max_depth: 5,
+            shadows: true,
+            reflections: true,
+            refraction: true,
+            tile: 16,
+            downscale: 1,
+            exposure: 1.0,
+        }
+    }
+}
+
+/// A rectangle of pixels, `x0..x1` × `y0..y1`.
+#[derive(Debug, Clone, Copy)]
+struct Tile {
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+}
+
+/// What a tile's rays gave.
+struct TileOutput {
+    tile: Tile,
+    /// One per pixel of the tile, row by row.
+    samples: Vec<Sample>,
+    totals: Totals,
+}
+
+/// Renders `scene` through `camera`. Tiles are traced in parallel on the
+/// current rayon pool (the global one, or the one this is `install`ed in);
+/// `progress(done, total)` is called from the workers as tiles finish, and
+/// setting `cancel` makes the render stop at the next row of each tile and
+/// return `None`. An empty image (width or height 0) is an empty frame.
+pub fn render(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: &AtomicBool,
+) -> Option<Frame> {
+    let (width, height) = (settings.width, settings.height);
+    let block = settings.downscale.max(1);
+    let side = settings.tile.max(1).div_ceil(block) * block;
+    let tiles: Vec<Tile> = (0..height)
+        .step_by(side as usize)
+        .flat_map(|y0| {
+            (0..width).step_by(side as usize).map(move |x0| Tile {
+                x0,
+                y0,
+                x1: (x0 + side).min(width),
+                y1: (y0 + side).min(height),
+            })
+        })
+        .collect();
+    let options = Options {
+        shadows: settings.shadows,
+        reflections: settings.reflections,
+        refraction: settings.refraction,
+        max_depth: settings.max_depth.min(MAX_DEPTH_LIMIT),
+    };
+    // One scratch per worker thread, reused tile after tile: a scratch's
+    // mailboxes hold a record per primitive, too much to allocate per tile.
+    let scratches: Vec<Mutex<Scratch>> = (0..rayon::current_num_threads().max(1))
+        .map(|_| Mutex::new(Scratch::new()))
+        .collect();
+    let done = AtomicUsize::new(0);
+    let outputs: Vec<Option<TileOutput>> = tiles
+        .par_iter()
+        .map(|&tile| {
+            if cancel.load(Ordering::Relaxed) {
+                return None;
+            }
+            let slot = rayon::current_thread_index().unwrap_or(0) % scratches.len();
+            let mut scratch = scratches[slot]
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
+            let mut tracer = Tracer::new(scene, options, &mut scratch);
+            let output = render_tile(&mut tracer, camera, settings, block, tile, cancel)?;
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, tiles.len());
+            Some(output)
+        })
+        .collect();
+    if cancel.load(Ordering::Relaxed) {
+        return None;
+    }
+    let outputs: Vec<TileOutput> = outputs.into_iter().collect::<Option<_>>()?;
+    Some(assemble(settings, outputs))
+}
+
+/// Traces one tile: one primary ray per `block` × `block` block. `None`
+/// if cancelled.
+fn render_tile(
+    tracer: &mut Tracer<'_>,
+    camera: &Camera,
+    settings: &RenderSettings,
+    block: u32,
+    tile: Tile,
+    cancel: &AtomicBool,
+) -> Option<TileOutput> {
+    let (w, h) = (settings.width, settings.height);
+    let tile_width = (tile.x1 - tile.x0) as usize;
+    let blank = Sample {
+        colour: Vec3::ZERO,
+        depth: f32::INFINITY,
+        steps: 0,
+        tests: 0,
+    };
+    let mut samples = vec![blank; tile_width * (tile.y1 - tile.y0) as usize];
+    let mut totals = Totals::default();
+    for by in (tile.y0..tile.y1).step_by(block as usize) {
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
+        let bh = block.min(tile.y1 - by);
+        for bx in (tile.x0..tile.x1).step_by(block as usize) {
+            let bw = block.min(tile.x1 - bx);
+            let x = bx as f32 + bw as f32 * 0.5;
+            let y = by as f32 + bh as f32 * 0.5;
+            let sample = tracer.primary(&camera.ray(x, y, w, h), settings.aov);
+            totals.primary_rays += 1;
+            totals.voxels_stepped += u64::from(sample.steps);
+            totals.intersection_tests += u64::from(sample.tests);
+            for row in by..by + bh {
+                let start = (row - tile.y0) as usize * tile_width + (bx - tile.x0) as usize;
+                samples[start..start + bw as usize].fill(sample);
+            }
+        }
+    }
+    totals.rays = tracer.rays;
+    Some(TileOutput {
+        tile,
+        samples,
+        totals,
+    })
+}
+
+/// The frame from its tiles, with the AOV's colours.
+fn assemble(settings: &RenderSettings, outputs: Vec<TileOutput>) -> Frame {
+    let (width, height) = (settings.width, settings.height);
+    let n = width as usize * height as usize;
+    let exposure = if settings.exposure.is_finite() && settings.exposure >= 0.0 {
+        settings.exposure
+    } else {
+        1.0
+    };
+    let scale = if settings.aov == Aov::Shaded {
+        exposure
+    } else {
+        1.0
+    };
+    let mut frame = Frame {
+        width,
+        height,
+        aov: settings.aov,
+        rgb: vec![[0.0; 3]; n],
+        depth: vec![f32::INFINITY; n],
+        steps: vec![0; n],
+        tests: vec![0; n],
+        heat_max: 0,
+        totals: Totals::default(),
+    };
+    for out in outputs {
+        let t = out.tile;
+        let tile_width = (t.x1 - t.x0) as usize;
+        for (row, samples) in (t.y0..t.y1).zip(out.samples.chunks_exact(tile_width)) {
+            let start = row as usize * width as usize + t.x0 as usize;
+            for (i, s) in (start..start + tile_width).zip(samples) {
+                frame.rgb[i] = (s.colour * scale).to_array();
+                frame.depth[i] = s.depth;
+                frame.steps[i] = s.steps;
+                frame.tests[i] = s.tests;
+            }
+        }
+        frame.totals.rays += out.totals.rays;
+        frame.totals.primary_rays += out.totals.primary_rays;
+        frame.totals.voxels_stepped += out.totals.voxels_stepped;
+        frame.totals.intersection_tests += out.totals.intersection_tests;
+    }
+    match settings.aov {
+        Aov::Shaded | Aov::Normal => {}
+        Aov::Depth => colour_depth(&mut frame),
+        Aov::Steps | Aov::Tests => colour_heat(&mut frame),
+    }
+    frame
+}
+
+/// Greys for the depth AOV: nearest hit white, farthest [`DEPTH_FAR_GREY`],
+/// misses black.
+fn colour_depth(frame: &mut Frame) {
+    let (near, far) = frame
+        .depth
+        .iter()
+        .filter(|d| d.is_finite())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| {
+            (lo.min(d), hi.max(d))
+        });
+    let range = far - near;
+    for (rgb, &d) in frame.rgb.iter_mut().zip(&frame.depth) {
+        let grey = if !d.is_finite() {
+            0.0
+        } else if range > 0.0 {
+            1.0 - (1.0 - DEPTH_FAR_GREY) * (d - near) / range
+        } else {
+            1.0
+        };
+        *rgb = [srgb_to_linear(grey); 3];
+    }
+}
+
+/// The heatmap of the AOV's counter, scaled to the frame's maximum.
+fn colour_heat(frame: &mut Frame) {
+    let counts = if frame.aov == Aov::Steps {
+        &frame.steps
+    } else {
+        &frame.tests
+    };
+    let max = counts.iter().copied().max().unwrap_or(0);
+    frame.heat_max = max;
+    for (rgb, &c) in frame.rgb.iter_mut().zip(counts) {
+        let t = if max == 0 { 0.0 } else { c as f32 / max as f32 };
+        *rgb = heat_colour(t).map(srgb8_to_linear);
+    }
+}

@@ -1,0 +1,569 @@
+//! What rendering needs besides the camera: the grid to trace, the mesh it
+//! was built from (for materials, vertex normals and faces), point lights,
+//! an ambient level and a background colour; and the surface at a hit.
+//!
+//! Not from the paper. Invariants of a [`Scene`]: grid primitive ids map
+//! onto the mesh, triangle `t` of the grid being triangle `t` of the mesh
+//! (PROTOCOL order) and polygon `p` being face `polygon_faces[p]`, with the
+//! same number of corners; every light is finite; every shading material
+//! (MTL values sanitised once) is finite.
+
+use std::fmt;
+use std::sync::Arc;
+
+use glam::{DVec3, Vec3};
+use grid_core::{Aabb, Grid, Hit};
+use scene::{Material, Mesh, MeshGrid, PointLight, default_light, lights_from_emitters};
+
+use crate::optics::normalize;
+
+/// The ambient level, as a fraction of the light a white surface at the
+/// scene centre receives from all lights: enough that shadows show shape
+/// instead of black, little enough that they read as shadows.
+const AMBIENT_FRACTION: f32 = 0.08;
+
+/// Background radiance: a dark blue-grey, so that black objects and the
+/// silhouette of the model stay visible.
+pub const DEFAULT_BACKGROUND: Vec3 = Vec3::new(0.02, 0.025, 0.035);
+
+/// The largest Blinn-Phong exponent used: `powf` with larger ones only
+/// underflows, and MTL files sometimes carry huge `Ns` values for mirrors.
+const MAX_SHININESS: f32 = 1e4;
+
+/// Why a grid and a mesh do not belong together.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SceneMismatch {
+    /// The grid holds triangles, but not as many as the mesh (grid triangle
+    /// `t` must be mesh triangle `t`).
+    TriangleCount {
+        /// Triangles in the grid.
+        grid: usize,
+        /// Triangles in the mesh.
+        mesh: usize,
+    },
+    /// The grid's polygons are not one per face of the mesh (pass the face
+    /// of each polygon with [`Scene::with_polygon_faces`]).
+    PolygonCount {
+        /// Polygons in the grid.
+        grid: usize,
+        /// Faces in the mesh (or entries in the face list given).
+        faces: usize,
+    },
+    /// Polygon `polygon` names a face that does not exist or has another
+    /// number of corners.
+    PolygonFace {
+        /// The polygon (counted from 0 among the grid's polygons).
+        polygon: usize,
+        /// The face it was given.
+        face: u32,
+    },
+}
+
+impl fmt::Display for SceneMismatch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SceneMismatch::TriangleCount { grid, mesh } => write!(
+                f,
+                "the grid holds {grid} triangles but the mesh {mesh}: they were not built from each other"
+            ),
+            SceneMismatch::PolygonCount { grid, faces } => write!(
+                f,
+                "the grid holds {grid} polygons but there are {faces} faces to map them to"
+            ),
+            SceneMismatch::PolygonFace { polygon, face } => write!(
+                f,
+                "grid polygon {polygon} is mapped to face {face}, which does not exist or has another number of corners"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SceneMismatch {}
+
+/// A material as the shader uses it: MTL values sanitised and the
+/// illumination model decoded once, not per hit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Shading {
+    /// `Kd`.
+    pub(crate) diffuse: Vec3,
+    /// `Ks`: highlight colour and, where the model says so, mirror weight.
+    pub(crate) specular: Vec3,
+    /// `Ns`, clamped to [0, `MAX_SHININESS`].
+    pub(crate) shininess: f32,
+    /// (Ns + 8) / (8π): normalises the Blinn-Phong lobe so a highlight
+    /// neither vanishes nor blows up as `Ns` changes.
+    pub(crate) highlight_norm: f32,
+    /// `Ke`, added as is.
+    pub(crate) emission: Vec3,
+    /// `Ni` (1 if not positive and finite).
+    pub(crate) ior: f32,
+    /// Weight of the transmitting (Fresnel) layer: 1 - `d`, or 1 for an
+    /// opaque-`d` material whose `illum` model is a refracting one.
+    pub(crate) transparency: f32,
+    /// False for `illum 0`: a constant colour, no lighting.
+    pub(crate) lit: bool,
+    /// False for `illum 0` and `1`: no highlight.
+    pub(crate) highlight: bool,
+    /// Whether `Ks` also weighs a mirror reflection: `illum` 3 and above,
+    /// or no `illum` given.
+    pub(crate) mirror: bool,
+}
+
+impl Shading {
+    /// The shading form of `m`. Following the MTL illumination models:
+    /// 0 constant `Kd`; 1 diffuse; 2 plus highlight; 3 and up plus mirror
+    /// reflection; 4, 6, 7 and 9 transparent (refracting with Fresnel)
+    /// even when `d` is 1. `d` < 1 makes any model partly transparent.
+    /// `Tf` and `Ka` are not used.
+    pub(crate) fn new(m: &Material) -> Shading {
+        let colour = |c: Vec3| {
+            if c.is_finite() {
+                c.max(Vec3::ZERO)
+            } else {
+                Vec3::ZERO
+            }
+        };
+        let shininess = if m.shininess.is_finite() {
+            m.shininess.clamp(0.0, MAX_SHININESS)
+        } else {
+            Material::default().shininess
+        };
+        let ior = if m.ior.is_finite() && m.ior > 0.0 {
+            m.ior
+        } else {
+            1.0
+        };
+        let dissolve = if m.dissolve.is_finite() {
+            m.dissolve.clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let refracting_model = matches!(m.illum, Some(4 | 6 | 7 | 9));
+        let transparency = if dissolve < 1.0 {
+            1.0 - dissolve
+        } else if refracting_model {
+            1.0
+        } else {
+            0.0
+        };
+        Shading {
+            diffuse: colour(m.diffuse),
+            specular: colour(m.specular),
+            shininess,
+            highlight_norm: (shininess + 8.0) / (8.0 * std::f32::consts::PI),
+            emission: colour(m.emission),
+            ior,
+            transparency,
+            lit: m.illum != Some(0),
+            highlight: !matches!(m.illum, Some(0 | 1)),
+            mirror: !matches!(m.illum, Some(0..=2)),
+        }
+    }
+}
+
+/// The surface at a hit, as the shader needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Surface {
+    /// The hit point, reconstructed from the primitive (see `offset`).
+    pub(crate) point: Vec3,
+    /// Per axis, the largest absolute vertex coordinate of the primitive:
+    /// the scale of `point`'s rounding error.
+    pub(crate) magnitude: Vec3,
+    /// Unit geometric normal, turned to face the incoming ray.
+    pub(crate) geometric: Vec3,
+    /// Unit shading normal (interpolated vertex normals, else the geometric
+    /// one), turned to the same side as `geometric`.
+    pub(crate) shading: Vec3,
+    /// Whether the ray hit the side the primitive's winding faces (it
+    /// enters a closed object there).
+    pub(crate) front: bool,
+    /// Index into the scene's shading materials.
+    pub(crate) material: u32,
+}
+
+/// The scene a renderer draws. Cheap to share between threads and frames:
+/// grid and mesh sit behind [`Arc`]s.
+#[derive(Clone)]
+pub struct Scene {
+    grid: Arc<Grid>,
+    mesh: Arc<Mesh>,
+    lights: Vec<PointLight>,
+    /// The mesh triangle of each grid triangle (for normals and materials).
+    triangle_sources: Vec<u32>,
+    /// The mesh face of each grid polygon.
+    polygon_faces: Vec<u32>,
+    /// The material of each grid polygon.
+    polygon_materials: Vec<u32>,
+    /// Per axis, the largest absolute vertex coordinate of each grid
+    /// polygon.
+    polygon_magnitudes: Vec<Vec3>,
+    /// The vertex centroid of each grid polygon, through which its plane
+    /// passes (computed as `grid-core` does).
+    polygon_centroids: Vec<DVec3>,
+    /// One per mesh material, then a default for out-of-range indices.
+    materials: Vec<Shading>,
+    ambient: Vec3,
+    background: Vec3,
+}
+
+impl fmt::Debug for Scene {
+    // The grid's tables can hold millions of entries; a summary is what a
+    // reader of a debug print wants.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Scene")
+            .field("triangles", &self.grid.triangles().len())
+            .field("polygons", &self.grid.polygons().len())
+            .field("mesh", &self.mesh)
+            .field("lights", &self.lights)
+            .field("ambient", &self.ambient)
+            .field("background", &self.background)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Scene {
+    /// A scene of `grid`, built from `mesh`: either from its triangles
+    /// (grid triangle `t` = mesh triangle `t`), or from its faces as
+    /// polygons, one per face in order. Lights: one per emissive material
+    /// ([`lights_from_emitters`]), or if there is none, [`default_light`]
+    /// for the grid's box. Ambient level from the lights (see
+    /// [`Scene::with_lights`]), background [`DEFAULT_BACKGROUND`].
+    ///
+    /// # Errors
+    /// [`SceneMismatch`] if the grid's primitives do not match the mesh.
+    pub fn new(
+        grid: impl Into<Arc<Grid>>,
+        mesh: impl Into<Arc<Mesh>>,
+    ) -> Result<Scene, SceneMismatch> {
+        let (grid, mesh) = (grid.into(), mesh.into());
+        let polygons = grid.polygons().len();
+        if polygons != 0 && polygons != mesh.face_count() {
+            return Err(SceneMismatch::PolygonCount {
+                grid: polygons,
+                faces: mesh.face_count(),
+            });
+        }
+        let faces = (0..polygons as u32).collect();
+        Scene::with_polygon_faces(grid, mesh, faces)
+    }
+
+    /// As [`Scene::new`], with the mesh face of each grid polygon given
+    /// (for a grid that left some faces out, such as degenerate ones).
+    ///
+    /// # Errors
+    /// [`SceneMismatch`] if the grid's triangles are neither none nor the
+    /// mesh's, if `polygon_faces` does not have one entry per grid polygon,
+    /// or if an entry names a missing face or one with another number of
+    /// corners.
+    pub fn with_polygon_faces(
+        grid: impl Into<Arc<Grid>>,
+        mesh: impl Into<Arc<Mesh>>,
+        polygon_faces: Vec<u32>,
+    ) -> Result<Scene, SceneMismatch> {
+        let (grid, mesh) = (grid.into(), mesh.into());
+        let triangles = grid.triangles().len();
+        if triangles != 0 && triangles != mesh.triangle_count() {
+            return Err(SceneMismatch::TriangleCount {
+                grid: triangles,
+                mesh: mesh.triangle_count(),
+            });
+        }
+        let sources = (0..triangles as u32).collect();
+        Scene::from_parts(grid, mesh, sources, polygon_faces)
+    }
+
+    /// The scene of a grid built by [`scene::MeshGrid`], which knows which
+    /// mesh triangle or face each of its primitives is (in polygon mode,
+    /// faces too bent to be polygons keep their fan triangles).
+    ///
+    /// # Errors
+    /// [`SceneMismatch`] if the grid does not belong to `mesh`.
+    pub fn from_mesh_grid(
+        built: MeshGrid,
+        mesh: impl Into<Arc<Mesh>>,
+    ) -> Result<Scene, SceneMismatch> {
+        let t = built.grid.triangles().len() as u32;
+        let p = built.grid.polygons().len() as u32;
+        let sources = (0..t)
+            .map(|i| built.mesh_triangle(i).unwrap_or(u32::MAX))
+            .collect();
+        let faces = (t..t + p)
+            .map(|i| built.mesh_face(i).unwrap_or(u32::MAX))
+            .collect();
+        Scene::from_parts(built.grid, mesh, sources, faces)
+    }
+
+    fn from_parts(
+        grid: impl Into<Arc<Grid>>,
+        mesh: impl Into<Arc<Mesh>>,
+        triangle_sources: Vec<u32>,
+        polygon_faces: Vec<u32>,
+    ) -> Result<Scene, SceneMismatch> {
+        let (grid, mesh) = (grid.into(), mesh.into());
+        if triangle_sources.len() != grid.triangles().len()
+            || triangle_sources
+                .iter()
+                .any(|&t| t as usize >= mesh.triangle_count())
+        {
+            return Err(SceneMismatch::TriangleCount {
+                grid: grid.triangles().len(),
+                mesh: mesh.triangle_count(),
+            });
+        }
+        if polygon_faces.len() != grid.polygons().len() {
+            return Err(SceneMismatch::PolygonCount {
+                grid: grid.polygons().len(),
+                faces: polygon_faces.len(),
+            });
+        }
+        let mut polygon_materials = Vec::with_capacity(polygon_faces.len());
+        let mut polygon_magnitudes = Vec::with_capacity(polygon_faces.len());
+        let mut polygon_centroids = Vec::with_capacity(polygon_faces.len());
+        for (p, (&f, polygon)) in polygon_faces.iter().zip(grid.polygons()).enumerate() {
+            let face = mesh
+                .face(f as usize)
+                .filter(|face| face.vertices.len() == polygon.vertices().len())
+                .ok_or(SceneMismatch::PolygonFace {
+                    polygon: p,
+                    face: f,
+                })?;
+            polygon_materials.push(face.material);
+            polygon_magnitudes.push(magnitude(polygon.vertices()));
+            polygon_centroids.push(centroid(polygon.vertices()));
+        }
+        let mut materials: Vec<Shading> = mesh.materials().iter().map(Shading::new).collect();
+        materials.push(Shading::new(&Material::default()));
+
+        let mut lights = lights_from_emitters(&mesh);
+        if lights.is_empty() {
+            lights.push(default_light(grid.spec().bounds()));
+        }
+        let scene = Scene {
+            grid,
+            mesh,
+            lights: Vec::new(),
+            triangle_sources,
+            polygon_faces,
+            polygon_materials,
+            polygon_magnitudes,
+            polygon_centroids,
+            materials,
+            ambient: Vec3::ZERO,
+            background: DEFAULT_BACKGROUND,
+        };
+        Ok(scene.with_lights(lights))
+    }
+
+    /// Replaces the lights (lights with a non-finite position or intensity
+    /// are dropped; no lights at all is allowed) and sets the ambient level
+    /// to 8% of the light a white surface facing each light at the scene
+    /// centre would receive, so it follows the lights' brightness. Call
+    /// [`Scene::with_ambient`] afterwards to choose another.
+    pub fn with_lights(mut self, lights: Vec<PointLight>) -> Scene {
+        self.lights = lights
+            .into_iter()
+            .filter(|l| l.position.is_finite() && l.intensity.is_finite())
+            .collect();
+        self.ambient = auto_ambient(&self.lights, self.grid.spec().bounds());
+        self
+    }
+
+    /// Sets the ambient radiance factor: each surface adds `ambient · Kd`.
+    /// Non-finite or negative components become 0.
+    pub fn with_ambient(mut self, ambient: Vec3) -> Scene {
+        self.ambient = finite_non_negative(ambient);
+        self
+    }
+
+    /// Sets the radiance of rays that hit nothing. Non-finite or negative
+    /// components become 0.
+    pub fn with_background(mut self, background: Vec3) -> Scene {
+        self.background = finite_non_negative(background);
+        self
+    }
+
+    /// The grid traced.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The mesh shaded.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// The lights.
+    pub fn lights(&self) -> &[PointLight] {
+        &self.lights
+    }
+
+    /// The ambient radiance factor.
+    pub fn ambient(&self) -> Vec3 {
+        self.ambient
+    }
+
+    /// The background radiance.
+    pub fn background(&self) -> Vec3 {
+        self.background
+    }
+
+    /// The grid's box (what [`scene::Camera::framing`] should frame).
+    pub fn bounds(&self) -> Aabb {
+        self.grid.spec().bounds()
+    }
+
+    /// The mesh face of each grid polygon.
+    pub fn polygon_faces(&self) -> &[u32] {
+        &self.polygon_faces
+    }
+
+    /// The shading material with index `m` (the default one if out of
+    /// range).
+    #[inline]
+    pub(crate) fn shading(&self, m: u32) -> &Shading {
+        let last = self.materials.len() - 1;
+        &self.materials[(m as usize).min(last)]
+    }
+
+    /// The surface at `hit` of a ray with unit direction `d`.
+    pub(crate) fn surface(&self, d: Vec3, origin: Vec3, hit: &Hit) -> Surface {
+        let triangles = self.grid.triangles();
+        let id = hit.primitive as usize;
+        let (point, magnitude, raw_normal, shading, material) = match triangles.get(id) {
+            Some(&[a, b, c]) => {
+                // The mesh's number for this triangle (the same unless a
+                // polygon grid kept some faces as fans).
+                let mt = self.triangle_sources[id] as usize;
+                let (u, v) = (hit.u, hit.v);
+                let w = 1.0 - u - v;
+                let point = a * w + b * u + c * v;
+                let normal = (b - a).cross(c - a);
+                let shading = self.mesh.triangle_normals(mt).and_then(|n| {
+                    let normals = self.mesh.normals();
+                    let [n0, n1, n2] = n.map(|i| normals[i as usize]);
+                    normalize(n0 * w + n1 * u + n2 * v)
+                });
+                let material = self.mesh.triangle_materials()[mt];
+                (point, magnitude(&[a, b, c]), normal, shading, material)
+            }
+            None => {
+                let p = id - triangles.len();
+                let polygon = &self.grid.polygons()[p];
+                let normal = polygon.normal();
+                let point =
+                    project_onto_plane(origin + hit.t * d, self.polygon_centroids[p], normal);
+                let shading = self.polygon_shading_normal(p, point, normal);
+                (
+                    point,
+                    self.polygon_magnitudes[p],
+                    normal,
+                    shading,
+                    self.polygon_materials[p],
+                )
+            }
+        };
+        let raw = normalize(raw_normal).unwrap_or(-d);
+        let front = raw.dot(d) < 0.0;
+        let geometric = if front { raw } else { -raw };
+        let shading = match shading {
+            Some(n) if n.dot(geometric) < 0.0 => -n,
+            Some(n) => n,
+            None => geometric,
+        };
+        Surface {
+            point,
+            magnitude,
+            geometric,
+            shading,
+            front,
+            material,
+        }
+    }
+
+    /// The interpolated vertex normal of grid polygon `p` at `point` (on its
+    /// plane), if its face has normals: barycentric weights in the fan
+    /// triangle (v0, vi, vi+1) the point is deepest inside, computed in the
+    /// plane the polygon is flattest in. No allocation.
+    fn polygon_shading_normal(&self, p: usize, point: Vec3, normal: Vec3) -> Option<Vec3> {
+        let face = self.mesh.face(self.polygon_faces[p] as usize)?;
+        let normal_ids = face.normals?;
+        let positions = self.mesh.positions();
+        let normals = self.mesh.normals();
+        let axis = normal.abs().max_position();
+        let (i, j) = ((axis + 1) % 3, (axis + 2) % 3);
+        let origin = positions[face.vertices[0] as usize];
+        let flat = |v: Vec3| {
+            let r = v - origin;
+            (r[i], r[j])
+        };
+        let (px, py) = flat(point);
+        let mut best = (f32::NEG_INFINITY, 1, 0.0, 0.0);
+        for k in 1..face.vertices.len() - 1 {
+            let (bx, by) = flat(positions[face.vertices[k] as usize]);
+            let (cx, cy) = flat(positions[face.vertices[k + 1] as usize]);
+            let det = bx * cy - by * cx;
+            if det == 0.0 {
+                continue;
+            }
+            let u = (px * cy - py * cx) / det;
+            let v = (bx * py - by * px) / det;
+            let depth = u.min(v).min(1.0 - u - v);
+            if depth > best.0 {
+                best = (depth, k, u, v);
+            }
+        }
+        let (_, k, u, v) = best;
+        let n = |c: usize| normals[normal_ids[c] as usize];
+        normalize(n(0) * (1.0 - u - v) + n(k) * u + n(k + 1) * v)
+    }
+}
+
+/// Per axis, the largest absolute coordinate of `points`.
+fn magnitude(points: &[Vec3]) -> Vec3 {
+    points.iter().fold(Vec3::ZERO, |m, p| m.max(p.abs()))
+}
+
+/// The mean of `points` in f64, summed in order as `grid-core` sums them
+/// for a polygon's plane, so that the plane through it with the polygon's
+/// normal is the plane the grid intersects (to the rounding of the normal
+/// to f32).
+fn centroid(points: &[Vec3]) -> DVec3 {
+    points.iter().fold(DVec3::ZERO, |s, p| s + p.as_dvec3()) / points.len().max(1) as f64
+}
+
+/// `p` moved onto the plane through `on` with unit normal `n`, in f64: a
+/// point of the ray computed from a distant origin carries the error of
+/// that distance, which the projection removes.
+fn project_onto_plane(p: Vec3, on: DVec3, n: Vec3) -> Vec3 {
+    let (p, n) = (p.as_dvec3(), n.as_dvec3());
+    (p - n * n.dot(p - on)).as_vec3()
+}
+
+/// `v` with non-finite or negative components set to 0.
+fn finite_non_negative(v: Vec3) -> Vec3 {
+    Vec3::from_array(
+        v.to_array()
+            .map(|c| if c.is_finite() { c.max(0.0) } else { 0.0 }),
+    )
+}
+
+/// [`AMBIENT_FRACTION`] of the irradiance / π the lights give a surface
+/// facing each at the centre of `bounds` (a light closer than the box's
+/// half-diagonal counts as at that distance, so a light inside the box does
+/// not flood the ambient).
+fn auto_ambient(lights: &[PointLight], bounds: Aabb) -> Vec3 {
+    let (min, max) = (bounds.min().as_dvec3(), bounds.max().as_dvec3());
+    let centre = (min + max) * 0.5;
+    let radius_squared = ((max - min) * 0.5).length_squared().max(f64::MIN_POSITIVE);
+    let total: DVec3 = lights
+        .iter()
+        .map(|l| {
+            let d2 = (l.position.as_dvec3() - centre)
+                .length_squared()
+                .max(radius_squared);
+            l.intensity.as_dvec3() / (std::f64::consts::PI * d2)
+        })
+        .sum();
+    finite_non_negative((total * f64::from(AMBIENT_FRACTION)).as_vec3())
+}
