@@ -213,3 +213,69 @@ fn bad_input_is_a_one_line_error() {
             .success()
     );
 }
+
+/// The README's first command: `render` with no scene writes `render.png`
+/// (the built-in Cornell box) in the current directory.
+#[test]
+fn render_default_scene_like_the_readme() {
+    let dir = tmp("readme");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let run = Command::new(env!("CARGO_BIN_EXE_gridtrace"))
+        .current_dir(&dir)
+        .args(["render", "--width", "64", "--height", "48", "--json"])
+        .output()
+        .expect("runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
+    for key in [
+        "load_ms",
+        "build_ms",
+        "trace_ms",
+        "rays",
+        "mrays_per_s",
+        "resolution",
+        "references",
+        "memory_bytes",
+        "voxels_stepped_per_ray",
+        "tests_per_ray",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}: {json}");
+    }
+    assert_eq!(json["primary_rays"], 64 * 48);
+    let png = std::fs::read(dir.join("render.png")).expect("render.png written");
+    assert_eq!(&png[1..4], b"PNG");
+    // A heatmap and a bad AOV name.
+    let out = tmp("steps.png");
+    let run = gridtrace(&[
+        "-q",
+        "render",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--aov",
+        "steps",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(!gridtrace(&["render", "--aov", "sparkles"]).status.success());
+    let err = one_line_error(&gridtrace(&[
+        "render",
+        "--eye",
+        "0,1,0",
+        "--target",
+        "0,1,0",
+        "-o",
+        out.to_str().unwrap(),
+    ]));
+    assert!(err.contains("camera"), "{err}");
+}

@@ -2,7 +2,10 @@
 //! ("Created by Guedis Cardenas and Morgan McGuire at Williams College,
 //! 2011. Released into the Public Domain."), compiled into the binary so
 //! that `gridtrace render` with no file, and the viewer, always have
-//! something to show — also in a web page with no file system.
+//! something to show — also in a web page with no file system. The copy
+//! here differs from the original only by one stray `v .1 0 0` line removed
+//! from the MTL file (a vertex statement inside a material, which MTL does
+//! not have).
 
 use glam::Vec3;
 
@@ -50,7 +53,6 @@ mod tests {
         let mesh = default_scene(&LoadOptions::default()).unwrap();
         assert_eq!(mesh.triangle_count(), 36);
         assert!(mesh.materials().iter().any(|m| m.is_emissive()));
-        // The MTL file was found (the original has one stray `v` line, which is only a warning).
-        assert!(mesh.materials().len() >= 7, "{:?}", mesh.warnings());
+        assert!(mesh.warnings().is_empty(), "{:?}", mesh.warnings());
     }
 }
