@@ -27,7 +27,7 @@ use crate::ray::Ray;
 use crate::scratch::Scratch;
 use crate::spec::GridSpec;
 use crate::stats::{Stats, count};
-use crate::traverse::{Visit, Walk};
+use crate::traverse::{Frame, Visit, Walk};
 use crate::triangle::{self, ShearedRay};
 
 /// Marks a reference to a polygon cell record rather than to a triangle.
@@ -129,6 +129,7 @@ enum Index {
 #[derive(Clone, Debug)]
 pub struct Grid {
     spec: GridSpec,
+    frame: Frame,
     layout: Layout,
     bits: BitTable,
     index: Index,
@@ -260,6 +261,7 @@ impl Grid {
         };
         Ok(Grid {
             spec,
+            frame: Frame::new(&spec),
             layout,
             bits,
             index,
@@ -353,7 +355,7 @@ impl Grid {
         scratch.begin_ray(self.triangles.len(), self.polygons.len());
         let c = &mut scratch.stats;
         count!(COUNT, c.rays += 1);
-        let walk = Walk::new(&self.spec, ray)?;
+        let walk = Walk::new(&self.frame, ray)?;
         match &self.index {
             Index::Hashed { hash, offsets } => {
                 self.nearest::<_, COUNT>(HashedLists { hash, offsets }, walk, ray, scratch)
@@ -366,7 +368,7 @@ impl Grid {
         scratch.begin_ray(self.triangles.len(), self.polygons.len());
         let c = &mut scratch.stats;
         count!(COUNT, c.rays += 1);
-        let Some(walk) = Walk::new(&self.spec, ray) else {
+        let Some(walk) = Walk::new(&self.frame, ray) else {
             return false;
         };
         match &self.index {
@@ -381,7 +383,7 @@ impl Grid {
     /// included, calling `f` for each until it returns `Break` (the paper's
     /// Figure 1: for diagnostics and visualisation, not for speed).
     pub fn walk(&self, ray: &Ray, f: impl FnMut(&VoxelVisit) -> ControlFlow<()>) {
-        let Some(walk) = Walk::new(&self.spec, ray) else {
+        let Some(walk) = Walk::new(&self.frame, ray) else {
             return;
         };
         let mut v = Diagnostic {
@@ -715,8 +717,7 @@ impl<'a, L: Lists> Query<'a, L> {
     fn polygon<const COUNT: bool>(
         &mut self,
         record: u32,
-        enter: Fixed,
-        exit: Fixed,
+        next: [Fixed; 3],
         tmax: f32,
     ) -> Option<(Hit, Fixed)> {
         let grid = self.grid;
@@ -737,7 +738,7 @@ impl<'a, L: Lists> Query<'a, L> {
             return None;
         }
         let at = self.walk.fixed_at(plane.t);
-        if at < enter || at > exit {
+        if at < self.walk.enter_of(next) || at > Walk::exit_of(next) {
             return None;
         }
         let edges = &grid.polygon_edges[cell.edges.0 as usize..cell.edges.1 as usize];
@@ -774,10 +775,11 @@ impl<L: Lists, const COUNT: bool> Visit for Nearest<'_, L, COUNT> {
     const COUNT: bool = COUNT;
 
     #[inline]
-    fn voxel(&mut self, p: usize, _: bool, enter: Fixed, exit: Fixed) -> ControlFlow<()> {
+    fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
         let c = &mut *self.q.stats;
         count!(COUNT, c.hash_lookups += 1);
         let grid = self.q.grid;
+        let exit = Walk::exit_of(next);
         for &r in &grid.refs[self.q.lists.list(p)] {
             let tmax = self.best.map_or(self.q.ray.tmax(), |h| h.t);
             if r & POLYGON_REF == 0 {
@@ -785,9 +787,7 @@ impl<L: Lists, const COUNT: bool> Visit for Nearest<'_, L, COUNT> {
                     self.best = Some(h);
                     self.best_fixed = self.q.walk.fixed_at(h.t);
                 }
-            } else if let Some((h, at)) =
-                self.q.polygon::<COUNT>(r & !POLYGON_REF, enter, exit, tmax)
-            {
+            } else if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, next, tmax) {
                 self.best = Some(h);
                 self.best_fixed = at;
             }
@@ -811,7 +811,7 @@ impl<L: Lists, const COUNT: bool> Visit for Occluded<'_, L, COUNT> {
     const COUNT: bool = COUNT;
 
     #[inline]
-    fn voxel(&mut self, p: usize, _: bool, enter: Fixed, exit: Fixed) -> ControlFlow<()> {
+    fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
         let c = &mut *self.q.stats;
         count!(COUNT, c.hash_lookups += 1);
         let grid = self.q.grid;
@@ -821,7 +821,7 @@ impl<L: Lists, const COUNT: bool> Visit for Occluded<'_, L, COUNT> {
                 self.q.triangle::<COUNT>(r, tmax).is_some()
             } else {
                 self.q
-                    .polygon::<COUNT>(r & !POLYGON_REF, enter, exit, tmax)
+                    .polygon::<COUNT>(r & !POLYGON_REF, next, tmax)
                     .is_some()
             };
             if hit {
@@ -844,7 +844,7 @@ impl<F: FnMut(&VoxelVisit) -> ControlFlow<()>> Visit for Diagnostic<'_, F> {
     const ALL_VOXELS: bool = true;
     const COUNT: bool = false;
 
-    fn voxel(&mut self, p: usize, occupied: bool, enter: Fixed, exit: Fixed) -> ControlFlow<()> {
+    fn voxel(&mut self, p: usize, occupied: bool, next: [Fixed; 3]) -> ControlFlow<()> {
         let objects = if occupied {
             self.grid.list(p).len() as u32
         } else {
@@ -852,8 +852,8 @@ impl<F: FnMut(&VoxelVisit) -> ControlFlow<()>> Visit for Diagnostic<'_, F> {
         };
         (self.f)(&VoxelVisit {
             voxel: self.grid.spec.voxel_of(p),
-            t_enter: self.walk.t_at(enter) as f32,
-            t_exit: self.walk.t_at(exit) as f32,
+            t_enter: self.walk.t_at(self.walk.enter_of(next)) as f32,
+            t_exit: self.walk.t_at(Walk::exit_of(next)) as f32,
             objects,
         })
     }

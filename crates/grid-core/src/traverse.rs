@@ -50,9 +50,36 @@ pub(crate) trait Visit {
     /// Count the walk's operations (see [`crate::stats`]).
     const COUNT: bool;
 
-    /// Voxel `p` is visited; the ray is inside it between the fixed-point
-    /// distances `enter` and `exit`. Return `Break` to stop the walk.
-    fn voxel(&mut self, p: usize, occupied: bool, enter: Fixed, exit: Fixed) -> ControlFlow<()>;
+    /// Voxel `p` is visited; `next` holds the distances to the next wall
+    /// crossing on each axis ([`Walk::exit_of`] and [`Walk::enter_of`] turn
+    /// them into the voxel's span). Return `Break` to stop the walk.
+    fn voxel(&mut self, p: usize, occupied: bool, next: [Fixed; 3]) -> ControlFlow<()>;
+}
+
+/// A grid's constants for setting up walks, computed once per grid so that
+/// the per-ray set-up needs no division by the voxel size.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Frame {
+    /// The grid box's minimum corner.
+    min: DVec3,
+    /// Voxels per unit length on each axis.
+    inv_cell: DVec3,
+    /// The resolution (nx, ny, nz) as f64.
+    n: DVec3,
+    /// Linear index strides.
+    strides: [usize; 3],
+}
+
+impl Frame {
+    /// The constants of `spec`.
+    pub(crate) fn new(spec: &GridSpec) -> Frame {
+        Frame {
+            min: spec.bounds().min().as_dvec3(),
+            inv_cell: DVec3::ONE / spec.cell_size(),
+            n: DVec3::from_array(spec.resolution().map(f64::from)),
+            strides: spec.strides(),
+        }
+    }
 }
 
 /// A ray set up for the next-cell loop.
@@ -81,13 +108,14 @@ pub(crate) struct Walk {
 impl Walk {
     /// The paper's per-ray "Initialization", or `None` if the ray misses the
     /// grid box within `[tmin, tmax]`.
-    pub(crate) fn new(spec: &GridSpec, ray: &Ray) -> Option<Walk> {
+    pub(crate) fn new(frame: &Frame, ray: &Ray) -> Option<Walk> {
         // Grid space: voxels are unit cubes, as the paper assumes. f64 keeps
         // far-from-origin scenes exact: (origin - min) of two f32 is exact.
-        let inv_cell = DVec3::ONE / spec.cell_size();
-        let n = spec.resolution().map(f64::from);
-        let o = (ray.origin().as_dvec3() - spec.bounds().min().as_dvec3()) * inv_cell;
-        let c = ray.direction().as_dvec3() * inv_cell;
+        let n = frame.n;
+        let o = (ray.origin().as_dvec3() - frame.min) * frame.inv_cell;
+        let c = ray.direction().as_dvec3() * frame.inv_cell;
+        // 1/c once per axis: every later per-axis quotient is a product.
+        let inv_c = DVec3::ONE / c;
 
         let mut t0 = f64::from(ray.tmin());
         let mut t1 = f64::from(ray.tmax());
@@ -97,8 +125,8 @@ impl Walk {
                     return None;
                 }
             } else {
-                let ta = -o[a] / c[a];
-                let tb = (n[a] - o[a]) / c[a];
+                let ta = -o[a] * inv_c[a];
+                let tb = (n[a] - o[a]) * inv_c[a];
                 t0 = t0.max(ta.min(tb));
                 t1 = t1.min(ta.max(tb));
             }
@@ -116,8 +144,6 @@ impl Walk {
 
         let entry = o + c * t0;
         let exit = o + c * t1;
-        let strides = spec.strides();
-        let mut cell = [0u32; 3];
         let mut walk = Walk {
             p: 0,
             d: [Fixed::NEVER; 3],
@@ -130,27 +156,52 @@ impl Walk {
             inv_span,
         };
         for a in 0..3 {
+            // ⌊x⌋ clamped into the grid: the truncating cast is ⌊x⌋ for
+            // x ≥ 0, and a slightly negative x (rounding at the box's face)
+            // belongs to cell 0 anyway. No libm call in the set-up.
             let last = n[a] - 1.0;
-            let i0 = libm::floor(entry[a]).clamp(0.0, last);
-            let i1 = libm::floor(exit[a]).clamp(0.0, last);
-            cell[a] = i0 as u32;
+            let i0 = (entry[a].max(0.0) as u32 as f64).min(last);
+            let i1 = (exit[a].max(0.0) as u32 as f64).min(last);
+            walk.p += i0 as usize * frame.strides[a];
             if c[a] == 0.0 {
                 continue;
             }
+            // The paper's dx = (⌊x⌋ + 1 − x)·∂x heading right, (x − ⌊x⌋)·∂x
+            // heading left, with ∂x = 1/|cx| in units of the span.
             let (first, walls, stride) = if c[a] > 0.0 {
-                ((i0 + 1.0 - entry[a]) / c[a], i1 - i0, strides[a])
+                ((i0 + 1.0 - entry[a]) * inv_c[a], i1 - i0, frame.strides[a])
             } else {
-                ((entry[a] - i0) / -c[a], i0 - i1, strides[a].wrapping_neg())
+                (
+                    (i0 - entry[a]) * inv_c[a],
+                    i0 - i1,
+                    frame.strides[a].wrapping_neg(),
+                )
             };
             walk.d[a] = Fixed::from_spans(first.max(0.0) * inv_span);
-            walk.delta[a] = Fixed::increment_from_spans(inv_span / c[a].abs());
+            walk.delta[a] = Fixed::increment_from_spans(inv_span * inv_c[a].abs());
             walk.s[a] = walk.d[a].plus_steps(walls.max(0.0) as u32, walk.delta[a]);
             walk.step[a] = stride;
         }
-        walk.p = spec.linear_index(cell);
         // First axis (x, y, z order) with the smallest limit: see `walk`.
         walk.exit_axis = (0..3).fold(X, |e, a| if walk.s[a] < walk.s[e] { a } else { e });
         Some(walk)
+    }
+
+    /// Where the ray leaves the current voxel: the nearest next crossing.
+    #[inline]
+    pub(crate) fn exit_of(next: [Fixed; 3]) -> Fixed {
+        next[0].min(next[1]).min(next[2])
+    }
+
+    /// Where the ray entered the current voxel: the latest crossing so far,
+    /// `next − ∂` on the axis crossed last (0 for the first voxel: on an axis
+    /// not crossed yet the previous wall lies behind the entry point, so
+    /// `next − ∂ ≤ 0` there). Costs nothing in the loop, which keeps no
+    /// "enter" variable; only polygons ask for it.
+    #[inline]
+    pub(crate) fn enter_of(&self, next: [Fixed; 3]) -> Fixed {
+        let last = |a: usize| Fixed(next[a].0.saturating_sub(self.delta[a].0));
+        last(0).max(last(1)).max(last(2))
     }
 
     /// A ray parameter as a fixed-point distance from the span's start.
@@ -198,14 +249,12 @@ impl Walk {
         let [px, py, pz] = self.step;
         let mut p = self.p;
         let bits_words = bits.words();
-        // Where the ray entered the current voxel: the last crossing.
-        let mut enter = Fixed::ZERO;
         loop {
             // Bit test: an empty voxel costs only this (§II "Hashing").
             count!(V::COUNT, c.bit_tests += 1);
             let occupied = bits_words.contains(p);
             if occupied || V::ALL_VOXELS {
-                v.voxel(p, occupied, enter, dx.min(dy).min(dz))?;
+                v.voxel(p, occupied, [dx, dy, dz])?;
             }
             // Next cell: whichever wall comes first is crossed.
             if dx <= dy && dx <= dz {
@@ -213,21 +262,18 @@ impl Walk {
                     break;
                 }
                 p = p.wrapping_add(px);
-                enter = dx;
                 dx = dx + ddx;
             } else if dy <= dz {
                 if EXIT == Y && dy >= sy {
                     break;
                 }
                 p = p.wrapping_add(py);
-                enter = dy;
                 dy = dy + ddy;
             } else {
                 if EXIT == Z && dz >= sz {
                     break;
                 }
                 p = p.wrapping_add(pz);
-                enter = dz;
                 dz = dz + ddz;
             }
             count!(V::COUNT, c.voxels_stepped += 1);
@@ -255,14 +301,12 @@ impl Walk {
                 return ControlFlow::Continue(());
             };
             self.p = self.p.wrapping_add(self.step[a]);
-            let enter = self.d[a];
             self.d[a] = self.d[a] + self.delta[a];
             count!(V::COUNT, c.voxels_stepped += 1);
             count!(V::COUNT, c.bit_tests += 1);
             let occupied = bits.contains(self.p);
             if occupied || V::ALL_VOXELS {
-                let exit = self.d[0].min(self.d[1]).min(self.d[2]);
-                v.voxel(self.p, occupied, enter, exit)?;
+                v.voxel(self.p, occupied, self.d)?;
             }
         }
     }
@@ -278,21 +322,26 @@ mod tests {
 
     /// Records every voxel the walk visits.
     struct Record {
+        walk: Walk,
         cells: Vec<(usize, Fixed, Fixed)>,
     }
 
     impl Visit for Record {
         const ALL_VOXELS: bool = true;
         const COUNT: bool = true;
-        fn voxel(&mut self, p: usize, _: bool, enter: Fixed, exit: Fixed) -> ControlFlow<()> {
-            self.cells.push((p, enter, exit));
+        fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
+            self.cells
+                .push((p, self.walk.enter_of(next), Walk::exit_of(next)));
             ControlFlow::Continue(())
         }
     }
 
     fn walk_cells(spec: &GridSpec, ray: &Ray) -> Option<Vec<(usize, Fixed, Fixed)>> {
-        let walk = Walk::new(spec, ray)?;
-        let mut r = Record { cells: Vec::new() };
+        let walk = Walk::new(&Frame::new(spec), ray)?;
+        let mut r = Record {
+            walk,
+            cells: Vec::new(),
+        };
         walk.run(
             &BitTable::new(spec.voxel_count()),
             &mut r,

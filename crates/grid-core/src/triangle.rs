@@ -29,11 +29,12 @@ use glam::{DVec3, Vec3};
 pub(crate) struct ShearedRay {
     origin: Vec3,
     dir: Vec3,
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    sx: f32,
-    sy: f32,
+    /// Sheared x as a dot product: `a·shear_x = a[kx] − Sx·a[kz]` (the other
+    /// component is 0, the kx one 1, so the dot product rounds exactly as
+    /// the paper's expression does — and needs no per-vertex indexing).
+    shear_x: Vec3,
+    /// Sheared y: `a·shear_y = a[ky] − Sy·a[kz]`.
+    shear_y: Vec3,
 }
 
 impl ShearedRay {
@@ -56,14 +57,14 @@ impl ShearedRay {
             core::mem::swap(&mut kx, &mut ky);
         }
         let dz = dir[kz];
+        let axis =
+            |k: usize| Vec3::from_array(core::array::from_fn(|i| f32::from(u8::from(i == k))));
+        let (sx, sy) = (dir[kx] / dz, dir[ky] / dz);
         ShearedRay {
             origin,
             dir,
-            kx,
-            ky,
-            kz,
-            sx: dir[kx] / dz,
-            sy: dir[ky] / dz,
+            shear_x: axis(kx) - sx * axis(kz),
+            shear_y: axis(ky) - sy * axis(kz),
         }
     }
 
@@ -72,8 +73,7 @@ impl ShearedRay {
     #[inline]
     fn shear(&self, p: Vec3) -> [f32; 2] {
         let a = p - self.origin;
-        let az = a[self.kz];
-        [a[self.kx] - self.sx * az, a[self.ky] - self.sy * az]
+        [a.dot(self.shear_x), a.dot(self.shear_y)]
     }
 }
 
@@ -92,6 +92,7 @@ pub(crate) struct TriHit {
 
 /// Both faces count. Returns Some only when tmin <= t <= tmax (inclusive).
 /// Zero-area triangles never hit.
+#[inline]
 pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<TriHit> {
     let a = ray.shear(v[0]);
     let b = ray.shear(v[1]);
