@@ -37,6 +37,8 @@ pub enum Command {
     Info(InfoArgs),
     /// Build the grid and write it as bytes for devices that link only grid-core.
     Bake(BakeArgs),
+    /// Reproduce the paper's analysis (docs/analysis.md): CSV and plots.
+    Analyze(AnalyzeArgs),
 }
 
 /// How the grid is built.
@@ -210,6 +212,51 @@ pub struct BakeArgs {
     pub polygons: bool,
     #[command(flatten)]
     pub grid: GridArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    /// Which experiment: calibrate, fig10, fig11, fig12, examples, counts, polygons, auto or all.
+    #[arg(value_enum)]
+    pub experiment: Experiment,
+    /// Directory for the CSV, PNG and SVG files (and calibration.csv, reused if present).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The shared data directory (scenes/ and bench/rays/), for `auto`.
+    #[arg(long, default_value = "../shared")]
+    pub shared: PathBuf,
+    /// Rays per measurement (per ray set for `auto`).
+    #[arg(long, default_value_t = 16384)]
+    pub rays: usize,
+    /// Timed passes per measurement; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Smaller scenes and fewer rays: a smoke run in seconds.
+    #[arg(long)]
+    pub quick: bool,
+}
+
+/// The experiments of `gridtrace analyze` (issue 4; docs/analysis.md).
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Experiment {
+    /// Micro-measurements of t_x, t_i, t_r, t_s + t_e, t_s + t_l.
+    Calibrate,
+    /// Figure 10: time and space against n, 10,000 squares.
+    Fig10,
+    /// Figure 11: time, optimum n and space against N, scaled and unscaled.
+    Fig11,
+    /// Figure 12: irreducible time and overhead against N.
+    Fig12,
+    /// Examples 2 and 3: exponents for the spider's web and stellar dots.
+    Examples,
+    /// The counting laws (5a), (6), (7a), (7b), (8), (15), (16).
+    Counts,
+    /// Polygons against triangles, hashed against dense.
+    Polygons,
+    /// `--resolution auto` against a sweep of n on the shared scenes.
+    Auto,
+    /// Every experiment, calibrating first.
+    All,
 }
 
 #[cfg(test)]

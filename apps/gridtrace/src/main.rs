@@ -1,6 +1,7 @@
 //! `gridtrace`: the headless command line. One module per subcommand;
 //! this file only parses the arguments and reports errors.
 
+mod analyze;
 mod bake;
 mod cli;
 mod info;
@@ -18,6 +19,7 @@ fn main() -> std::process::ExitCode {
         cli::Command::Trace(args) => trace::run(&cli.global, args),
         cli::Command::Info(args) => info::run(&cli.global, args),
         cli::Command::Bake(args) => bake::run(&cli.global, args),
+        cli::Command::Analyze(args) => analyze::run(&cli.global, args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

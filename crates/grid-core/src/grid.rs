@@ -737,7 +737,9 @@ impl<'a, L: Lists> Query<'a, L> {
         if plane.t > tmax {
             return None;
         }
-        let at = self.walk.fixed_at(plane.t);
+        // The cell record's parity test is valid only for a plane point in
+        // this voxel: one before or beyond the grid is no hit of this record.
+        let at = self.walk.fixed_within(plane.t)?;
         if at < self.walk.enter_of(next) || at > Walk::exit_of(next) {
             return None;
         }

@@ -210,6 +210,17 @@ impl Walk {
         Fixed::from_spans((f64::from(t) - self.t0) * self.inv_span)
     }
 
+    /// A ray parameter as a fixed-point distance, or `None` when it lies
+    /// outside the span the walk covers (before the ray enters the grid or
+    /// after it leaves): [`Walk::fixed_at`] would clamp such a t onto the
+    /// span's ends, where it would look as if it lay in the first or last
+    /// voxel.
+    #[inline]
+    pub(crate) fn fixed_within(&self, t: f32) -> Option<Fixed> {
+        let spans = (f64::from(t) - self.t0) * self.inv_span;
+        (0.0..=1.0).contains(&spans).then(|| Fixed::from_spans(spans))
+    }
+
     /// A fixed-point distance as a ray parameter.
     pub(crate) fn t_at(&self, f: Fixed) -> f64 {
         self.t0 + f.to_spans() * self.span

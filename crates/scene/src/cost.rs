@@ -22,9 +22,10 @@
 //! calculated by numerically minimizing (10)"), then checks the memory the
 //! build will need against the budget and takes the largest n that fits.
 //!
-//! The unit costs t_x, t_i, t_r are [`CostModel::MEASURED`]: measured on
-//! this project's machine by `cargo bench -p gridtrace-benches` (see that
-//! constant). The analysis issue replaces them by a per-machine calibration.
+//! The unit costs t_x, t_i, t_r are [`CostModel::MEASURED`]: calibrated on
+//! this project's machine by `gridtrace analyze calibrate` (docs/analysis.md),
+//! once, and kept here; rerun it on another machine and pass the result as
+//! [`crate::GridOptions::model`].
 
 use std::fmt;
 use std::str::FromStr;
@@ -53,14 +54,19 @@ pub struct CostModel {
 }
 
 impl CostModel {
-    /// Unit costs measured with `cargo bench -p gridtrace-benches --bench
-    /// core -- --warm-up-time 1 --measurement-time 3` on this project's
-    /// 2-core x86_64 machine (2026-12-12, rustc 1.95, release; the other core
-    /// was busy compiling, so treat them as ±20%): t_x from "t_x/next-cell step", t_i from
-    /// "t_i/triangle test", t_r from "t_r/repeated check". Sizes are those of
-    /// the data structures: 1/8 byte per voxel bit; hashbrown's 8-byte entry
-    /// plus control byte at its 7/8 maximum load; a 4-byte id plus a 4-byte
-    /// offset; 36 bytes per triangle.
+    /// Unit costs calibrated by `gridtrace analyze calibrate` on this
+    /// project's 2-core x86_64 machine (2026-12-12, rustc 1.95, release,
+    /// other builds running: see docs/analysis.md). They are *in situ*
+    /// values: least squares of the measured time per ray of 10,000 random
+    /// squares as 20,000 triangles, n = 8..128, on the counted steps and
+    /// checks, with t_r/t_i fixed at its micro-measured ratio. The
+    /// micro-measurements from the caches (t_x ≈ 1.2 ns, t_i ≈ 16 ns,
+    /// t_r ≈ 9 ns) underestimate a real scene's per-step cost many times
+    /// over: each step of an incoherent ray through a large bit table and
+    /// voxel hash is a cache miss. Sizes are those of the data structures:
+    /// 1/8 byte per voxel bit; hashbrown's 8-byte entry plus control byte at
+    /// its 7/8 maximum load; a 4-byte id plus a 4-byte offset; 36 bytes per
+    /// triangle.
     pub const MEASURED: CostModel = CostModel {
         t_x: T_X_NS,
         t_i: T_I_NS,
@@ -99,14 +105,14 @@ impl CostModel {
     }
 }
 
-/// t_x in ns: "t_x/next-cell step" measured 213.6 Melem/s (4.68 ns per step,
-/// the per-ray set-up spread over ~190 steps included).
-const T_X_NS: f64 = 4.7;
-/// t_i in ns: "t_i/triangle test" measured 32.2 Melem/s (31 ns, including
-/// the per-call shear set-up that the grid shares between a ray's tests).
-const T_I_NS: f64 = 31.0;
-/// t_r in ns: "t_r/repeated check" measured 1.20 Gelem/s (0.84 ns).
-const T_R_NS: f64 = 0.84;
+/// t_x in ns: in situ, a next-cell step with its bit test and its share of
+/// the voxel-table lookups (`analyze calibrate`, "t_x").
+const T_X_NS: f64 = 21.4;
+/// t_i in ns: in situ, one watertight triangle test ("t_i_triangle").
+const T_I_NS: f64 = 19.1;
+/// t_r in ns: in situ, one repeated check with its voxel lookup
+/// ("t_r_triangle").
+const T_R_NS: f64 = 11.3;
 
 /// A scene's quantities in the model's units (the box scaled to unit volume).
 #[derive(Clone, Copy, Debug, PartialEq)]

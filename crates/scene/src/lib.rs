@@ -39,6 +39,7 @@ mod material;
 mod mesh;
 mod obj;
 mod prepare;
+mod synth;
 
 pub use build::{
     BOUNDS_PADDING, BuildOptions, DEFAULT_MEMORY_BUDGET, build_grid, empty_bounds, grid_bounds,
@@ -52,3 +53,7 @@ pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
 pub use prepare::{GridOptions, MeshGrid};
+pub use synth::{
+    BEAM_DIRECTION, DOT_SIDE, SQUARE_SIDE_AT_MATCH, SQUARES_MATCH_N, SplitMix64, SynthScene,
+    WEB_ASPECT, parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,
+};
