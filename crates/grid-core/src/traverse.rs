@@ -218,7 +218,9 @@ impl Walk {
     #[inline]
     pub(crate) fn fixed_within(&self, t: f32) -> Option<Fixed> {
         let spans = (f64::from(t) - self.t0) * self.inv_span;
-        (0.0..=1.0).contains(&spans).then(|| Fixed::from_spans(spans))
+        (0.0..=1.0)
+            .contains(&spans)
+            .then(|| Fixed::from_spans(spans))
     }
 
     /// A fixed-point distance as a ray parameter.
