@@ -105,7 +105,11 @@ impl GridSpec {
                 max: bounds.max.to_array(),
             });
         }
-        let voxels = resolution.iter().map(|&n| u64::from(n)).product::<u64>();
+        // Saturating: three u32 axes can overflow u64 (a panic in debug
+        // builds, found by fuzzing `Grid::from_bytes`).
+        let voxels = resolution
+            .iter()
+            .fold(1u64, |v, &n| v.saturating_mul(u64::from(n)));
         if resolution
             .iter()
             .any(|&n| n == 0 || n > MAX_AXIS_RESOLUTION)
@@ -133,10 +137,33 @@ impl GridSpec {
             });
         }
         let target = target_voxels.clamp(1, MAX_VOXELS) as f64;
-        let side = libm::cbrt(e.x * e.y * e.z / target);
+        // An axis shorter than half the cube side would round to 0 voxels
+        // and is given 1; the target is then shared out among the other
+        // axes alone (cube side of the remaining face or length), or a flat
+        // box would get about side / extent times the target (thousands of
+        // times it for a padded planar scene).
+        let mut thin = [false; 3];
+        let mut side = libm::cbrt(e.x * e.y * e.z / target);
+        for _ in 0..3 {
+            let now_thin: [bool; 3] = core::array::from_fn(|a| thin[a] || e[a] / side < 0.5);
+            if now_thin == thin {
+                break;
+            }
+            thin = now_thin;
+            let wide = (0..3).filter(|&a| !thin[a]);
+            let (product, axes) = wide.fold((1.0, 0), |(p, k), a| (p * e[a], k + 1));
+            if axes == 0 {
+                break;
+            }
+            side = libm::pow(product / target, 1.0 / f64::from(axes));
+        }
         let mut res = [0u32; 3];
         for (a, r) in res.iter_mut().enumerate() {
-            let n = libm::round(e[a] / side).clamp(1.0, f64::from(MAX_AXIS_RESOLUTION));
+            let n = if thin[a] {
+                1.0
+            } else {
+                libm::round(e[a] / side).clamp(1.0, f64::from(MAX_AXIS_RESOLUTION))
+            };
             *r = n as u32;
         }
         // Rounding up on three axes can overshoot the voxel cap; shrink the
@@ -170,7 +197,13 @@ impl GridSpec {
             f64::from(self.resolution[1]),
             f64::from(self.resolution[2]),
         );
-        self.bounds.extent().as_dvec3() / n
+        // The extent in f64, not `Aabb::extent`'s f32: max − min rounded to
+        // f32 can put the far faces of the box the walk sees off the box's
+        // real faces (by up to half an ulp of the extent), so that a triangle
+        // strictly inside the box lay on or beyond the walk's face and was
+        // missed (found by fuzzing `Grid::from_bytes`: a box from −5877.5 to
+        // 6.1e-10 whose f32 extent ends the walk at 0, with a triangle at 0).
+        (self.bounds.max.as_dvec3() - self.bounds.min.as_dvec3()) / n
     }
 
     /// Linear index strides: `[1, nx, nx·ny]`.
@@ -245,6 +278,8 @@ mod tests {
         assert!(GridSpec::new(unit(), [0, 1, 1]).is_err());
         assert!(GridSpec::new(unit(), [MAX_AXIS_RESOLUTION + 1, 1, 1]).is_err());
         assert!(GridSpec::new(unit(), [1 << 11, 1 << 11, 1 << 10]).is_err());
+        // Axes whose product overflows u64 are refused, not a panic.
+        assert!(GridSpec::new(unit(), [u32::MAX; 3]).is_err());
     }
 
     #[test]
@@ -254,6 +289,48 @@ mod tests {
         assert_eq!(s.resolution(), [16, 8, 4]);
         let huge = GridSpec::cubic(b, u64::MAX).unwrap();
         assert!(huge.voxel_count() as u64 <= MAX_VOXELS);
+    }
+
+    #[test]
+    fn cubic_keeps_the_target_for_flat_and_thin_boxes() {
+        // A padded planar scene: 2 × 2 × 4e-5. Before, the thin axis took 1
+        // voxel and the others the full cube count: 1e6 voxels asked, 2.3e8 given.
+        let flat = Aabb::new(Vec3::ZERO, Vec3::new(2.0, 2.0, 4e-5)).unwrap();
+        for target in [1u64, 100, 10_000, 1_000_000] {
+            let s = GridSpec::cubic(flat, target).unwrap();
+            let [nx, ny, nz] = s.resolution();
+            assert_eq!(nz, 1);
+            assert_eq!(nx, ny);
+            let got = s.voxel_count() as f64;
+            assert!(
+                got <= 1.1 * target as f64 + 4.0 * libm::sqrt(target as f64) + 1.0,
+                "{target}: {:?}",
+                s.resolution()
+            );
+        }
+        // A thin rod: only its long axis is divided.
+        let rod = Aabb::new(Vec3::ZERO, Vec3::new(1e-4, 1e-4, 3.0)).unwrap();
+        assert_eq!(
+            GridSpec::cubic(rod, 1000).unwrap().resolution(),
+            [1, 1, 1000]
+        );
+        // Boxes with no thin axis are unchanged.
+        let b = Aabb::new(Vec3::ZERO, Vec3::new(4.0, 2.0, 1.0)).unwrap();
+        assert_eq!(GridSpec::cubic(b, 8 * 64).unwrap().resolution(), [16, 8, 4]);
+    }
+
+    #[test]
+    fn cells_tile_the_box_exactly() {
+        // max − min is 5877.519 in f32 but 5877.51904296936... in f64: the
+        // voxels must end at max, not at min + the f32 extent (which is 0).
+        let b = Aabb::new(
+            Vec3::new(-1e-5, -1e-5, -5877.519),
+            Vec3::new(1.00001, 1.00001, 6.1035155e-10),
+        )
+        .unwrap();
+        let s = GridSpec::new(b, [3, 2, 1]).unwrap();
+        let top = b.min.as_dvec3().z + s.cell_size().z;
+        assert!((top - 6.1035155e-10f32 as f64).abs() < 1e-12, "{top}");
     }
 
     #[test]

@@ -13,9 +13,14 @@
 //!   `wasm32-unknown-unknown`, which has no threads.
 //! - Degenerate (zero-area) triangles are never listed: they can never be
 //!   hit, and they keep their ids.
-//! - Memory is checked after the counting pass, before anything large is
-//!   allocated: a scene that would need more than the budget is refused
-//!   with [`GridError::OverBudget`].
+//! - Memory is checked before the counting pass (voxel tables and objects)
+//!   and during it (the counting stops as soon as the references exceed the
+//!   budget), before anything large is allocated: a scene that would need
+//!   more than the budget is refused with [`GridError::OverBudget`] after at
+//!   most a budget's worth of overlap tests that succeed.
+
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::{DVec3, Vec3};
 use grid_core::{
@@ -93,13 +98,14 @@ pub fn empty_bounds() -> Aabb {
     Aabb::new(Vec3::splat(-0.5), Vec3::splat(0.5)).unwrap_or_else(|_| unreachable!())
 }
 
-/// One primitive's voxel candidates and exact overlap test.
+/// One primitive's voxel candidates and exact overlap test; `emit` gets
+/// each overlapped voxel's linear index and may stop the enumeration.
 fn overlapped(
     spec: &GridSpec,
     triangles: &[[Vec3; 3]],
     polygons: &[Polygon],
     id: usize,
-    mut emit: impl FnMut(u32),
+    mut emit: impl FnMut(u32) -> ControlFlow<()>,
 ) {
     let (lo, hi) = match triangles.get(id) {
         Some(t) => {
@@ -119,8 +125,8 @@ fn overlapped(
                     Some(t) => triangle_box_overlap(t, blo, bhi),
                     None => polygons[id - triangles.len()].overlaps_box(blo, bhi),
                 };
-                if hit {
-                    emit(spec.linear_index([i, j, k]) as u32);
+                if hit && emit(spec.linear_index([i, j, k]) as u32).is_break() {
+                    return;
                 }
             }
         }
@@ -129,6 +135,13 @@ fn overlapped(
 
 /// Builds a grid over `triangles` (ids `0..T`) and `polygons` (ids
 /// `T..T+P`) with the given box and resolution.
+///
+/// # Errors
+/// [`GridError::OverBudget`] if the grid would need more than
+/// `options.memory_budget` bytes; when the counting pass stopped early,
+/// `needed` is what the references counted by then would need, a lower
+/// bound. Otherwise whatever [`Grid::new`] refuses (non-finite vertices,
+/// more than 2^31 primitives or references).
 pub fn build_grid(
     triangles: Vec<[Vec3; 3]>,
     polygons: Vec<Polygon>,
@@ -141,20 +154,41 @@ pub fn build_grid(
         .map(|s| s..(s + CHUNK).min(total))
         .collect();
 
-    // Pass 1: count each primitive's voxels.
-    let count_chunk = |r: &std::ops::Range<usize>| -> Vec<u32> {
-        r.clone()
-            .map(|id| {
-                let mut n = 0u32;
-                overlapped(&spec, &triangles, &polygons, id, |_| n += 1);
-                n
-            })
-            .collect()
+    // Pass 1: count each primitive's voxels, giving up as soon as the
+    // references counted so far exceed what the budget can hold: otherwise
+    // an over-budget grid (one polygon covering a few million voxels of a
+    // flat box) costs a full counting pass before it is refused, and the
+    // retries at coarser resolutions each cost another.
+    let max_references = reference_limit(&spec, total, options)?;
+    let counted = AtomicU64::new(0);
+    let count_chunk = |r: &std::ops::Range<usize>| -> Option<Vec<u32>> {
+        let mut counts = Vec::with_capacity(r.len());
+        for id in r.clone() {
+            let before = counted.load(Ordering::Relaxed);
+            let mut n = 0u32;
+            overlapped(&spec, &triangles, &polygons, id, |_| {
+                n += 1;
+                if before + u64::from(n) > max_references {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            });
+            if counted.fetch_add(u64::from(n), Ordering::Relaxed) + u64::from(n) > max_references {
+                return None;
+            }
+            counts.push(n);
+        }
+        Some(counts)
     };
     #[cfg(not(target_arch = "wasm32"))]
-    let counts: Vec<Vec<u32>> = chunks.par_iter().map(count_chunk).collect();
+    let counts: Option<Vec<Vec<u32>>> = chunks.par_iter().map(count_chunk).collect();
     #[cfg(target_arch = "wasm32")]
-    let counts: Vec<Vec<u32>> = chunks.iter().map(count_chunk).collect();
+    let counts: Option<Vec<Vec<u32>>> = chunks.iter().map(count_chunk).collect();
+    let Some(counts) = counts else {
+        // At least one more reference than fits.
+        return Err(over_budget(&spec, max_references + 1, total, options));
+    };
 
     // Prefix sum: where each chunk's pairs start.
     let mut starts = Vec::with_capacity(chunks.len() + 1);
@@ -181,6 +215,7 @@ pub fn build_grid(
             overlapped(&spec, &triangles, &polygons, id, |cell| {
                 out[at] = (u64::from(cell) << 32) | id as u64;
                 at += 1;
+                ControlFlow::Continue(())
             });
         }
     };
@@ -220,13 +255,13 @@ pub fn build_grid(
     Grid::new(spec, triangles, polygons, lists, options.layout)
 }
 
-/// Refuses a build whose grid, or whose build buffers, would exceed the budget.
-fn check_budget(
+/// Bytes a build with `references` references needs at its peak.
+fn needed_bytes(
     spec: &GridSpec,
     references: u64,
     primitives: usize,
     options: &BuildOptions,
-) -> Result<(), GridError> {
+) -> u64 {
     let voxels = spec.voxel_count() as u64;
     let table = match options.layout {
         Layout::Hashed => 0,
@@ -235,12 +270,47 @@ fn check_budget(
     // The key buffer (8 B per reference) and the lists (4 B per reference
     // plus up to 4 + 16 B of offsets and hash per occupied voxel) coexist
     // briefly; objects take 36 B per triangle.
-    let needed = voxels / 8 + table + 32 * references + 36 * primitives as u64;
-    if needed > options.memory_budget {
-        return Err(GridError::OverBudget {
-            needed,
-            limit: options.memory_budget,
-        });
+    (voxels / 8 + table)
+        .saturating_add(references.saturating_mul(32))
+        .saturating_add(36 * primitives as u64)
+}
+
+/// The error for a build needing at least `references` references.
+fn over_budget(
+    spec: &GridSpec,
+    references: u64,
+    primitives: usize,
+    options: &BuildOptions,
+) -> GridError {
+    GridError::OverBudget {
+        needed: needed_bytes(spec, references, primitives, options),
+        limit: options.memory_budget,
+    }
+}
+
+/// The most references a build within the budget can have; refuses at
+/// once a grid whose voxel tables and objects alone exceed it.
+fn reference_limit(
+    spec: &GridSpec,
+    primitives: usize,
+    options: &BuildOptions,
+) -> Result<u64, GridError> {
+    let fixed = needed_bytes(spec, 0, primitives, options);
+    if fixed > options.memory_budget {
+        return Err(over_budget(spec, 0, primitives, options));
+    }
+    Ok((options.memory_budget - fixed) / 32)
+}
+
+/// Refuses a build whose grid, or whose build buffers, would exceed the budget.
+fn check_budget(
+    spec: &GridSpec,
+    references: u64,
+    primitives: usize,
+    options: &BuildOptions,
+) -> Result<(), GridError> {
+    if needed_bytes(spec, references, primitives, options) > options.memory_budget {
+        return Err(over_budget(spec, references, primitives, options));
     }
     Ok(())
 }

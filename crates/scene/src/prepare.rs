@@ -44,6 +44,23 @@ impl Default for GridOptions {
     }
 }
 
+/// A grid over the same box with at most about half the voxels of `spec`
+/// (which has more than one), as near cubic as the box allows, and always
+/// strictly fewer: the budget retries must end. Rounding in
+/// [`GridSpec::cubic`] can give a count above half (for instance when an
+/// axis stays at 1 voxel); then the largest axis of `spec` is halved.
+fn coarser(spec: &GridSpec) -> Result<GridSpec, GridError> {
+    let voxels = spec.voxel_count();
+    let cubic = GridSpec::cubic(spec.bounds(), (voxels / 2).max(1) as u64)?;
+    if cubic.voxel_count() < voxels {
+        return Ok(cubic);
+    }
+    let mut resolution = spec.resolution();
+    let largest = (0..3).max_by_key(|&a| resolution[a]).unwrap_or(0);
+    resolution[largest] = (resolution[largest] / 2).max(1);
+    GridSpec::new(spec.bounds(), resolution)
+}
+
 /// What grid primitive `i` stands for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Source {
@@ -139,10 +156,9 @@ impl MeshGrid {
             match build_grid(triangles.clone(), polygons.clone(), choice.spec, &build) {
                 Ok(grid) => break grid,
                 Err(GridError::OverBudget { needed, limit }) if choice.spec.voxel_count() > 1 => {
-                    let voxels = (choice.spec.voxel_count() / 2).max(1) as u64;
-                    let spec = GridSpec::cubic(bounds, voxels).map_err(grid_error)?;
+                    let spec = coarser(&choice.spec).map_err(grid_error)?;
                     notes.push(format!(
-                        "the grid {:?} needs {needed} bytes, over the budget of {limit}; retrying with {:?}",
+                        "the grid {:?} needs at least {needed} bytes, over the budget of {limit}; retrying with {:?}",
                         choice.spec.resolution(),
                         spec.resolution()
                     ));

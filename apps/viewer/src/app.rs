@@ -1,0 +1,1224 @@
+//! The viewer's state and its egui UI: the side panel (scene, grid and
+//! render figures; controls), the image with mouse controls and overlays,
+//! opening files (argument, dialog, drag and drop), saving PNGs, and the
+//! `--screenshot` mode that renders to completion, saves the window and
+//! exits.
+//!
+//! Not from the paper, apart from what it shows: the §III counts per ray
+//! and the grid of §II. Invariants: the UI thread never renders or builds
+//! (it submits to `worker` and polls); a new view is submitted only when
+//! the scene, camera, size or settings differ from the last one submitted;
+//! the texture is written only when a finished pass arrives; a failed load
+//! leaves the scene shown as it was.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use eframe::egui::{
+    self, Color32, ColorImage, PointerButton, Pos2, Rect, Sense, TextureHandle, TextureOptions,
+    Vec2,
+};
+use glam::Vec3;
+use render::{Aov, MAX_DEPTH_LIMIT, RenderSettings, Scene, Totals, heat_colour};
+use scene::{Camera, Mesh, Resolution, SceneStats};
+use serde::{Deserialize, Serialize};
+
+use crate::controls::{self, ViewSize, ZOOM_PER_POINT};
+use crate::dialog::OpenDialog;
+use crate::overlay::{self, OverlayOptions, PickedRay, Projector};
+use crate::scheduler::{PassResult, RenderJob};
+use crate::worker::{BuildRequest, BuildWorker, Built, GridInfo, Notify, RenderWorker, Source};
+
+/// Largest n the resolution slider offers: 256³ voxels is already far past
+/// the cost model's optimum for any scene that loads in a viewer.
+const MAX_SLIDER_N: u32 = 256;
+
+/// Default side panel width in points.
+const PANEL_WIDTH: f32 = 330.0;
+
+/// Rows of the picked ray's voxel table shown.
+const PATH_ROWS: usize = 12;
+
+/// What the app keeps between runs (besides the window, which eframe keeps).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub(crate) struct Persisted {
+    /// The last scene file opened successfully.
+    pub(crate) last_file: Option<PathBuf>,
+    /// The overlay toggles.
+    pub(crate) overlays: Option<OverlayOptions>,
+}
+
+/// The settings the side panel edits, apart from the scene and the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Controls {
+    /// What to render (its size is the view's, set per frame).
+    pub(crate) settings: RenderSettings,
+    /// Grid resolution chosen by the cost model, or `n`.
+    pub(crate) auto_resolution: bool,
+    /// The paper's n when not automatic.
+    pub(crate) n: u32,
+    /// Overlays on the image.
+    pub(crate) overlays: OverlayOptions,
+    /// A position for the first light instead of the scene's own.
+    pub(crate) light: Option<Vec3>,
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Controls {
+            settings: RenderSettings::default(),
+            auto_resolution: true,
+            n: 32,
+            overlays: OverlayOptions::default(),
+            light: None,
+        }
+    }
+}
+
+impl Controls {
+    /// The grid resolution asked for.
+    pub(crate) fn resolution(&self) -> Resolution {
+        if self.auto_resolution {
+            Resolution::Auto
+        } else {
+            Resolution::Cubic(self.n)
+        }
+    }
+}
+
+/// How the viewer was started.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Startup {
+    /// The scene to open; the built-in one if `None`.
+    pub(crate) scene: Option<PathBuf>,
+    /// The grid resolution to start with.
+    pub(crate) resolution: Resolution,
+    /// The view to start with.
+    pub(crate) aov: Aov,
+    /// Screenshot mode, if asked for.
+    pub(crate) screenshot: Option<ScreenshotPlan>,
+}
+
+/// `--screenshot`: what to do before saving the window and exiting.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ScreenshotPlan {
+    /// The PNG to write (the JSON description goes next to it).
+    pub(crate) path: PathBuf,
+    /// UI frames to wait after the final pass is on screen.
+    pub(crate) frames: u32,
+    /// Click this image pixel first (render pixels), showing its ray.
+    pub(crate) pick: Option<[f32; 2]>,
+    /// Then orbit by this drag, in points, to see the ray from the side.
+    pub(crate) orbit: Option<[f32; 2]>,
+    /// Hide the overlays (for comparing with `gridtrace render`).
+    pub(crate) no_overlays: bool,
+    /// Give up after this many seconds.
+    pub(crate) timeout_s: f64,
+}
+
+/// The scene shown.
+struct Current {
+    source: Source,
+    mesh: Arc<Mesh>,
+    stats: SceneStats,
+    /// The scene with its own lights.
+    base: Arc<Scene>,
+    /// The scene rendered (lights as the controls say).
+    scene: Arc<Scene>,
+    grid: GridInfo,
+    load_ms: f64,
+    /// Changes whenever `scene` does.
+    version: u64,
+}
+
+/// The image on screen.
+struct Shown {
+    generation: u64,
+    downscale: u32,
+    size: [u32; 2],
+    heat_max: u32,
+    aov: Aov,
+}
+
+/// The last full-resolution frame, for the figures and for saving.
+struct Final {
+    image: Arc<ColorImage>,
+    totals: Totals,
+    ms: f64,
+    generation: u64,
+}
+
+/// A build the app is waiting for.
+struct Pending {
+    id: u64,
+    what: String,
+    started: Instant,
+    resolution: Resolution,
+}
+
+/// What went on screen in screenshot mode, written next to the PNG so the
+/// test can render the same view with `gridtrace render`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub(crate) struct ScreenshotInfo {
+    /// The PNG of the whole window.
+    pub(crate) png: String,
+    /// Window size in pixels.
+    pub(crate) window: [u32; 2],
+    /// The rendered image's place in the window: x, y, width, height in
+    /// pixels.
+    pub(crate) image_rect: [u32; 4],
+    /// The scene (`null` for the built-in one).
+    pub(crate) scene: Option<String>,
+    /// Camera eye.
+    pub(crate) eye: [f32; 3],
+    /// Camera target.
+    pub(crate) target: [f32; 3],
+    /// Camera up.
+    pub(crate) up: [f32; 3],
+    /// Vertical field of view in degrees.
+    pub(crate) fov: f32,
+    /// The AOV's name.
+    pub(crate) aov: String,
+    /// Bounces.
+    pub(crate) max_depth: u32,
+    /// Shadow rays.
+    pub(crate) shadows: bool,
+    /// Reflections.
+    pub(crate) reflections: bool,
+    /// Refraction.
+    pub(crate) refraction: bool,
+    /// The grid resolution used (nx, ny, nz).
+    pub(crate) resolution: [u32; 3],
+}
+
+/// Screenshot mode's progress.
+struct Screenshot {
+    plan: ScreenshotPlan,
+    started: Instant,
+    picked: bool,
+    frames_left: u32,
+    requested: bool,
+    image: Arc<Mutex<Option<Arc<ColorImage>>>>,
+    /// The image rectangle and render size of the last frame drawn.
+    rect_px: [u32; 4],
+    /// Where main learns how it went.
+    outcome: Arc<Mutex<Option<Result<(), String>>>>,
+}
+
+/// The viewer.
+pub(crate) struct ViewerApp {
+    controls: Controls,
+    current: Option<Current>,
+    camera: Camera,
+    view: ViewSize,
+    render_size: [u32; 2],
+    worker: RenderWorker,
+    builder: BuildWorker,
+    pending: Option<Pending>,
+    generation: u64,
+    submitted: Option<(u64, Camera, RenderSettings)>,
+    scene_versions: u64,
+    texture: Option<TextureHandle>,
+    shown: Option<Shown>,
+    last_final: Option<Final>,
+    preview_ms: Option<(u32, f64)>,
+    picked: Option<PickedRay>,
+    error: Option<String>,
+    status: Option<String>,
+    dialog: OpenDialog,
+    save_path: String,
+    last_file: Option<PathBuf>,
+    screenshot: Option<Screenshot>,
+}
+
+impl ViewerApp {
+    /// Starts the worker threads and the first load.
+    pub(crate) fn new(
+        cc: &eframe::CreationContext<'_>,
+        startup: Startup,
+        outcome: Arc<Mutex<Option<Result<(), String>>>>,
+    ) -> Result<ViewerApp> {
+        let persisted: Persisted = if startup.screenshot.is_some() {
+            Persisted::default()
+        } else {
+            cc.storage
+                .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
+                .unwrap_or_default()
+        };
+        let ctx = cc.egui_ctx.clone();
+        let notify: Notify = Arc::new(move || ctx.request_repaint());
+        let worker = RenderWorker::start(notify.clone())?;
+        let mut builder = BuildWorker::start(notify)?;
+        let mut controls = Controls {
+            auto_resolution: startup.resolution == Resolution::Auto,
+            overlays: persisted.overlays.unwrap_or_default(),
+            ..Controls::default()
+        };
+        controls.settings.aov = startup.aov;
+        match startup.resolution {
+            Resolution::Cubic(n) => controls.n = n,
+            Resolution::PerAxis(r) => controls.n = r.into_iter().max().unwrap_or(32),
+            Resolution::Auto => {}
+        }
+        let source = startup.scene.map_or(Source::BuiltIn, Source::File);
+        let what = format!("loading {}", source.name());
+        let id = builder.submit(BuildRequest::Load {
+            source,
+            resolution: startup.resolution,
+        });
+        let folder = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
+        let screenshot = startup.screenshot.map(|plan| {
+            if plan.no_overlays {
+                controls.overlays = OverlayOptions {
+                    bounds: false,
+                    wireframe: false,
+                    path: false,
+                };
+            }
+            Screenshot {
+                plan,
+                started: Instant::now(),
+                picked: false,
+                frames_left: 0,
+                requested: false,
+                image: Arc::new(Mutex::new(None)),
+                rect_px: [0; 4],
+                outcome,
+            }
+        });
+        Ok(ViewerApp {
+            controls,
+            current: None,
+            camera: scene::default_camera(),
+            view: ViewSize {
+                width: 640.0,
+                height: 480.0,
+            },
+            render_size: [0, 0],
+            worker,
+            builder,
+            pending: Some(Pending {
+                id,
+                what,
+                started: Instant::now(),
+                resolution: startup.resolution,
+            }),
+            generation: 0,
+            submitted: None,
+            scene_versions: 0,
+            texture: None,
+            shown: None,
+            last_final: None,
+            preview_ms: None,
+            picked: None,
+            error: None,
+            status: None,
+            dialog: OpenDialog::new(folder),
+            save_path: "gridtrace-view.png".into(),
+            last_file: persisted.last_file,
+            screenshot,
+        })
+    }
+
+    /// Loads `source` in the background; the scene shown stays until it
+    /// is ready (and stays if it fails).
+    fn open(&mut self, source: Source) {
+        self.error = None;
+        self.load(source);
+    }
+
+    /// Queues the load of `source`, leaving any error shown.
+    fn load(&mut self, source: Source) {
+        let what = format!("loading {}", source.name());
+        let resolution = self.controls.resolution();
+        let id = self
+            .builder
+            .submit(BuildRequest::Load { source, resolution });
+        self.pending = Some(Pending {
+            id,
+            what,
+            started: Instant::now(),
+            resolution,
+        });
+    }
+
+    /// Starts a rebuild if the resolution asked for is neither the one
+    /// shown nor the one being built.
+    fn maybe_rebuild(&mut self) {
+        let wanted = self.controls.resolution();
+        let Some(current) = &self.current else {
+            return;
+        };
+        let building = self.pending.as_ref().map(|p| p.resolution);
+        if building == Some(wanted) || (building.is_none() && current.grid.asked == wanted) {
+            return;
+        }
+        let id = self.builder.submit(BuildRequest::Rebuild {
+            mesh: current.mesh.clone(),
+            source: current.source.clone(),
+            resolution: wanted,
+        });
+        self.pending = Some(Pending {
+            id,
+            what: format!("building the grid at {wanted}"),
+            started: Instant::now(),
+            resolution: wanted,
+        });
+    }
+
+    /// The scene rendered, from the scene's own one and the light control.
+    fn lit(&mut self) {
+        let Some(current) = &mut self.current else {
+            return;
+        };
+        let mut lights = current.base.lights().to_vec();
+        if let (Some(position), Some(first)) = (self.controls.light, lights.first_mut()) {
+            first.position = position;
+        }
+        current.scene = Arc::new((*current.base).clone().with_lights(lights));
+        self.scene_versions += 1;
+        current.version = self.scene_versions;
+    }
+
+    fn install(&mut self, built: Built) {
+        let Built {
+            source,
+            mesh,
+            stats,
+            scene,
+            grid,
+            load_ms,
+            rebuild,
+        } = built;
+        if !rebuild {
+            self.camera = controls::home(source == Source::BuiltIn, scene.bounds(), self.view);
+            self.picked = None;
+            self.controls.light = None;
+            if let Source::File(p) = &source {
+                self.last_file = Some(p.clone());
+            }
+            self.status = Some(format!("opened {}", source.name()));
+        }
+        let load_ms = if rebuild {
+            self.current.as_ref().map_or(0.0, |c| c.load_ms)
+        } else {
+            load_ms
+        };
+        if let Some(p) = &self.picked {
+            // The same ray through the new grid.
+            self.picked = Some(PickedRay::trace(scene.grid(), p.ray, p.pixel));
+        }
+        self.current = Some(Current {
+            source,
+            mesh,
+            stats,
+            base: scene.clone(),
+            scene,
+            grid,
+            load_ms,
+            version: 0,
+        });
+        self.lit();
+    }
+
+    /// Takes in what the threads finished.
+    fn poll(&mut self, ctx: &egui::Context) {
+        for (id, result) in self.builder.poll() {
+            if self.pending.as_ref().is_none_or(|p| p.id != id) {
+                continue;
+            }
+            self.pending = None;
+            match result {
+                Ok(built) => self.install(built),
+                Err(e) => {
+                    self.error = Some(e);
+                    if self.current.is_none() {
+                        // Nothing to keep showing (a bad file on the
+                        // command line): show the built-in scene under
+                        // the error instead of an empty window.
+                        self.load(Source::BuiltIn);
+                    }
+                }
+            }
+        }
+        for pass in self.worker.poll() {
+            self.show(ctx, pass);
+        }
+    }
+
+    /// Uploads a finished pass: the only texture write there is.
+    fn show(&mut self, ctx: &egui::Context, pass: PassResult) {
+        if self
+            .shown
+            .as_ref()
+            .is_some_and(|s| s.generation > pass.generation)
+        {
+            return;
+        }
+        let image = egui::ImageData::Color(pass.image.clone());
+        // Nearest filtering: a preview's texels are its blocks, and the full
+        // frame is drawn one texel per pixel. No mipmaps.
+        let options = TextureOptions::NEAREST;
+        match &mut self.texture {
+            Some(t) => t.set(image, options),
+            None => self.texture = Some(ctx.load_texture("render", image, options)),
+        }
+        if pass.downscale == 1 {
+            self.last_final = Some(Final {
+                image: pass.image,
+                totals: pass.totals,
+                ms: pass.ms,
+                generation: pass.generation,
+            });
+        } else {
+            self.preview_ms = Some((pass.downscale, pass.ms));
+        }
+        self.shown = Some(Shown {
+            generation: pass.generation,
+            downscale: pass.downscale,
+            size: pass.size,
+            heat_max: pass.heat_max,
+            aov: pass.aov,
+        });
+    }
+
+    /// Submits the view if anything about it changed.
+    fn submit_if_changed(&mut self) {
+        let Some(current) = &self.current else {
+            return;
+        };
+        let [w, h] = self.render_size;
+        if w == 0 || h == 0 {
+            return;
+        }
+        let settings = RenderSettings {
+            width: w,
+            height: h,
+            downscale: 1,
+            ..self.controls.settings
+        };
+        let key = (current.version, self.camera, settings);
+        if self.submitted == Some(key) {
+            return;
+        }
+        self.generation += 1;
+        self.submitted = Some(key);
+        self.worker.submit(RenderJob {
+            generation: self.generation,
+            scene: current.scene.clone(),
+            camera: self.camera,
+            settings,
+        });
+    }
+
+    fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        if let Some(file) = dropped.first() {
+            let path = file.path().to_path_buf();
+            if path.as_os_str().is_empty() {
+                self.error = Some("the dropped file has no path".into());
+            } else {
+                self.open(Source::File(path));
+            }
+        }
+    }
+
+    fn handle_keys(&mut self, ctx: &egui::Context) {
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        let (frame, reset) =
+            ctx.input(|i| (i.key_pressed(egui::Key::F), i.key_pressed(egui::Key::R)));
+        let Some(current) = &self.current else {
+            return;
+        };
+        if frame {
+            self.camera = controls::frame_all(&self.camera, current.scene.bounds(), self.view);
+        }
+        if reset {
+            self.camera = controls::home(
+                current.source == Source::BuiltIn,
+                current.scene.bounds(),
+                self.view,
+            );
+        }
+    }
+
+    /// Saves the last full-resolution frame as a PNG.
+    fn save_png(&mut self) {
+        let path = PathBuf::from(self.save_path.trim());
+        let result = match &self.last_final {
+            Some(f) => save_color_image(&f.image, &path),
+            None => Err(anyhow::anyhow!("no finished image to save yet")),
+        };
+        match result {
+            Ok(()) => self.status = Some(format!("saved {}", path.display())),
+            Err(e) => self.error = Some(format!("{e:#}")),
+        }
+    }
+
+    /// The image area: texture, mouse controls, overlays.
+    fn image_ui(&mut self, ui: &mut egui::Ui) {
+        let ppp = ui.ctx().pixels_per_point();
+        let avail = ui.available_rect_before_wrap();
+        // Whole physical pixels, so the full frame lands one texel per pixel.
+        let min_px = (avail.min.to_vec2() * ppp).round();
+        let size_px = ((avail.max.to_vec2() * ppp).floor() - min_px).max(Vec2::splat(1.0));
+        let rect = Rect::from_min_size((min_px / ppp).to_pos2(), size_px / ppp);
+        self.render_size = [size_px.x as u32, size_px.y as u32];
+        self.view = ViewSize {
+            width: rect.width(),
+            height: rect.height(),
+        };
+        if let Some(s) = &mut self.screenshot {
+            s.rect_px = [
+                min_px.x as u32,
+                min_px.y as u32,
+                size_px.x as u32,
+                size_px.y as u32,
+            ];
+        }
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 0.0, Color32::from_rgb(5, 6, 9));
+        if let (Some(texture), Some(shown)) = (&self.texture, &self.shown) {
+            // A preview texel covers k × k pixels; the last row and column
+            // of blocks may stick out of the image.
+            let k = shown.downscale as f32;
+            let [tw, th] = texture.size();
+            let uv = Rect::from_min_max(
+                Pos2::ZERO,
+                Pos2::new(
+                    (shown.size[0] as f32 / (tw as f32 * k)).min(1.0),
+                    (shown.size[1] as f32 / (th as f32 * k)).min(1.0),
+                ),
+            );
+            painter.image(texture.id(), rect, uv, Color32::WHITE);
+        }
+        self.camera_input(ui, &response, rect, ppp);
+        if let Some(current) = &self.current {
+            let projector = Projector::new(self.camera, rect);
+            overlay::draw(
+                &painter,
+                &projector,
+                current.scene.grid().spec(),
+                current.grid.occupied.as_deref(),
+                self.picked.as_ref(),
+                self.controls.overlays,
+            );
+        }
+        if self.current.is_none() && self.pending.is_some() {
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "loading…",
+                egui::FontId::proportional(20.0),
+                Color32::LIGHT_GRAY,
+            );
+        }
+    }
+
+    fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, rect: Rect, ppp: f32) {
+        let shift = ui.input(|i| i.modifiers.shift);
+        let delta = response.drag_delta();
+        if response.dragged_by(PointerButton::Primary) && !shift {
+            controls::orbit(&mut self.camera, delta.x, delta.y);
+        } else if response.dragged_by(PointerButton::Secondary)
+            || response.dragged_by(PointerButton::Middle)
+            || (response.dragged_by(PointerButton::Primary) && shift)
+        {
+            controls::pan(&mut self.camera, self.view, delta.x, delta.y);
+        }
+        if let Some(pos) = response.hover_pos() {
+            let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
+            let factor = ZOOM_PER_POINT.powf(scroll) * zoom;
+            if factor != 1.0 {
+                let cursor = [pos.x - rect.min.x, pos.y - rect.min.y];
+                controls::zoom_towards(&mut self.camera, self.view, cursor, factor);
+            }
+        }
+        if response.clicked_by(PointerButton::Primary)
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            let pixel = [(pos.x - rect.min.x) * ppp, (pos.y - rect.min.y) * ppp];
+            self.pick(pixel);
+        }
+    }
+
+    /// Picks the ray through `pixel` (render pixels).
+    fn pick(&mut self, pixel: [f32; 2]) {
+        let Some(current) = &self.current else {
+            return;
+        };
+        let [w, h] = self.render_size;
+        let ray = self.camera.ray(pixel[0], pixel[1], w, h);
+        self.picked = Some(PickedRay::trace(current.scene.grid(), ray, pixel));
+        self.controls.overlays.path = true;
+    }
+
+    fn side_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("gridtrace viewer");
+        if let Some(e) = &self.error {
+            ui.colored_label(ui.visuals().error_fg_color, e);
+            if ui.small_button("dismiss").clicked() {
+                self.error = None;
+            }
+        }
+        if let Some(p) = &self.pending {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!(
+                    "{} … {:.1} s",
+                    p.what,
+                    p.started.elapsed().as_secs_f64()
+                ));
+            });
+            // Keep the elapsed time moving.
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(100));
+        }
+        self.file_section(ui);
+        if let Some(current) = &self.current {
+            scene_section(ui, current);
+            grid_section(ui, current);
+        }
+        self.render_section(ui);
+        ui.separator();
+        let before = self.controls;
+        let heat_max = self
+            .shown
+            .as_ref()
+            .filter(|s| s.aov.is_heatmap())
+            .map(|s| s.heat_max);
+        controls_ui(ui, &mut self.controls, heat_max);
+        self.light_ui(ui);
+        if self.controls.light != before.light {
+            self.lit();
+        }
+        self.ray_section(ui);
+        ui.separator();
+        ui.collapsing("Mouse and keys", |ui| {
+            ui.label("Left drag: orbit · right/middle or shift+left drag: pan");
+            ui.label("Wheel: zoom towards the cursor · F: frame all · R: reset view");
+            ui.label("Click: show that pixel's ray through the grid, then orbit to see it");
+            ui.label("Drop an .obj file on the window to open it");
+        });
+    }
+
+    fn file_section(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            if ui.button("Open…").clicked() {
+                let near = self.last_file.clone();
+                self.dialog.show_at(near.as_deref());
+            }
+            if ui.button("Built-in scene").clicked() {
+                self.open(Source::BuiltIn);
+            }
+            if let Some(last) = self.last_file.clone()
+                && ui
+                    .button("Reopen last")
+                    .on_hover_text(last.display().to_string())
+                    .clicked()
+            {
+                self.open(Source::File(last));
+            }
+        });
+        ui.horizontal(|ui| {
+            let label = ui.label("PNG");
+            ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(150.0))
+                .labelled_by(label.id);
+            if ui
+                .add_enabled(self.last_final.is_some(), egui::Button::new("Save PNG"))
+                .clicked()
+            {
+                self.save_png();
+            }
+        });
+        if let Some(s) = &self.status {
+            ui.weak(s);
+        }
+    }
+
+    fn render_section(&self, ui: &mut egui::Ui) {
+        egui::CollapsingHeader::new("Render")
+            .default_open(true)
+            .show(ui, |ui| {
+                let [w, h] = self.render_size;
+                ui.label(format!("{w} × {h} pixels"));
+                match &self.last_final {
+                    Some(f) => {
+                        let t = f.totals;
+                        let per = |x: u64| x as f64 / t.primary_rays.max(1) as f64;
+                        let current = f.generation == self.generation;
+                        ui.label(format!(
+                            "{:.1} ms per frame{}",
+                            f.ms,
+                            if current { "" } else { " (refining…)" }
+                        ));
+                        ui.label(format!(
+                            "{:.2} Mrays/s ({} rays, {} primary)",
+                            t.rays as f64 / f.ms.max(1e-9) / 1e3,
+                            t.rays,
+                            t.primary_rays
+                        ));
+                        ui.label(format!(
+                            "per primary ray: {:.2} voxels stepped, {:.2} intersection tests",
+                            per(t.voxels_stepped),
+                            per(t.intersection_tests)
+                        ));
+                    }
+                    None => {
+                        ui.weak("rendering…");
+                    }
+                }
+                if let Some((k, ms)) = self.preview_ms {
+                    ui.weak(format!("preview: 1 ray per {k}×{k} pixels, {ms:.1} ms"));
+                }
+            });
+    }
+
+    fn light_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(current) = &self.current else {
+            return;
+        };
+        let Some(own) = current.base.lights().first().map(|l| l.position) else {
+            ui.weak("no lights");
+            return;
+        };
+        let bounds = current.scene.bounds();
+        let speed = bounds.extent().max_element() / 200.0;
+        let mut moved = self.controls.light.is_some();
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut moved, "Move light");
+            if moved {
+                let mut p = self.controls.light.unwrap_or(own);
+                for c in 0..3 {
+                    ui.add(egui::DragValue::new(&mut p[c]).speed(speed).max_decimals(3));
+                }
+                self.controls.light = Some(p);
+            } else {
+                self.controls.light = None;
+            }
+        });
+    }
+
+    fn ray_section(&mut self, ui: &mut egui::Ui) {
+        let Some(picked) = &self.picked else {
+            ui.weak("Click the image to see a ray's path through the grid.");
+            return;
+        };
+        let mut clear = false;
+        egui::CollapsingHeader::new("Picked ray (Figure 1)")
+            .default_open(true)
+            .show(ui, |ui| {
+                ui.label(format!(
+                    "pixel ({:.0}, {:.0})",
+                    picked.pixel[0], picked.pixel[1]
+                ));
+                match picked.hit {
+                    Some((t, primitive, p)) => ui.label(format!(
+                        "hit primitive {primitive} at t = {t:.4}, ({:.3}, {:.3}, {:.3})",
+                        p.x, p.y, p.z
+                    )),
+                    None => ui.label("misses the scene"),
+                };
+                ui.label(format!(
+                    "{} voxels stepped{}, {} with objects, {} objects listed",
+                    picked.path.len(),
+                    if picked.truncated { " (cut)" } else { "" },
+                    picked.full_voxels(),
+                    picked.listed_objects()
+                ));
+                egui::Grid::new("path").striped(true).show(ui, |ui| {
+                    ui.strong("voxel");
+                    ui.strong("objects");
+                    ui.strong("t in");
+                    ui.end_row();
+                    for v in picked.path.iter().take(PATH_ROWS) {
+                        ui.monospace(format!("{:?}", v.voxel));
+                        ui.monospace(v.objects.to_string());
+                        ui.monospace(format!("{:.3}", v.t_enter));
+                        ui.end_row();
+                    }
+                });
+                if picked.path.len() > PATH_ROWS {
+                    ui.weak(format!("… {} more", picked.path.len() - PATH_ROWS));
+                }
+                for (colour, meaning) in overlay::LEGEND {
+                    ui.horizontal(|ui| {
+                        let (r, _) = ui.allocate_exact_size(Vec2::new(14.0, 10.0), Sense::hover());
+                        ui.painter().rect_filled(r, 2.0, colour);
+                        ui.label(meaning);
+                    });
+                }
+                clear = ui.button("Clear ray").clicked();
+            });
+        if clear {
+            self.picked = None;
+        }
+    }
+
+    /// Screenshot mode: once the final frame is on screen, waits the
+    /// frames asked for, takes the window's image, saves it and closes.
+    fn screenshot_step(&mut self, ctx: &egui::Context) {
+        let finished = self.pending.is_none()
+            && self.current.is_some()
+            && self.submitted.is_some()
+            && self
+                .shown
+                .as_ref()
+                .is_some_and(|s| s.generation == self.generation && s.downscale == 1);
+        let Some(s) = &mut self.screenshot else {
+            return;
+        };
+        ctx.request_repaint();
+        if s.started.elapsed().as_secs_f64() > s.plan.timeout_s {
+            let message = format!("screenshot: gave up after {} s", s.plan.timeout_s);
+            finish(ctx, &s.outcome, Err(message));
+            return;
+        }
+        let taken = s
+            .image
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        if let Some(image) = taken {
+            let result = self.write_screenshot(&image).map_err(|e| format!("{e:#}"));
+            if let Some(s) = &self.screenshot {
+                finish(ctx, &s.outcome, result);
+            }
+            return;
+        }
+        if !finished || s.requested {
+            return;
+        }
+        if !s.picked {
+            s.picked = true;
+            let (pick, orbit) = (s.plan.pick, s.plan.orbit);
+            s.frames_left = s.plan.frames;
+            if let Some(pixel) = pick {
+                self.pick(pixel);
+            }
+            if let Some([dx, dy]) = orbit {
+                controls::orbit(&mut self.camera, dx, dy);
+            }
+            return;
+        }
+        if s.frames_left > 0 {
+            s.frames_left -= 1;
+            return;
+        }
+        s.requested = true;
+        let slot = s.image.clone();
+        let repaint = ctx.clone();
+        ctx.request_screenshot(move |image| {
+            *slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(image);
+            repaint.request_repaint();
+        });
+    }
+
+    fn write_screenshot(&self, image: &ColorImage) -> Result<()> {
+        let Some(s) = &self.screenshot else {
+            return Ok(());
+        };
+        save_color_image(image, &s.plan.path)?;
+        let c = &self.camera;
+        let settings = self.controls.settings;
+        let info = ScreenshotInfo {
+            png: s.plan.path.display().to_string(),
+            window: [image.size[0] as u32, image.size[1] as u32],
+            image_rect: s.rect_px,
+            scene: self.current.as_ref().and_then(|c| match &c.source {
+                Source::BuiltIn => None,
+                Source::File(p) => Some(p.display().to_string()),
+            }),
+            eye: c.eye().to_array(),
+            target: c.target().to_array(),
+            up: c.up().to_array(),
+            fov: c.vfov_deg(),
+            aov: settings.aov.name().to_string(),
+            max_depth: settings.max_depth,
+            shadows: settings.shadows,
+            reflections: settings.reflections,
+            refraction: settings.refraction,
+            resolution: self
+                .current
+                .as_ref()
+                .map_or([0; 3], |c| c.scene.grid().spec().resolution()),
+        };
+        let json_path = s.plan.path.with_extension("json");
+        let json = serde_json::to_string_pretty(&info).context("describing the screenshot")?;
+        std::fs::write(&json_path, json)
+            .with_context(|| format!("writing {}", json_path.display()))?;
+        Ok(())
+    }
+}
+
+/// Records how screenshot mode ended and closes the window.
+fn finish(
+    ctx: &egui::Context,
+    outcome: &Mutex<Option<Result<(), String>>>,
+    result: Result<(), String>,
+) {
+    *outcome.lock().unwrap_or_else(PoisonError::into_inner) = Some(result);
+    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+}
+
+/// Writes an egui image as an RGB PNG.
+pub(crate) fn save_color_image(image: &ColorImage, path: &Path) -> Result<()> {
+    let rgb: Vec<u8> = image
+        .pixels
+        .iter()
+        .flat_map(|p| [p.r(), p.g(), p.b()])
+        .collect();
+    image::save_buffer(
+        path,
+        &rgb,
+        image.size[0] as u32,
+        image.size[1] as u32,
+        image::ColorType::Rgb8,
+    )
+    .with_context(|| format!("writing {}", path.display()))
+}
+
+fn scene_section(ui: &mut egui::Ui, current: &Current) {
+    egui::CollapsingHeader::new("Scene")
+        .default_open(true)
+        .show(ui, |ui| {
+            let s = &current.stats;
+            ui.label(current.source.name());
+            ui.label(format!(
+                "N = {} primitives ({} in the file)",
+                s.count, s.total
+            ));
+            ui.label(format!("α = {:.4e} (mean area)", s.mean_area));
+            ui.label(format!(
+                "χ = {:.4e} (mean circumference)",
+                s.mean_circumference
+            ));
+            let b = current.scene.bounds();
+            ui.label(format!(
+                "bounds ({:.3}, {:.3}, {:.3}) – ({:.3}, {:.3}, {:.3})",
+                b.min().x,
+                b.min().y,
+                b.min().z,
+                b.max().x,
+                b.max().y,
+                b.max().z
+            ));
+            ui.label(format!(
+                "{} materials, {} lights, loaded in {:.1} ms",
+                current.mesh.materials().len(),
+                current.scene.lights().len(),
+                current.load_ms
+            ));
+        });
+}
+
+fn grid_section(ui: &mut egui::Ui, current: &Current) {
+    egui::CollapsingHeader::new("Grid")
+        .default_open(true)
+        .show(ui, |ui| {
+            let grid = current.scene.grid();
+            let [nx, ny, nz] = grid.spec().resolution();
+            let info = &current.grid;
+            ui.label(format!(
+                "{nx} × {ny} × {nz} = {} voxels (asked {}, model n = {:.1})",
+                grid.spec().voxel_count(),
+                info.asked,
+                info.choice.n
+            ));
+            ui.label(format!(
+                "{} non-empty voxels, {} references (predicted {:.0})",
+                grid.occupied_voxels(),
+                grid.references(),
+                info.choice.predicted_references
+            ));
+            let m = grid.memory_bytes();
+            ui.label(format!(
+                "memory {}: bit table {}, hash {}, references {}, objects {}",
+                bytes(m.total()),
+                bytes(m.bit_table),
+                bytes(m.hash),
+                bytes(m.references),
+                bytes(m.objects)
+            ));
+            ui.label(format!(
+                "built in {:.1} ms; model predicts {:.0} ns per ray",
+                info.build_ms, info.choice.predicted_ns_per_ray
+            ));
+            for note in &info.notes {
+                ui.weak(note);
+            }
+        });
+}
+
+/// A byte count with a binary unit.
+fn bytes(b: usize) -> String {
+    const UNITS: [&str; 4] = ["B", "KiB", "MiB", "GiB"];
+    let mut v = b as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{b} B")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
+
+/// The render and grid controls: resolution, view mode (with the heatmap
+/// legend when `heat_max` is given), ray options and overlays.
+pub(crate) fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, heat_max: Option<u32>) {
+    ui.horizontal(|ui| {
+        ui.label("Grid");
+        ui.radio_value(&mut c.auto_resolution, true, "auto");
+        ui.radio_value(&mut c.auto_resolution, false, "n");
+    });
+    if !c.auto_resolution {
+        // The rebuild starts when the slider is let go (see `App::ui`).
+        ui.add(
+            egui::Slider::new(&mut c.n, 1..=MAX_SLIDER_N)
+                .logarithmic(true)
+                .text("n"),
+        );
+    }
+    egui::ComboBox::from_label("View")
+        .selected_text(c.settings.aov.name())
+        .show_ui(ui, |ui| {
+            for aov in Aov::ALL {
+                ui.selectable_value(&mut c.settings.aov, aov, aov.name());
+            }
+        });
+    if let Some(max) = heat_max {
+        legend(ui, max, c.settings.aov);
+    }
+    ui.checkbox(&mut c.settings.shadows, "Shadows");
+    ui.checkbox(&mut c.settings.reflections, "Reflections");
+    ui.checkbox(&mut c.settings.refraction, "Refraction");
+    ui.add(egui::Slider::new(&mut c.settings.max_depth, 0..=MAX_DEPTH_LIMIT).text("depth limit"));
+    ui.add(
+        egui::Slider::new(&mut c.settings.exposure, 0.1..=8.0)
+            .logarithmic(true)
+            .text("exposure"),
+    );
+    ui.horizontal(|ui| {
+        ui.label("Show");
+        ui.checkbox(&mut c.overlays.bounds, "bounds");
+        ui.checkbox(&mut c.overlays.wireframe, "voxels");
+        ui.checkbox(&mut c.overlays.path, "ray");
+    });
+}
+
+/// The heatmap's colour ramp from 0 to `max`.
+fn legend(ui: &mut egui::Ui, max: u32, aov: Aov) {
+    /// Slices of the drawn ramp: smooth to the eye at panel width.
+    const SLICES: usize = 64;
+    let what = match aov {
+        Aov::Tests => "intersection tests",
+        _ => "voxels stepped",
+    };
+    ui.label(format!("{what} per pixel"));
+    let (rect, _) = ui.allocate_exact_size(
+        Vec2::new(ui.available_width().min(260.0), 14.0),
+        Sense::hover(),
+    );
+    let w = rect.width() / SLICES as f32;
+    for i in 0..SLICES {
+        let [r, g, b] = heat_colour((i as f32 + 0.5) / SLICES as f32);
+        let slice = Rect::from_min_size(
+            Pos2::new(rect.min.x + i as f32 * w, rect.min.y),
+            Vec2::new(w + 0.5, rect.height()),
+        );
+        ui.painter()
+            .rect_filled(slice, 0.0, Color32::from_rgb(r, g, b));
+    }
+    ui.horizontal(|ui| {
+        ui.label("0");
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            ui.label(max.to_string());
+        });
+    });
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.poll(&ctx);
+        self.handle_dropped_files(&ctx);
+        if let Some(path) = self.dialog.ui(&ctx) {
+            self.open(Source::File(path));
+        }
+        self.handle_keys(&ctx);
+        egui::Panel::left("controls")
+            .resizable(true)
+            .default_size(PANEL_WIDTH)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
+            });
+        egui::CentralPanel::no_frame().show(ui, |ui| self.image_ui(ui));
+        // Rebuild only once the slider is let go: a drag across it would
+        // otherwise queue a build per step.
+        if !ctx.input(|i| i.pointer.any_down()) {
+            self.maybe_rebuild();
+        }
+        self.submit_if_changed();
+        self.screenshot_step(&ctx);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if self.screenshot.is_some() {
+            return;
+        }
+        let persisted = Persisted {
+            last_file: self.last_file.clone(),
+            overlays: Some(self.controls.overlays),
+        };
+        eframe::set_value(storage, eframe::APP_KEY, &persisted);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use egui_kittest::Harness;
+    use egui_kittest::kittest::Queryable;
+
+    #[test]
+    fn clicking_the_controls_changes_the_settings() {
+        let mut harness = Harness::new_ui_state(
+            |ui, c: &mut Controls| controls_ui(ui, c, Some(17)),
+            Controls::default(),
+        );
+        harness.get_by_label("Shadows").click();
+        harness.get_by_label("Refraction").click();
+        harness.run();
+        let c = *harness.state();
+        assert!(!c.settings.shadows && c.settings.reflections && !c.settings.refraction);
+        // The view mode menu.
+        harness.get_by_label("View").click();
+        harness.run();
+        harness.get_by_label("tests").click();
+        harness.run();
+        assert_eq!(harness.state().settings.aov, Aov::Tests);
+        // Switching to a fixed n shows the slider; the legend shows its top.
+        harness.get_by_label("n").click();
+        harness.run();
+        assert_eq!(harness.state().resolution(), Resolution::Cubic(32));
+        assert!(harness.query_by_label("17").is_some());
+        harness.get_by_label("bounds").click();
+        harness.run();
+        assert!(!harness.state().overlays.bounds);
+    }
+
+    #[test]
+    fn byte_counts_read_well() {
+        assert_eq!(bytes(512), "512 B");
+        assert_eq!(bytes(2048), "2.0 KiB");
+        assert_eq!(bytes(5 << 30), "5.0 GiB");
+    }
+}

@@ -1,0 +1,101 @@
+//! # viewer
+//!
+//! The interactive gridtrace viewer (eframe/egui, glow backend): opens a
+//! scene (argument, dialog or drag and drop), renders it progressively on
+//! worker threads with the `render` crate that `gridtrace render` uses,
+//! and shows the paper's Figure 1 live — the voxels a picked ray steps
+//! through. `--screenshot out.png` renders to completion, saves the
+//! window and exits (for CI under Xvfb).
+//!
+//! | module | what |
+//! |---|---|
+//! | `cli` | the command line |
+//! | `app` | the state and the egui UI |
+//! | `controls` | mouse and keys to camera moves |
+//! | `scheduler` | progressive passes: preview, then full resolution |
+//! | `worker` | the render thread and the load/build thread |
+//! | `overlay` | the ray's voxel path, grid bounds, voxel wireframe |
+//! | `dialog` | the in-window "Open scene" file browser |
+
+#![cfg_attr(test, allow(clippy::unwrap_used))]
+
+mod app;
+mod cli;
+mod controls;
+mod dialog;
+mod overlay;
+mod scheduler;
+mod worker;
+
+use std::sync::{Arc, Mutex, PoisonError};
+
+use anyhow::{Result, anyhow};
+use clap::Parser;
+use eframe::egui;
+
+use crate::app::{ScreenshotPlan, Startup, ViewerApp};
+use crate::cli::Args;
+
+/// The name eframe keeps the window size and settings under.
+const APP_NAME: &str = "gridtrace-viewer";
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let screenshot = args.screenshot.clone().map(|path| ScreenshotPlan {
+        path,
+        frames: args.frames,
+        pick: args.pick,
+        orbit: args.orbit,
+        no_overlays: args.no_overlays,
+        timeout_s: args.timeout,
+    });
+    let mut viewport = egui::ViewportBuilder::default()
+        .with_title("gridtrace viewer")
+        .with_drag_and_drop(true);
+    if let Some(size) = args.window_size() {
+        viewport = viewport.with_inner_size(size);
+    } else {
+        viewport = viewport.with_inner_size(Args::default_window());
+    }
+    let mut options = eframe::NativeOptions {
+        viewport,
+        renderer: eframe::Renderer::Glow,
+        // The image is 8-bit sRGB already; dithering would only add noise
+        // to it (and make screenshots differ from `gridtrace render`).
+        dithering: false,
+        ..eframe::NativeOptions::default()
+    };
+    if screenshot.is_some() || args.window.is_some() {
+        // A size given on the command line wins over the remembered one, and
+        // screenshot runs leave the user's remembered state alone.
+        options.persist_window = false;
+    }
+    if screenshot.is_some() {
+        options.persistence_path = Some(std::env::temp_dir().join("gridtrace-viewer-screenshot"));
+    }
+    let startup = Startup {
+        scene: args.scene,
+        resolution: args.resolution,
+        aov: args.aov,
+        screenshot,
+    };
+    let outcome = Arc::new(Mutex::new(None));
+    let shared = outcome.clone();
+    eframe::run_native(
+        APP_NAME,
+        options,
+        Box::new(move |cc| {
+            let app = ViewerApp::new(cc, startup, shared)?;
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow!("the window failed: {e}"))?;
+    let result = outcome
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .take();
+    match result {
+        Some(Err(e)) => Err(anyhow!(e)),
+        _ => Ok(()),
+    }
+}

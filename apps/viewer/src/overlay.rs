@@ -1,0 +1,434 @@
+//! The paper's Figure 1, live: the voxels one ray steps through (empty ones
+//! and ones with objects told apart), how many objects each lists, where
+//! the ray hits; the grid's bounds; for small grids every non-empty voxel
+//! as a wireframe. Drawn over the image with the current camera, so after
+//! picking a ray one orbits to see its path from the side.
+//!
+//! Cleary and Wyvill, §II (Figure 1: a ray's path through the voxels, the
+//! next-cell calculation stepping from one face-adjacent voxel to the
+//! next). Invariants: projection uses the pinhole model of `Camera::ray`,
+//! so a point on a pixel's ray lands on that pixel; segments are clipped
+//! against a near plane before projecting, so nothing behind the eye is
+//! drawn.
+
+use std::ops::ControlFlow;
+
+use eframe::egui::{self, Color32, Painter, Pos2, Rect, Stroke};
+use glam::Vec3;
+use grid_core::{Grid, GridSpec, Ray, Scratch, VoxelVisit};
+use scene::Camera;
+
+/// The most voxels of one path kept: a ray crosses at most about
+/// nx + ny + nz voxels, under 3 × 2048 for the largest grids the budget
+/// allows, and more lines would not be readable anyway.
+pub(crate) const MAX_PATH_VOXELS: usize = 4096;
+
+/// The most non-empty voxels drawn as a wireframe (12 lines each): more
+/// would be a solid tangle and slow to draw every frame.
+pub(crate) const MAX_WIREFRAME_VOXELS: usize = 4096;
+
+/// Grids up to this many voxels a side get the non-empty voxel wireframe
+/// ("small n" in the issue): 32³ voxels can still be told apart on screen.
+pub(crate) const MAX_WIREFRAME_RESOLUTION: u32 = 32;
+
+/// Near plane for clipping, as a fraction of the eye-to-target distance:
+/// far in front of the eye in floating point, close enough that nothing in
+/// view is cut.
+const NEAR_FRACTION: f32 = 1e-3;
+
+/// Path voxels with objects get their object count written in them when
+/// the path has at most this many such voxels (more labels would overlap).
+const MAX_LABELS: usize = 48;
+
+/// Colour of the grid bounds.
+const BOUNDS_COLOUR: Color32 = Color32::from_rgb(230, 230, 230);
+/// Colour of an empty voxel on the path.
+const EMPTY_COLOUR: Color32 = Color32::from_rgb(90, 160, 255);
+/// Colour of a voxel with objects on the path.
+const FULL_COLOUR: Color32 = Color32::from_rgb(255, 160, 40);
+/// Colour of the ray and its hit.
+const RAY_COLOUR: Color32 = Color32::from_rgb(255, 60, 60);
+/// Colour of the non-empty voxel wireframe.
+const WIRE_COLOUR: Color32 = Color32::from_rgba_premultiplied(50, 110, 50, 110);
+
+/// A ray picked by clicking a pixel, and what it met.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct PickedRay {
+    /// The pixel clicked, in render pixels.
+    pub(crate) pixel: [f32; 2],
+    /// The primary ray through it.
+    pub(crate) ray: Ray,
+    /// The voxels it stepped through up to its hit (or its exit), in order.
+    pub(crate) path: Vec<VoxelVisit>,
+    /// Whether `path` was cut at [`MAX_PATH_VOXELS`].
+    pub(crate) truncated: bool,
+    /// The hit: distance, primitive, point.
+    pub(crate) hit: Option<(f32, u32, Vec3)>,
+}
+
+impl PickedRay {
+    /// Traces `ray` through `grid`: its closest hit and the voxels the walk
+    /// steps through until the voxel holding that hit.
+    pub(crate) fn trace(grid: &Grid, ray: Ray, pixel: [f32; 2]) -> PickedRay {
+        let hit = grid
+            .closest_hit(&ray, &mut Scratch::new())
+            .map(|h| (h.t, h.primitive, ray.at(h.t)));
+        let stop = hit.map_or(f32::INFINITY, |h| h.0);
+        let mut path = Vec::new();
+        let mut truncated = false;
+        grid.walk(&ray, |v| {
+            if v.t_enter > stop {
+                return ControlFlow::Break(());
+            }
+            if path.len() == MAX_PATH_VOXELS {
+                truncated = true;
+                return ControlFlow::Break(());
+            }
+            path.push(*v);
+            ControlFlow::Continue(())
+        });
+        PickedRay {
+            pixel,
+            ray,
+            path,
+            truncated,
+            hit,
+        }
+    }
+
+    /// Voxels on the path that list objects.
+    pub(crate) fn full_voxels(&self) -> usize {
+        self.path.iter().filter(|v| v.objects > 0).count()
+    }
+
+    /// Objects listed in the voxels of the path: what the ray was tested
+    /// against, counting an object once per voxel (the ray signature saves
+    /// the repeats).
+    pub(crate) fn listed_objects(&self) -> u64 {
+        self.path.iter().map(|v| u64::from(v.objects)).sum()
+    }
+}
+
+/// The non-empty voxels of `grid`, found by walking a ray along x through
+/// the centre of every row of voxels (so each voxel's object count comes
+/// from the grid's own tables), or `None` if the grid is larger than
+/// [`MAX_WIREFRAME_RESOLUTION`] a side or has more than
+/// [`MAX_WIREFRAME_VOXELS`] non-empty voxels.
+pub(crate) fn occupied_voxels(grid: &Grid) -> Option<Vec<[u32; 3]>> {
+    let spec = grid.spec();
+    let [nx, ny, nz] = spec.resolution();
+    if nx.max(ny).max(nz) > MAX_WIREFRAME_RESOLUTION
+        || grid.occupied_voxels() > MAX_WIREFRAME_VOXELS
+    {
+        return None;
+    }
+    let (min, max) = (spec.bounds().min(), spec.bounds().max());
+    let size = (max - min) / Vec3::new(nx as f32, ny as f32, nz as f32);
+    let mut out = Vec::new();
+    for k in 0..nz {
+        for j in 0..ny {
+            let y = min.y + (j as f32 + 0.5) * size.y;
+            let z = min.z + (k as f32 + 0.5) * size.z;
+            let start = Vec3::new(min.x - size.x, y, z);
+            let Ok(ray) = Ray::from_origin(start, Vec3::X) else {
+                continue;
+            };
+            grid.walk(&ray, |v| {
+                if v.objects > 0 && v.voxel[1] == j && v.voxel[2] == k {
+                    out.push(v.voxel);
+                }
+                ControlFlow::Continue(())
+            });
+        }
+    }
+    Some(out)
+}
+
+/// The corners of voxel `v` of `spec` (min, max), in world space.
+pub(crate) fn voxel_box(spec: &GridSpec, v: [u32; 3]) -> (Vec3, Vec3) {
+    let (min, max) = (spec.bounds().min(), spec.bounds().max());
+    let res = spec.resolution();
+    let at = |i: usize, c: u32| {
+        let f = c as f32 / res[i] as f32;
+        min[i] + (max[i] - min[i]) * f
+    };
+    (
+        Vec3::new(at(0, v[0]), at(1, v[1]), at(2, v[2])),
+        Vec3::new(at(0, v[0] + 1), at(1, v[1] + 1), at(2, v[2] + 1)),
+    )
+}
+
+/// World to screen for one camera and one image rectangle.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Projector {
+    camera: Camera,
+    rect: Rect,
+    tan_half: f32,
+    near: f32,
+}
+
+impl Projector {
+    /// Projects with `camera` onto `rect` (the image's place on screen).
+    pub(crate) fn new(camera: Camera, rect: Rect) -> Projector {
+        Projector {
+            camera,
+            rect,
+            tan_half: (camera.vfov_deg().to_radians() * 0.5).tan(),
+            near: camera.distance() * NEAR_FRACTION,
+        }
+    }
+
+    /// Camera-space coordinates (right, up, forward) of `p`.
+    fn view_space(&self, p: Vec3) -> Vec3 {
+        let c = &self.camera;
+        let rel = p - c.eye();
+        Vec3::new(
+            rel.dot(c.right()),
+            rel.dot(c.view_up()),
+            rel.dot(c.forward()),
+        )
+    }
+
+    fn view_to_screen(&self, v: Vec3) -> Pos2 {
+        let (w, h) = (self.rect.width(), self.rect.height().max(1.0));
+        let x = v.x / (v.z * self.tan_half * (w / h));
+        let y = v.y / (v.z * self.tan_half);
+        Pos2::new(
+            self.rect.min.x + (x + 1.0) * 0.5 * w,
+            self.rect.min.y + (1.0 - y) * 0.5 * h,
+        )
+    }
+
+    /// Where `p` is on screen, if in front of the near plane.
+    pub(crate) fn point(&self, p: Vec3) -> Option<Pos2> {
+        let v = self.view_space(p);
+        (v.z > self.near).then(|| self.view_to_screen(v))
+    }
+
+    /// The segment `a`–`b` on screen, clipped to the near plane.
+    pub(crate) fn segment(&self, a: Vec3, b: Vec3) -> Option<[Pos2; 2]> {
+        let (mut va, mut vb) = (self.view_space(a), self.view_space(b));
+        if va.z <= self.near && vb.z <= self.near {
+            return None;
+        }
+        if va.z < self.near {
+            va = va + (vb - va) * ((self.near - va.z) / (vb.z - va.z));
+        } else if vb.z < self.near {
+            vb = vb + (va - vb) * ((self.near - vb.z) / (va.z - vb.z));
+        }
+        Some([self.view_to_screen(va), self.view_to_screen(vb)])
+    }
+
+    /// Draws the 12 edges of the box `min`..`max`.
+    pub(crate) fn draw_box(&self, painter: &Painter, min: Vec3, max: Vec3, stroke: Stroke) {
+        let corner = |k: usize| {
+            Vec3::new(
+                if k & 1 == 0 { min.x } else { max.x },
+                if k & 2 == 0 { min.y } else { max.y },
+                if k & 4 == 0 { min.z } else { max.z },
+            )
+        };
+        for k in 0..8 {
+            for bit in [1, 2, 4] {
+                if k & bit == 0
+                    && let Some(s) = self.segment(corner(k), corner(k | bit))
+                {
+                    painter.line_segment(s, stroke);
+                }
+            }
+        }
+    }
+}
+
+/// What to draw over the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub(crate) struct OverlayOptions {
+    /// The grid's bounding box.
+    pub(crate) bounds: bool,
+    /// The non-empty voxels (small grids only).
+    pub(crate) wireframe: bool,
+    /// The picked ray's path.
+    pub(crate) path: bool,
+}
+
+impl Default for OverlayOptions {
+    fn default() -> Self {
+        // The wireframe of every non-empty voxel hides the picture even at
+        // n = 10, so it is there to be switched on.
+        OverlayOptions {
+            bounds: true,
+            wireframe: false,
+            path: true,
+        }
+    }
+}
+
+/// Draws the overlays for `grid` seen through `camera` onto `rect`.
+pub(crate) fn draw(
+    painter: &Painter,
+    projector: &Projector,
+    spec: &GridSpec,
+    occupied: Option<&[[u32; 3]]>,
+    picked: Option<&PickedRay>,
+    options: OverlayOptions,
+) {
+    if options.wireframe
+        && let Some(voxels) = occupied
+    {
+        for &v in voxels {
+            let (a, b) = voxel_box(spec, v);
+            projector.draw_box(painter, a, b, Stroke::new(1.0, WIRE_COLOUR));
+        }
+    }
+    if options.bounds {
+        let b = spec.bounds();
+        projector.draw_box(painter, b.min(), b.max(), Stroke::new(1.5, BOUNDS_COLOUR));
+    }
+    let Some(picked) = picked.filter(|_| options.path) else {
+        return;
+    };
+    let labels = picked.full_voxels() <= MAX_LABELS;
+    for v in &picked.path {
+        let (a, b) = voxel_box(spec, v.voxel);
+        if v.objects == 0 {
+            projector.draw_box(painter, a, b, Stroke::new(1.0, EMPTY_COLOUR));
+        } else {
+            projector.draw_box(painter, a, b, Stroke::new(2.0, FULL_COLOUR));
+            if labels && let Some(p) = projector.point((a + b) * 0.5) {
+                painter.text(
+                    p,
+                    egui::Align2::CENTER_CENTER,
+                    v.objects.to_string(),
+                    egui::FontId::monospace(12.0),
+                    FULL_COLOUR,
+                );
+            }
+        }
+    }
+    let ray = &picked.ray;
+    let end = match (picked.hit, picked.path.last()) {
+        (Some((t, _, _)), _) => ray.at(t),
+        (None, Some(last)) => ray.at(last.t_exit),
+        (None, None) => ray.at(projector.camera.distance() * 2.0),
+    };
+    if let Some(s) = projector.segment(ray.origin(), end) {
+        painter.line_segment(s, Stroke::new(2.0, RAY_COLOUR));
+    }
+    if let Some((_, _, point)) = picked.hit
+        && let Some(p) = projector.point(point)
+    {
+        painter.circle_stroke(p, 6.0, Stroke::new(2.0, RAY_COLOUR));
+        painter.circle_filled(p, 2.5, RAY_COLOUR);
+    }
+}
+
+/// The legend entries for the overlay, (colour, meaning).
+pub(crate) const LEGEND: [(Color32, &str); 4] = [
+    (EMPTY_COLOUR, "empty voxel on the path"),
+    (FULL_COLOUR, "voxel with objects (count shown)"),
+    (RAY_COLOUR, "the ray and its hit"),
+    (BOUNDS_COLOUR, "grid bounds"),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grid_core::{Aabb, Layout};
+    use scene::{BuildOptions, build_grid};
+
+    fn camera() -> Camera {
+        Camera::new(
+            Vec3::new(1.0, 2.0, 5.0),
+            Vec3::new(0.0, 0.5, 0.0),
+            Vec3::Y,
+            50.0,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_point_on_a_pixels_ray_projects_onto_the_pixel() {
+        let c = camera();
+        let rect = Rect::from_min_size(Pos2::new(100.0, 20.0), egui::vec2(320.0, 200.0));
+        let p = Projector::new(c, rect);
+        for (x, y) in [(0.5, 0.5), (160.0, 100.0), (319.5, 7.25)] {
+            let ray = c.ray(x, y, 320, 200);
+            for t in [0.5, 3.0, 40.0] {
+                let s = p.point(ray.at(t)).unwrap();
+                assert!(
+                    (s.x - 100.0 - x).abs() < 1e-2 && (s.y - 20.0 - y).abs() < 1e-2,
+                    "{s:?}"
+                );
+            }
+        }
+        // Behind the eye: not drawn; a segment from behind is clipped.
+        assert!(p.point(c.eye() - c.forward()).is_none());
+        let s = p.segment(c.eye() - c.forward(), c.target()).unwrap();
+        assert!(s.iter().all(|q| q.x.is_finite() && q.y.is_finite()));
+        assert!((s[1] - p.point(c.target()).unwrap()).length() < 1e-3);
+        let behind = c.eye() - c.forward() * 2.0 + c.view_up() * 0.1;
+        assert!(p.segment(c.eye() - c.forward(), behind).is_none());
+    }
+
+    /// Two triangles in a 4×4×4 grid over the unit cube: one in voxel
+    /// (0, 0, 0), one filling the plane z = 0.6 (voxel layer k = 2).
+    fn grid() -> Grid {
+        let triangles = vec![
+            [
+                Vec3::new(0.05, 0.05, 0.1),
+                Vec3::new(0.2, 0.05, 0.1),
+                Vec3::new(0.05, 0.2, 0.1),
+            ],
+            [
+                Vec3::new(-1.0, -1.0, 0.6),
+                Vec3::new(3.0, -1.0, 0.6),
+                Vec3::new(-1.0, 3.0, 0.6),
+            ],
+        ];
+        let spec = GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap(), 4).unwrap();
+        build_grid(
+            triangles,
+            vec![],
+            spec,
+            &BuildOptions {
+                layout: Layout::Hashed,
+                ..BuildOptions::default()
+            },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn path_stops_at_the_hit_voxel_and_tells_empty_from_full() {
+        let g = grid();
+        // Down the z axis through the column of voxels (2, 1, k).
+        let ray = Ray::from_origin(Vec3::new(0.6, 0.3, -1.0), Vec3::Z).unwrap();
+        let picked = PickedRay::trace(&g, ray, [0.0, 0.0]);
+        let (t, primitive, point) = picked.hit.unwrap();
+        assert_eq!(primitive, 1);
+        assert!((t - 1.6).abs() < 1e-5 && (point.z - 0.6).abs() < 1e-5);
+        let voxels: Vec<[u32; 3]> = picked.path.iter().map(|v| v.voxel).collect();
+        assert_eq!(voxels, vec![[2, 1, 0], [2, 1, 1], [2, 1, 2]]);
+        let objects: Vec<u32> = picked.path.iter().map(|v| v.objects).collect();
+        assert_eq!(objects, vec![0, 0, 1]);
+        assert_eq!(picked.full_voxels(), 1);
+        assert_eq!(picked.listed_objects(), 1);
+        // A miss walks the whole grid.
+        let miss = Ray::from_origin(Vec3::new(0.9, 0.9, -1.0), -Vec3::Z).unwrap();
+        assert!(PickedRay::trace(&g, miss, [0.0, 0.0]).path.is_empty());
+    }
+
+    #[test]
+    fn occupied_voxels_are_those_with_lists() {
+        let g = grid();
+        let mut got = occupied_voxels(&g).unwrap();
+        got.sort();
+        assert_eq!(got.len(), g.occupied_voxels());
+        assert!(got.contains(&[0, 0, 0]));
+        // The plane z = 0.6 fills layer k = 2: all 16 voxels.
+        assert_eq!(got.iter().filter(|v| v[2] == 2).count(), 16);
+        let (a, b) = voxel_box(g.spec(), [1, 2, 3]);
+        assert!((a - Vec3::new(0.25, 0.5, 0.75)).length() < 1e-6);
+        assert!((b - Vec3::new(0.5, 0.75, 1.0)).length() < 1e-6, "{b}");
+    }
+}

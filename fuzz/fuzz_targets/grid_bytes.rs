@@ -1,0 +1,85 @@
+//! Fuzzes grid deserialisation (`grid_core::Grid::from_bytes`, through
+//! `from_bytes_with_limit` so that a header asking for a huge grid is
+//! refused inside the fuzzer's memory).
+//!
+//! Input: byte 0 is a flag; the rest is the grid's bytes. If the flag is odd
+//! the last 8 bytes are overwritten with the correct checksum first, so the
+//! fuzzer reaches the checks behind the checksum instead of being stopped by
+//! it at every mutation. The properties: no panic or hang; a grid that loads
+//! serialises back to exactly the same bytes; and if it also passes
+//! `validate` and its triangles lie inside its box, every ray agrees with
+//! brute force over its triangles.
+
+#![no_main]
+
+use grid_core::{Grid, Ray, Scratch, intersect_triangle};
+use libfuzzer_sys::fuzz_target;
+
+/// What a fuzzed grid may allocate: enough for every seed, small enough that
+/// `validate` (which visits every voxel) stays fast.
+const LIMIT: u64 = 1 << 20;
+
+/// FNV-1a 64, as the format defines its checksum.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+fuzz_target!(|data: &[u8]| {
+    let Some((&flag, rest)) = data.split_first() else {
+        return;
+    };
+    let mut bytes = rest.to_vec();
+    if flag & 1 == 1 && bytes.len() >= 8 {
+        let body = bytes.len() - 8;
+        let sum = fnv1a(&bytes[..body]);
+        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+    }
+    let Ok(grid) = Grid::from_bytes_with_limit(&bytes, LIMIT) else {
+        return;
+    };
+    assert_eq!(
+        grid.to_bytes(),
+        bytes,
+        "a loaded grid must serialise back to its bytes"
+    );
+    // Brute force is the reference only for a valid grid whose triangles lie
+    // strictly inside its box: a grid traces nothing outside its box (the
+    // builder pads the box for this), and bytes can describe triangles
+    // reaching beyond it.
+    let b = grid.spec().bounds();
+    let inside = grid
+        .triangles()
+        .iter()
+        .flatten()
+        .all(|v| v.cmpgt(b.min()).all() && v.cmplt(b.max()).all());
+    let compare = inside && grid.polygons().is_empty() && grid.validate().is_ok();
+
+    // Rays between the box's corners, its centre and the triangles' vertices.
+    let mut points = vec![b.min(), b.max(), (b.min() + b.max()) * 0.5];
+    points.extend(grid.triangles().iter().take(8).flatten().copied());
+    let mut scratch = Scratch::new();
+    for &o in &points {
+        for &p in &points {
+            let Ok(ray) = Ray::from_origin(o - (p - o), p - o) else {
+                continue;
+            };
+            let hit = grid.closest_hit(&ray, &mut scratch);
+            let any = grid.any_hit(&ray, &mut scratch);
+            if compare {
+                let brute = grid
+                    .triangles()
+                    .iter()
+                    .filter_map(|t| intersect_triangle(&ray, t))
+                    .map(|h| h.t)
+                    .min_by(f32::total_cmp);
+                assert_eq!(hit.map(|h| h.t), brute, "closest hit of {ray:?}");
+                assert_eq!(any, brute.is_some(), "any hit of {ray:?}");
+            }
+        }
+    }
+});
