@@ -34,15 +34,7 @@ struct RenderSummary {
 }
 
 pub fn run(global: &Global, args: &RenderArgs) -> Result<()> {
-    let threads = args
-        .threads
-        .unwrap_or_else(rayon::current_num_threads)
-        .max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("starting the worker threads")?;
-    pool.install(|| run_in_pool(global, args, threads))
+    crate::load::in_pool(args.threads, |threads| run_in_pool(global, args, threads))
 }
 
 fn camera(args: &RenderArgs, bounds: grid_core::Aabb, built_in: bool) -> Result<Camera> {

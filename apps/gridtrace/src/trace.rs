@@ -54,15 +54,7 @@ pub fn parse_rays(bytes: &[u8], file: &str) -> Result<Vec<Ray>> {
 }
 
 pub fn run(global: &Global, args: &TraceArgs) -> Result<()> {
-    let threads = args
-        .threads
-        .unwrap_or_else(rayon::current_num_threads)
-        .max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("starting the worker threads")?;
-    pool.install(|| trace(global, args, threads))
+    crate::load::in_pool(args.threads, |threads| trace(global, args, threads))
 }
 
 fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
