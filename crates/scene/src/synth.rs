@@ -235,7 +235,7 @@ pub fn unit_cube_chord(origin: Vec3, dir: Vec3) -> Option<(f32, f32)> {
 /// `count` parallel rays along `direction` (normalised), their lines
 /// uniform over the cube's projection: points uniform in a disc around the
 /// cube's centre perpendicular to the beam, those missing the cube
-/// rejected. Each starts [`BEAM_BACKOFF`] before the cube's centre plane.
+/// rejected. Each starts 2 units (`BEAM_BACKOFF`) before the cube's centre plane.
 pub fn parallel_rays(count: usize, direction: Vec3, seed: u64) -> Vec<Ray> {
     let mut rng = SplitMix64::new(seed);
     let d = direction.normalize_or(Vec3::Z);
