@@ -64,10 +64,15 @@ impl Fixed {
     /// Converts a distance given in spans (may be any f64) to fixed point,
     /// clamped to `[0, CLAMP]`; NaN and negatives give zero.
     pub(crate) fn from_spans(x: f64) -> Fixed {
+        // Clamping in f64 first keeps the overflow proof's bound and lets
+        // the value convert through i64: one instruction on x86-64, where a
+        // u64 conversion takes a dozen.
+        const CLAMP: f64 = Fixed::CLAMP.0 as f64;
         let units = x * Fixed::ONE.0 as f64;
-        if units >= 0.0 {
-            // `as` saturates; the min keeps the overflow proof's bound.
-            Fixed((units as u64).min(Fixed::CLAMP.0))
+        if units >= CLAMP {
+            Fixed::CLAMP
+        } else if units >= 0.0 {
+            Fixed(units as i64 as u64)
         } else {
             Fixed::ZERO
         }

@@ -419,6 +419,7 @@ impl Grid {
                 &mut s.stats,
             ),
             best: None,
+            tmax: ray.tmax(),
             best_fixed: Fixed::NEVER,
         };
         let mut walked = Stats::default();
@@ -769,6 +770,9 @@ impl<'a, L: Lists> Query<'a, L> {
 struct Nearest<'a, L, const COUNT: bool> {
     q: Query<'a, L>,
     best: Option<Hit>,
+    /// The nearest hit's t so far, or the ray's tmax: what a new hit must
+    /// not exceed (kept apart from `best` so the loop reads one float).
+    tmax: f32,
     best_fixed: Fixed,
 }
 
@@ -783,14 +787,16 @@ impl<L: Lists, const COUNT: bool> Visit for Nearest<'_, L, COUNT> {
         let grid = self.q.grid;
         let exit = Walk::exit_of(next);
         for &r in &grid.refs[self.q.lists.list(p)] {
-            let tmax = self.best.map_or(self.q.ray.tmax(), |h| h.t);
             if r & POLYGON_REF == 0 {
-                if let Some(h) = self.q.triangle::<COUNT>(r, tmax) {
+                if let Some(h) = self.q.triangle::<COUNT>(r, self.tmax) {
                     self.best = Some(h);
+                    self.tmax = h.t;
                     self.best_fixed = self.q.walk.fixed_at(h.t);
                 }
-            } else if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, next, tmax) {
+            } else if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, next, self.tmax)
+            {
                 self.best = Some(h);
+                self.tmax = h.t;
                 self.best_fixed = at;
             }
         }

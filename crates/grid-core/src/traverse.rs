@@ -43,6 +43,19 @@ const X: usize = 0;
 const Y: usize = 1;
 const Z: usize = 2;
 
+/// The larger of `a` and `b`; `a` when `b` is NaN. One instruction (maxsd),
+/// where `f64::max`'s NaN rules take several: the set-up runs once per ray.
+#[inline(always)]
+fn max(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
+}
+
+/// The smaller of `a` and `b`; `a` when `b` is NaN (see [`max`]).
+#[inline(always)]
+fn min(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
 /// What the walk calls for the voxels it visits, in ray order.
 pub(crate) trait Visit {
     /// Also call [`Visit::voxel`] for empty voxels (for diagnostics).
@@ -127,8 +140,8 @@ impl Walk {
             } else {
                 let ta = -o[a] * inv_c[a];
                 let tb = (n[a] - o[a]) * inv_c[a];
-                t0 = t0.max(ta.min(tb));
-                t1 = t1.min(ta.max(tb));
+                t0 = max(t0, min(ta, tb));
+                t1 = min(t1, max(ta, tb));
             }
         }
         // Empty interval, or NaN from an infinite tmin/tmax against a slab.
@@ -137,7 +150,7 @@ impl Walk {
         }
         let span = t1 - t0;
         let inv_span = if span > 0.0 {
-            (1.0 / span).min(f64::MAX)
+            min(1.0 / span, f64::MAX)
         } else {
             f64::MAX
         };
@@ -160,8 +173,8 @@ impl Walk {
             // x ≥ 0, and a slightly negative x (rounding at the box's face)
             // belongs to cell 0 anyway. No libm call in the set-up.
             let last = n[a] - 1.0;
-            let i0 = (entry[a].max(0.0) as u32 as f64).min(last);
-            let i1 = (exit[a].max(0.0) as u32 as f64).min(last);
+            let i0 = min(max(entry[a], 0.0) as u32 as f64, last);
+            let i1 = min(max(exit[a], 0.0) as u32 as f64, last);
             walk.p += i0 as usize * frame.strides[a];
             if c[a] == 0.0 {
                 continue;
@@ -177,9 +190,9 @@ impl Walk {
                     frame.strides[a].wrapping_neg(),
                 )
             };
-            walk.d[a] = Fixed::from_spans(first.max(0.0) * inv_span);
+            walk.d[a] = Fixed::from_spans(max(first, 0.0) * inv_span);
             walk.delta[a] = Fixed::increment_from_spans(inv_span * inv_c[a].abs());
-            walk.s[a] = walk.d[a].plus_steps(walls.max(0.0) as u32, walk.delta[a]);
+            walk.s[a] = walk.d[a].plus_steps(max(walls, 0.0) as u32, walk.delta[a]);
             walk.step[a] = stride;
         }
         // First axis (x, y, z order) with the smallest limit: see `walk`.
@@ -376,8 +389,8 @@ mod tests {
         for a in 0..3 {
             if c[a] != 0.0 {
                 let (ta, tb) = (-o[a] / c[a], (n[a] - o[a]) / c[a]);
-                t0 = t0.max(ta.min(tb));
-                t1 = t1.min(ta.max(tb));
+                t0 = max(t0, min(ta, tb));
+                t1 = min(t1, max(ta, tb));
             } else if !(0.0..=n[a]).contains(&o[a]) {
                 return Some(Vec::new());
             }

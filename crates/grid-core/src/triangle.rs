@@ -21,7 +21,7 @@
 //!   early-out before the division never rejects a `t` that would pass.
 //! - Zero-area triangles (see [`is_degenerate`]) never hit.
 
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
 
 /// Per-ray constants of the watertight test (axis permutation kx,ky,kz and
 /// shear Sx,Sy,Sz), computed once per ray.
@@ -29,12 +29,12 @@ use glam::{DVec3, Vec3};
 pub(crate) struct ShearedRay {
     origin: Vec3,
     dir: Vec3,
-    /// Sheared x as a dot product: `a·shear_x = a[kx] − Sx·a[kz]` (the other
-    /// component is 0, the kx one 1, so the dot product rounds exactly as
-    /// the paper's expression does — and needs no per-vertex indexing).
-    shear_x: Vec3,
-    /// Sheared y: `a·shear_y = a[ky] − Sy·a[kz]`.
-    shear_y: Vec3,
+    /// The permutation: ray-space x, y, z are these world axes.
+    k: [usize; 3],
+    /// The origin's coordinates on the permuted axes, each in all lanes.
+    o: [Vec4; 3],
+    /// The shear Sx = d[kx]/d[kz], Sy = d[ky]/d[kz], in all lanes.
+    s: [Vec4; 2],
 }
 
 impl ShearedRay {
@@ -57,23 +57,34 @@ impl ShearedRay {
             core::mem::swap(&mut kx, &mut ky);
         }
         let dz = dir[kz];
-        let axis =
-            |k: usize| Vec3::from_array(core::array::from_fn(|i| f32::from(u8::from(i == k))));
-        let (sx, sy) = (dir[kx] / dz, dir[ky] / dz);
         ShearedRay {
             origin,
             dir,
-            shear_x: axis(kx) - sx * axis(kz),
-            shear_y: axis(ky) - sy * axis(kz),
+            k: [kx, ky, kz],
+            o: [kx, ky, kz].map(|k| Vec4::splat(origin[k])),
+            s: [Vec4::splat(dir[kx] / dz), Vec4::splat(dir[ky] / dz)],
         }
     }
 
-    /// A vertex in ray space, sheared so the ray runs along +z through the
-    /// origin: its x and y (z is not needed, see `accept`).
+    /// The three vertices in ray space, sheared so the ray runs along +z
+    /// through the origin: their x in the lanes of the first vector, their y
+    /// in the second (z is not needed, see `accept`). Lane i is vertex i;
+    /// the fourth lane is unused.
+    ///
+    /// This is Woop et al.'s `A = V − O; Ax = A[kx] − Sx·A[kz]` with the
+    /// three vertices side by side in SIMD lanes: the same operations in the
+    /// same order as the one-vertex-at-a-time form, so the same bits, and
+    /// shared edges stay shared.
     #[inline]
-    fn shear(&self, p: Vec3) -> [f32; 2] {
-        let a = p - self.origin;
-        [a.dot(self.shear_x), a.dot(self.shear_y)]
+    fn shear(&self, v: &[Vec3; 3]) -> (Vec4, Vec4) {
+        let [kx, ky, kz] = self.k;
+        // Indexing the arrays, not `Vec3` (whose `Index` is a `match`).
+        let [a, b, c]: [&[f32; 3]; 3] = [v[0].as_ref(), v[1].as_ref(), v[2].as_ref()];
+        let lanes = |k: usize| Vec4::new(a[k], b[k], c[k], 0.0);
+        let az = lanes(kz) - self.o[2];
+        let x = (lanes(kx) - self.o[0]) - self.s[0] * az;
+        let y = (lanes(ky) - self.o[1]) - self.s[1] * az;
+        (x, y)
     }
 }
 
@@ -94,25 +105,30 @@ pub(crate) struct TriHit {
 /// Zero-area triangles never hit.
 #[inline]
 pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<TriHit> {
-    let a = ray.shear(v[0]);
-    let b = ray.shear(v[1]);
-    let c = ray.shear(v[2]);
-    let [ax, ay] = a;
-    let [bx, by] = b;
-    let [cx, cy] = c;
-
-    // U is the edge function of edge v1→v2 (the weight of v0), V of v2→v0,
-    // W of v0→v1; each has the shape q.x·p.y − q.y·p.x for edge p→q.
-    let eu = cx * by - cy * bx;
-    let ev = ax * cy - ay * cx;
-    let ew = bx * ay - by * ax;
+    let (x, y) = ray.shear(v);
+    // The edge functions, one per lane: U of edge v1→v2 (the weight of v0),
+    // V of v2→v0, W of v0→v1; each is q.x·p.y − q.y·p.x for edge p→q, so
+    // lane i pairs vertex i+2 (q) with vertex i+1 (p).
+    let (x1, y1, x2, y2) = (x.yzxw(), y.yzxw(), x.zxyw(), y.zxyw());
+    let e = x2 * y1 - y2 * x1;
+    let [eu, ev, ew, _] = e.to_array();
     let det = eu + ev + ew;
     // 0.0 hides the sign of an edge function (the paper's fallback); a
     // non-finite det means a product overflowed f32.
-    if eu == 0.0 || ev == 0.0 || ew == 0.0 || !det.is_finite() {
-        return intersect_f64([a, b, c], ray, v, tmin, tmax);
+    let zero = e.cmpeq(Vec4::ZERO).bitmask() & 0b111;
+    if zero != 0 || !det.is_finite() {
+        let (x, y) = (x.to_array(), y.to_array());
+        return intersect_f64(
+            [[x[0], y[0]], [x[1], y[1]], [x[2], y[2]]],
+            ray,
+            v,
+            tmin,
+            tmax,
+        );
     }
-    if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
+    // Mixed signs: the ray passes outside an edge.
+    let negative = e.cmplt(Vec4::ZERO).bitmask() & 0b111;
+    if negative != 0 && negative != 0b111 {
         return None;
     }
     // Here U, V and W are non-zero and share a sign, so det is non-zero.
@@ -208,6 +224,19 @@ pub fn intersect_triangle(ray: &crate::Ray, vertices: &[Vec3; 3]) -> Option<crat
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The edge functions as the one-vertex-at-a-time scalar form computes
+    /// them (`a − origin`, then `a[kx] − Sx·a[kz]`), for checking that the
+    /// SIMD form gives the same bits.
+    fn scalar_edges(ray: &ShearedRay, v: &[Vec3; 3]) -> [f32; 3] {
+        let [kx, ky, kz] = ray.k;
+        let (sx, sy) = (ray.s[0].x, ray.s[1].x);
+        let [[ax, ay], [bx, by], [cx, cy]] = v.map(|p| {
+            let a = p - ray.origin;
+            [a[kx] - sx * a[kz], a[ky] - sy * a[kz]]
+        });
+        [cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax]
+    }
     use alloc::vec::Vec;
     use glam::Mat3;
     use proptest::prelude::*;
@@ -264,6 +293,26 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// The SIMD shear and edge functions give exactly the scalar
+        /// form's values (zeros of either sign compare equal, and only
+        /// their being zero is ever used), on grazing and edge-on rays too.
+        #[test]
+        fn simd_edges_equal_scalar_edges(
+            v in triangle_in(10.0),
+            o in vec3_in(10.0),
+            b1 in -0.25f64..1.25,
+            b2 in prop_oneof![Just(0.0f64), -0.25f64..1.25],
+            scale in prop_oneof![Just(1.0f64), Just(1e-3), Just(1e3), Just(-1.0)],
+        ) {
+            let (d, _) = aimed_ray(o, &v, b1, b2, scale);
+            prop_assume!(d.abs().max_element() >= f32::MIN_POSITIVE);
+            let ray = ShearedRay::new(o, d);
+            let (x, y) = ray.shear(&v);
+            let (x1, y1, x2, y2) = (x.yzxw(), y.yzxw(), x.zxyw(), y.zxyw());
+            let e = (x2 * y1 - y2 * x1).to_array();
+            prop_assert_eq!([e[0], e[1], e[2]], scalar_edges(&ray, &v));
+        }
 
         #[test]
         fn agrees_with_f64_reference(
