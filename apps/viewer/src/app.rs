@@ -9,7 +9,12 @@
 //! (it submits to `worker` and polls); a new view is submitted only when
 //! the scene, camera, size or settings differ from the last one submitted;
 //! the texture is written only when a finished pass arrives; a failed load
-//! leaves the scene shown as it was.
+//! leaves the scene shown as it was; while a grid is rebuilt the old one
+//! keeps rendering and the side panel shows the build's phase and fraction.
+//!
+//! The UI is one function, [`ViewerApp::frame_ui`], which eframe calls per
+//! frame and egui's test harness (egui_kittest) calls in the tests below,
+//! with real pointer, wheel and dropped-file input.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -22,12 +27,12 @@ use eframe::egui::{
 };
 use glam::Vec3;
 use render::{Aov, MAX_DEPTH_LIMIT, RenderSettings, Scene, Totals, heat_colour};
-use scene::{Camera, Mesh, Resolution, SceneStats};
+use scene::{BuildProgress, Camera, Mesh, Resolution, SceneStats};
 use serde::{Deserialize, Serialize};
 
 use crate::controls::{self, ViewSize, ZOOM_PER_POINT};
 use crate::dialog::OpenDialog;
-use crate::overlay::{self, OverlayOptions, PickedRay, Projector};
+use crate::overlay::{self, DepthMap, OverlayOptions, PickedRay, Projector};
 use crate::scheduler::{PassResult, RenderJob};
 use crate::worker::{BuildRequest, BuildWorker, Built, GridInfo, Notify, RenderWorker, Source};
 
@@ -222,6 +227,8 @@ pub(crate) struct ViewerApp {
     scene_versions: u64,
     texture: Option<TextureHandle>,
     shown: Option<Shown>,
+    /// The depth of the image shown, for hiding overlay lines behind it.
+    depth: Option<Arc<DepthMap>>,
     last_final: Option<Final>,
     preview_ms: Option<(u32, f64)>,
     picked: Option<PickedRay>,
@@ -234,7 +241,8 @@ pub(crate) struct ViewerApp {
 }
 
 impl ViewerApp {
-    /// Starts the worker threads and the first load.
+    /// Starts the worker threads and the first load, with the state
+    /// remembered from the last run (none in screenshot mode).
     pub(crate) fn new(
         cc: &eframe::CreationContext<'_>,
         startup: Startup,
@@ -247,7 +255,18 @@ impl ViewerApp {
                 .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
                 .unwrap_or_default()
         };
-        let ctx = cc.egui_ctx.clone();
+        ViewerApp::with_context(cc.egui_ctx.clone(), persisted, startup, outcome)
+    }
+
+    /// [`ViewerApp::new`] without eframe: the workers ask `ctx` for a
+    /// repaint when they have something (egui's test harness drives the
+    /// app through this and [`ViewerApp::frame_ui`]).
+    pub(crate) fn with_context(
+        ctx: egui::Context,
+        persisted: Persisted,
+        startup: Startup,
+        outcome: Arc<Mutex<Option<Result<(), String>>>>,
+    ) -> Result<ViewerApp> {
         let notify: Notify = Arc::new(move || ctx.request_repaint());
         let worker = RenderWorker::start(notify.clone())?;
         let mut builder = BuildWorker::start(notify)?;
@@ -310,6 +329,7 @@ impl ViewerApp {
             scene_versions: 0,
             texture: None,
             shown: None,
+            depth: None,
             last_final: None,
             preview_ms: None,
             picked: None,
@@ -395,6 +415,8 @@ impl ViewerApp {
         if !rebuild {
             self.camera = controls::home(source == Source::BuiltIn, scene.bounds(), self.view);
             self.picked = None;
+            // The old scene's surfaces hide nothing of the new one's.
+            self.depth = None;
             self.controls.light = None;
             if let Source::File(p) = &source {
                 self.last_file = Some(p.clone());
@@ -475,6 +497,7 @@ impl ViewerApp {
         } else {
             self.preview_ms = Some((pass.downscale, pass.ms));
         }
+        self.depth = pass.depth;
         self.shown = Some(Shown {
             generation: pass.generation,
             downscale: pass.downscale,
@@ -606,6 +629,7 @@ impl ViewerApp {
                 current.scene.grid().spec(),
                 current.grid.occupied.as_deref(),
                 self.picked.as_ref(),
+                self.depth.as_deref(),
                 self.controls.overlays,
             );
         }
@@ -667,14 +691,23 @@ impl ViewerApp {
             }
         }
         if let Some(p) = &self.pending {
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.label(format!(
-                    "{} … {:.1} s",
-                    p.what,
-                    p.started.elapsed().as_secs_f64()
-                ));
-            });
+            let elapsed = p.started.elapsed().as_secs_f64();
+            match self.builder.progress(p.id) {
+                // The grid build reports its phase and fraction; the old
+                // grid keeps rendering meanwhile.
+                Some(progress) => {
+                    ui.label(format!("{} … {elapsed:.1} s", p.what));
+                    ui.add(progress_bar(&progress));
+                }
+                // Reading the file (or waiting for the build thread): no
+                // fraction to show yet.
+                None => {
+                    ui.horizontal(|ui| {
+                        ui.spinner();
+                        ui.label(format!("{} … {elapsed:.1} s", p.what));
+                    });
+                }
+            }
             // Keep the elapsed time moving.
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(100));
@@ -1055,6 +1088,22 @@ fn grid_section(ui: &mut egui::Ui, current: &Current) {
         });
 }
 
+/// The bar of a grid build: the whole build's fraction, labelled with the
+/// phase running and how far it has got.
+pub(crate) fn progress_bar(p: &BuildProgress) -> egui::ProgressBar {
+    let attempt = if p.attempt > 1 {
+        format!(" (attempt {})", p.attempt)
+    } else {
+        String::new()
+    };
+    egui::ProgressBar::new(p.done).text(format!(
+        "{:.0}% · {} {:.0}%{attempt}",
+        p.done * 100.0,
+        p.phase.name(),
+        p.phase_done * 100.0
+    ))
+}
+
 /// A byte count with a binary unit.
 fn bytes(b: usize) -> String {
     const UNITS: [&str; 4] = ["B", "KiB", "MiB", "GiB"];
@@ -1145,8 +1194,11 @@ fn legend(ui: &mut egui::Ui, max: u32, aov: Aov) {
     });
 }
 
-impl eframe::App for ViewerApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+impl ViewerApp {
+    /// One frame of the whole window: takes in the workers' results and
+    /// dropped files, draws the side panel and the image (handling the
+    /// mouse and keys), and submits what changed.
+    pub(crate) fn frame_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.poll(&ctx);
         self.handle_dropped_files(&ctx);
@@ -1169,6 +1221,12 @@ impl eframe::App for ViewerApp {
         self.submit_if_changed();
         self.screenshot_step(&ctx);
     }
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame_ui(ui);
+    }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         if self.screenshot.is_some() {
@@ -1187,6 +1245,234 @@ mod tests {
     use super::*;
     use egui_kittest::Harness;
     use egui_kittest::kittest::Queryable;
+    use scene::BuildPhase;
+    use std::time::Duration;
+
+    /// Long enough for a load and a render on a loaded machine; only
+    /// reached if the app is broken.
+    const PATIENCE: Duration = Duration::from_secs(120);
+
+    /// The harness window: room for the side panel and a 570-point image.
+    const WINDOW: Vec2 = Vec2::new(900.0, 540.0);
+
+    /// A point surely on the image (the central panel): the side panel
+    /// takes the left [`PANEL_WIDTH`] points.
+    const ON_IMAGE: Pos2 = Pos2::new(700.0, 270.0);
+
+    /// A tetrahedron: four triangles.
+    const TETRAHEDRON: &str =
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+
+    /// A file dropped on the window, as winit hands it to egui.
+    #[derive(Debug)]
+    struct DroppedPath(PathBuf);
+
+    impl egui::DroppedFile for DroppedPath {
+        fn path(&self) -> &Path {
+            &self.0
+        }
+
+        fn bytes(&self) -> Result<Vec<u8>, String> {
+            std::fs::read(&self.0).map_err(|e| e.to_string())
+        }
+    }
+
+    /// The whole app in egui's test harness, started on the built-in
+    /// scene with a small grid (quick to build).
+    fn app_harness() -> Harness<'static, ViewerApp> {
+        let startup = Startup {
+            resolution: Resolution::Cubic(8),
+            ..Startup::default()
+        };
+        let app = ViewerApp::with_context(
+            egui::Context::default(),
+            Persisted::default(),
+            startup,
+            Arc::new(Mutex::new(None)),
+        )
+        .unwrap();
+        let mut harness = Harness::builder()
+            .with_size(WINDOW)
+            .build_ui_state(|ui, app: &mut ViewerApp| app.frame_ui(ui), app);
+        wait_until(&mut harness, "the built-in scene", |a| {
+            a.pending.is_none()
+                && a.current
+                    .as_ref()
+                    .is_some_and(|c| c.source == Source::BuiltIn)
+        });
+        harness
+    }
+
+    /// Runs frames until `done` holds (the workers answer on their own
+    /// threads), failing after [`PATIENCE`].
+    fn wait_until(
+        harness: &mut Harness<'_, ViewerApp>,
+        what: &str,
+        done: impl Fn(&ViewerApp) -> bool,
+    ) {
+        let start = Instant::now();
+        loop {
+            harness.step();
+            if done(harness.state()) {
+                return;
+            }
+            assert!(start.elapsed() < PATIENCE, "gave up waiting for {what}");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    fn scratch_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("viewer-app-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_dropped_file_opens_and_a_bad_one_keeps_the_scene() {
+        let dir = scratch_dir("drop");
+        let good = dir.join("tetrahedron.obj");
+        std::fs::write(&good, TETRAHEDRON).unwrap();
+        let bad = dir.join("bad.obj");
+        std::fs::write(&bad, "v 0 0 0\nf 1 2 3 oops\n").unwrap();
+        let mut h = app_harness();
+
+        h.input_mut()
+            .dropped_files
+            .push(Arc::new(DroppedPath(good.clone())));
+        wait_until(&mut h, "the dropped file", |a| {
+            a.pending.is_none()
+                && a.current
+                    .as_ref()
+                    .is_some_and(|c| c.source == Source::File(good.clone()))
+        });
+        let current = h.state().current.as_ref().unwrap();
+        assert_eq!(current.stats.count, 4);
+        assert!(h.state().error.is_none());
+        assert_eq!(h.state().last_file.as_ref(), Some(&good));
+        h.step();
+        assert!(h.query_by_label_contains("opened").is_some());
+
+        h.input_mut()
+            .dropped_files
+            .push(Arc::new(DroppedPath(bad.clone())));
+        h.step();
+        assert!(h.state().pending.is_some(), "the bad file is being loaded");
+        wait_until(&mut h, "the bad file's error", |a| {
+            a.pending.is_none() && a.error.is_some()
+        });
+        let app = h.state();
+        let error = app.error.clone().unwrap();
+        assert!(error.contains(&bad.display().to_string()), "{error}");
+        // The scene shown is still the good one.
+        let current = app.current.as_ref().unwrap();
+        assert_eq!(current.source, Source::File(good.clone()));
+        assert_eq!(current.stats.count, 4);
+        assert_eq!(app.last_file.as_ref(), Some(&good));
+        // And the error is in the window.
+        h.step();
+        assert!(h.query_by_label_contains(&error).is_some());
+    }
+
+    #[test]
+    fn a_left_drag_orbits_and_the_wheel_zooms() {
+        let mut h = app_harness();
+        let before = h.state().camera;
+        let step = Vec2::new(10.0, 0.0);
+        let steps = 10;
+        h.hover_at(ON_IMAGE);
+        h.drag_at(ON_IMAGE);
+        for i in 1..=steps {
+            h.hover_at(ON_IMAGE + step * i as f32);
+        }
+        h.drop_at(ON_IMAGE + step * steps as f32);
+        h.step();
+        let after = h.state().camera;
+        assert_eq!(after.target(), before.target());
+        assert!((after.distance() - before.distance()).abs() < 1e-4 * before.distance());
+        // Dragging right turns the eye to the left about up, by the drag's
+        // length in points (all but what egui takes to tell a drag from a
+        // click, at most one step).
+        assert!((after.eye() - before.eye()).dot(before.right()) < 0.0);
+        let flat = |c: &Camera| {
+            let v = c.eye() - c.target();
+            (v - c.up() * v.dot(c.up())).normalize()
+        };
+        let turned = flat(&before).dot(flat(&after)).clamp(-1.0, 1.0).acos();
+        let dragged = step.x * steps as f32;
+        let rate = controls::ORBIT_RADIANS_PER_POINT;
+        assert!(
+            turned <= dragged * rate + 1e-4 && turned >= (dragged - step.x) * rate - 1e-4,
+            "turned {turned} rad for a {dragged}-point drag"
+        );
+        assert!(h.state().picked.is_none(), "a drag is not a click");
+
+        // One wheel notch up, above the image's centre.
+        let before = h.state().camera;
+        let cursor = ON_IMAGE - Vec2::new(0.0, 100.0);
+        h.hover_at(cursor);
+        let notch = 50.0;
+        h.event(egui::Event::MouseWheel {
+            unit: egui::MouseWheelUnit::Point,
+            delta: Vec2::new(0.0, notch),
+            phase: egui::TouchPhase::Move,
+            source: egui::MouseWheelSource::Wheel,
+            modifiers: egui::Modifiers::NONE,
+        });
+        // egui spreads a wheel step over a few frames (smooth scrolling).
+        for _ in 0..40 {
+            h.step();
+        }
+        let after = h.state().camera;
+        let expected = 1.0 / ZOOM_PER_POINT.powf(notch);
+        let ratio = after.distance() / before.distance();
+        assert!(
+            (ratio - expected).abs() < 1e-3,
+            "distance × {ratio}, expected × {expected}"
+        );
+        assert!((after.forward() - before.forward()).length() < 1e-5);
+        // Towards the cursor: the view slid up, to where the cursor is.
+        assert!((after.target() - before.target()).dot(before.view_up()) > 0.0);
+    }
+
+    #[test]
+    fn a_rebuild_shows_its_progress() {
+        let mut h = Harness::new_ui_state(
+            |ui, p: &mut BuildProgress| {
+                ui.add(progress_bar(p));
+            },
+            BuildProgress {
+                phase: BuildPhase::Sorting,
+                phase_done: 0.0,
+                done: 0.76,
+                attempt: 2,
+            },
+        );
+        h.run();
+        assert!(
+            h.query_by_label("76% · sorting references 0% (attempt 2)")
+                .is_some()
+        );
+        // In the app: a new n is built in the background; the old grid is
+        // shown until the new one is in.
+        let mut h = app_harness();
+        h.state_mut().controls.n = 12;
+        h.step();
+        assert!(h.state().pending.is_some());
+        let shown = h
+            .state()
+            .current
+            .as_ref()
+            .unwrap()
+            .scene
+            .grid()
+            .spec()
+            .resolution();
+        assert_eq!(shown, [8, 8, 8]);
+        wait_until(&mut h, "the rebuilt grid", |a| a.pending.is_none());
+        let current = h.state().current.as_ref().unwrap();
+        assert_eq!(current.scene.grid().spec().resolution(), [12, 12, 12]);
+        assert_eq!(current.grid.asked, Resolution::Cubic(12));
+    }
 
     #[test]
     fn clicking_the_controls_changes_the_settings() {

@@ -9,7 +9,13 @@
 //! next). Invariants: projection uses the pinhole model of `Camera::ray`,
 //! so a point on a pixel's ray lands on that pixel; segments are clipped
 //! against a near plane before projecting, so nothing behind the eye is
-//! drawn.
+//! drawn; the path ends at the hit (the walk past it is never travelled).
+//!
+//! Occlusion: egui paints with no depth test, so every line is split into
+//! pieces a few points long and each piece is compared with the depth of
+//! the frame on screen ([`DepthMap`], the renderer's primary hit distance
+//! per pixel, with the camera it was rendered from): pieces behind the
+//! rendered surface are drawn faint and thin, the rest as usual.
 
 use std::ops::ControlFlow;
 
@@ -50,6 +56,29 @@ const FULL_COLOUR: Color32 = Color32::from_rgb(255, 160, 40);
 const RAY_COLOUR: Color32 = Color32::from_rgb(255, 60, 60);
 /// Colour of the non-empty voxel wireframe.
 const WIRE_COLOUR: Color32 = Color32::from_rgba_premultiplied(50, 110, 50, 110);
+
+/// Opacity of a line behind the rendered surface: faint enough to read as
+/// "behind", strong enough to follow.
+const HIDDEN_OPACITY: f32 = 0.3;
+
+/// Width of a hidden line relative to a visible one.
+const HIDDEN_WIDTH: f32 = 0.6;
+
+/// Longest piece of a line classified as a whole, in points: finer than a
+/// preview's blocks are at their finest (4 pixels), so a line's hidden part
+/// starts within a few points of where the surface covers it.
+const PIECE_POINTS: f32 = 4.0;
+
+/// The most pieces one line is split into (a line across a large window).
+const MAX_PIECES: usize = 256;
+
+/// How much farther than the rendered surface a point must be to count as
+/// hidden, relative to the surface's distance, so that the hit point and
+/// lines lying on the surface stay visible: the depth is that of the
+/// pixel's centre ray, not of the point's own ray. On a surface at 80° to
+/// the view, half a pixel of a 540-pixel, 40° view shifts the depth by
+/// tan 80° × 0.0006 ≈ 0.4%; 2% leaves room for previews' larger blocks.
+const DEPTH_TOLERANCE: f32 = 0.02;
 
 /// A ray picked by clicking a pixel, and what it met.
 #[derive(Debug, Clone, PartialEq)]
@@ -158,6 +187,101 @@ pub(crate) fn voxel_box(spec: &GridSpec, v: [u32; 3]) -> (Vec3, Vec3) {
     )
 }
 
+/// The distance to the first surface per pixel of a rendered frame, with
+/// the camera it was rendered from: what is hidden on screen.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct DepthMap {
+    /// The camera the frame was rendered from.
+    camera: Camera,
+    /// The frame's full size in pixels.
+    size: [u32; 2],
+    /// Pixels per texel side: 1 for a full frame, k for a preview.
+    block: u32,
+    /// One distance per k × k block, ⌈w/k⌉ × ⌈h/k⌉ row by row; `+inf`
+    /// where the ray missed.
+    depth: Vec<f32>,
+    /// tan(vfov / 2) of `camera`, for projecting.
+    tan_half: f32,
+}
+
+impl DepthMap {
+    /// The depth of a `size` frame rendered with `camera`, from its full
+    /// per-pixel distances (`Frame::depth`) whose `block` × `block` blocks
+    /// each hold one ray's distance; keeps one value per block. `None` if
+    /// `depth` does not have one value per pixel.
+    pub(crate) fn from_frame(
+        camera: Camera,
+        size: [u32; 2],
+        block: u32,
+        depth: &[f32],
+    ) -> Option<DepthMap> {
+        let [w, h] = size;
+        let block = block.max(1);
+        if depth.len() != w as usize * h as usize {
+            return None;
+        }
+        let (bw, bh) = (w.div_ceil(block), h.div_ceil(block));
+        let mut texels = Vec::with_capacity(bw as usize * bh as usize);
+        for by in 0..bh {
+            let row = (by * block) as usize * w as usize;
+            for bx in 0..bw {
+                texels.push(depth[row + (bx * block) as usize]);
+            }
+        }
+        Some(DepthMap {
+            camera,
+            size,
+            block,
+            depth: texels,
+            tan_half: (camera.vfov_deg().to_radians() * 0.5).tan(),
+        })
+    }
+
+    /// The camera the depth was rendered from.
+    #[cfg(test)]
+    pub(crate) fn camera(&self) -> Camera {
+        self.camera
+    }
+
+    /// Whether `p` lies behind the first surface on its pixel, seen from
+    /// the depth's own camera (more than [`DEPTH_TOLERANCE`] farther). A
+    /// point outside the frame or behind the eye is not hidden: nothing
+    /// rendered covers it.
+    pub(crate) fn hidden(&self, p: Vec3) -> bool {
+        let c = &self.camera;
+        let rel = p - c.eye();
+        let z = rel.dot(c.forward());
+        if z <= 0.0 {
+            return false;
+        }
+        let [w, h] = self.size;
+        let (wf, hf) = (w as f32, h.max(1) as f32);
+        // The inverse of `Camera::ray`'s pixel-to-direction map.
+        let sx = rel.dot(c.right()) / (z * self.tan_half * (wf / hf));
+        let sy = rel.dot(c.view_up()) / (z * self.tan_half);
+        let x = (sx + 1.0) * 0.5 * wf;
+        let y = (1.0 - sy) * 0.5 * hf;
+        if !(x >= 0.0 && y >= 0.0 && x < wf && y < hf) {
+            return false;
+        }
+        let bw = w.div_ceil(self.block) as usize;
+        let (bx, by) = (x as u32 / self.block, y as u32 / self.block);
+        let Some(&surface) = self.depth.get(by as usize * bw + bx as usize) else {
+            return false;
+        };
+        rel.length() > surface * (1.0 + DEPTH_TOLERANCE)
+    }
+}
+
+/// How a line is drawn where it is visible; its hidden parts are drawn
+/// fainter and thinner.
+pub(crate) fn hidden_stroke(stroke: Stroke) -> Stroke {
+    Stroke::new(
+        stroke.width * HIDDEN_WIDTH,
+        stroke.color.gamma_multiply(HIDDEN_OPACITY),
+    )
+}
+
 /// World to screen for one camera and one image rectangle.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Projector {
@@ -219,23 +343,111 @@ impl Projector {
         Some([self.view_to_screen(va), self.view_to_screen(vb)])
     }
 
-    /// Draws the 12 edges of the box `min`..`max`.
-    pub(crate) fn draw_box(&self, painter: &Painter, min: Vec3, max: Vec3, stroke: Stroke) {
-        let corner = |k: usize| {
+    /// The part of `a`–`b` in front of the near plane, as the fractions of
+    /// the way from `a` where it starts and ends; `None` if all behind.
+    fn in_front(&self, a: Vec3, b: Vec3) -> Option<(f32, f32)> {
+        let (za, zb) = (self.view_space(a).z, self.view_space(b).z);
+        if za <= self.near && zb <= self.near {
+            return None;
+        }
+        let cross = |z0: f32, z1: f32| (self.near - z0) / (z1 - z0);
+        Some(if za < self.near {
+            (cross(za, zb), 1.0)
+        } else if zb < self.near {
+            (0.0, cross(za, zb))
+        } else {
+            (0.0, 1.0)
+        })
+    }
+
+    /// The segment `a`–`b` on screen in pieces, each with whether it is
+    /// hidden behind the surface of `depth` (never, without a depth): runs
+    /// of pieces a few points long, classified by their midpoints, with
+    /// neighbours of the same class merged.
+    pub(crate) fn pieces(
+        &self,
+        a: Vec3,
+        b: Vec3,
+        depth: Option<&DepthMap>,
+    ) -> Vec<([Pos2; 2], bool)> {
+        let Some((s0, s1)) = self.in_front(a, b) else {
+            return Vec::new();
+        };
+        let at = |s: f32| a + (b - a) * s;
+        let Some(depth) = depth else {
+            return self
+                .segment(at(s0), at(s1))
+                .map(|s| vec![(s, false)])
+                .unwrap_or_default();
+        };
+        let Some(ends) = self.segment(at(s0), at(s1)) else {
+            return Vec::new();
+        };
+        let length = (ends[1] - ends[0]).length();
+        let n = ((length / PIECE_POINTS).ceil() as usize).clamp(1, MAX_PIECES);
+        let mut runs: Vec<(f32, f32, bool)> = Vec::new();
+        for i in 0..n {
+            let (u0, u1) = (i as f32 / n as f32, (i + 1) as f32 / n as f32);
+            let (t0, t1) = (s0 + (s1 - s0) * u0, s0 + (s1 - s0) * u1);
+            let hidden = depth.hidden(at((t0 + t1) * 0.5));
+            match runs.last_mut() {
+                Some(run) if run.2 == hidden => run.1 = t1,
+                _ => runs.push((t0, t1, hidden)),
+            }
+        }
+        runs.into_iter()
+            .filter_map(|(t0, t1, hidden)| self.segment(at(t0), at(t1)).map(|s| (s, hidden)))
+            .collect()
+    }
+
+    /// Draws `a`–`b`, its parts hidden behind `depth`'s surface with
+    /// [`hidden_stroke`].
+    pub(crate) fn draw_line(
+        &self,
+        painter: &Painter,
+        a: Vec3,
+        b: Vec3,
+        depth: Option<&DepthMap>,
+        stroke: Stroke,
+    ) {
+        for (s, hidden) in self.pieces(a, b, depth) {
+            let stroke = if hidden {
+                hidden_stroke(stroke)
+            } else {
+                stroke
+            };
+            painter.line_segment(s, stroke);
+        }
+    }
+
+    /// The 12 edges of the box `min`..`max`, as pairs of corners.
+    pub(crate) fn box_edges(min: Vec3, max: Vec3) -> impl Iterator<Item = (Vec3, Vec3)> {
+        let corner = move |k: usize| {
             Vec3::new(
                 if k & 1 == 0 { min.x } else { max.x },
                 if k & 2 == 0 { min.y } else { max.y },
                 if k & 4 == 0 { min.z } else { max.z },
             )
         };
-        for k in 0..8 {
-            for bit in [1, 2, 4] {
-                if k & bit == 0
-                    && let Some(s) = self.segment(corner(k), corner(k | bit))
-                {
-                    painter.line_segment(s, stroke);
-                }
-            }
+        (0..8).flat_map(move |k| {
+            [1, 2, 4]
+                .into_iter()
+                .filter(move |bit| k & bit == 0)
+                .map(move |bit| (corner(k), corner(k | bit)))
+        })
+    }
+
+    /// Draws the 12 edges of the box `min`..`max`, hidden parts faint.
+    pub(crate) fn draw_box(
+        &self,
+        painter: &Painter,
+        min: Vec3,
+        max: Vec3,
+        depth: Option<&DepthMap>,
+        stroke: Stroke,
+    ) {
+        for (a, b) in Projector::box_edges(min, max) {
+            self.draw_line(painter, a, b, depth, stroke);
         }
     }
 }
@@ -263,13 +475,15 @@ impl Default for OverlayOptions {
     }
 }
 
-/// Draws the overlays for `grid` seen through `camera` onto `rect`.
+/// Draws the overlays for `grid` seen through `projector`'s camera; parts
+/// hidden behind the surface of `depth` (the frame on screen) are faint.
 pub(crate) fn draw(
     painter: &Painter,
     projector: &Projector,
     spec: &GridSpec,
     occupied: Option<&[[u32; 3]]>,
     picked: Option<&PickedRay>,
+    depth: Option<&DepthMap>,
     options: OverlayOptions,
 ) {
     if options.wireframe
@@ -277,57 +491,84 @@ pub(crate) fn draw(
     {
         for &v in voxels {
             let (a, b) = voxel_box(spec, v);
-            projector.draw_box(painter, a, b, Stroke::new(1.0, WIRE_COLOUR));
+            projector.draw_box(painter, a, b, depth, Stroke::new(1.0, WIRE_COLOUR));
         }
     }
     if options.bounds {
         let b = spec.bounds();
-        projector.draw_box(painter, b.min(), b.max(), Stroke::new(1.5, BOUNDS_COLOUR));
+        projector.draw_box(
+            painter,
+            b.min(),
+            b.max(),
+            depth,
+            Stroke::new(1.5, BOUNDS_COLOUR),
+        );
     }
     let Some(picked) = picked.filter(|_| options.path) else {
         return;
     };
+    let hidden = |p: Vec3| depth.is_some_and(|d| d.hidden(p));
     let labels = picked.full_voxels() <= MAX_LABELS;
     for v in &picked.path {
         let (a, b) = voxel_box(spec, v.voxel);
         if v.objects == 0 {
-            projector.draw_box(painter, a, b, Stroke::new(1.0, EMPTY_COLOUR));
+            projector.draw_box(painter, a, b, depth, Stroke::new(1.0, EMPTY_COLOUR));
         } else {
-            projector.draw_box(painter, a, b, Stroke::new(2.0, FULL_COLOUR));
-            if labels && let Some(p) = projector.point((a + b) * 0.5) {
+            projector.draw_box(painter, a, b, depth, Stroke::new(2.0, FULL_COLOUR));
+            let centre = (a + b) * 0.5;
+            if labels && let Some(p) = projector.point(centre) {
+                let colour = if hidden(centre) {
+                    FULL_COLOUR.gamma_multiply(HIDDEN_OPACITY)
+                } else {
+                    FULL_COLOUR
+                };
                 painter.text(
                     p,
                     egui::Align2::CENTER_CENTER,
                     v.objects.to_string(),
                     egui::FontId::monospace(12.0),
-                    FULL_COLOUR,
+                    colour,
                 );
             }
         }
     }
+    // The walk stopped at the hit: the path ends there.
     let ray = &picked.ray;
     let end = match (picked.hit, picked.path.last()) {
         (Some((t, _, _)), _) => ray.at(t),
         (None, Some(last)) => ray.at(last.t_exit),
         (None, None) => ray.at(projector.camera.distance() * 2.0),
     };
-    if let Some(s) = projector.segment(ray.origin(), end) {
-        painter.line_segment(s, Stroke::new(2.0, RAY_COLOUR));
-    }
+    projector.draw_line(
+        painter,
+        ray.origin(),
+        end,
+        depth,
+        Stroke::new(2.0, RAY_COLOUR),
+    );
     if let Some((_, _, point)) = picked.hit
         && let Some(p) = projector.point(point)
     {
-        painter.circle_stroke(p, 6.0, Stroke::new(2.0, RAY_COLOUR));
-        painter.circle_filled(p, 2.5, RAY_COLOUR);
+        let stroke = if hidden(point) {
+            hidden_stroke(Stroke::new(2.0, RAY_COLOUR))
+        } else {
+            Stroke::new(2.0, RAY_COLOUR)
+        };
+        painter.circle_stroke(p, 6.0, stroke);
+        painter.circle_filled(p, 2.5, stroke.color);
     }
 }
 
 /// The legend entries for the overlay, (colour, meaning).
-pub(crate) const LEGEND: [(Color32, &str); 4] = [
+pub(crate) const LEGEND: [(Color32, &str); 5] = [
     (EMPTY_COLOUR, "empty voxel on the path"),
     (FULL_COLOUR, "voxel with objects (count shown)"),
     (RAY_COLOUR, "the ray and its hit"),
     (BOUNDS_COLOUR, "grid bounds"),
+    (
+        Color32::from_rgba_premultiplied(77, 77, 77, 77),
+        "faint: behind the rendered surface",
+    ),
 ];
 
 #[cfg(test)]
@@ -430,5 +671,125 @@ mod tests {
         let (a, b) = voxel_box(g.spec(), [1, 2, 3]);
         assert!((a - Vec3::new(0.25, 0.5, 0.75)).length() < 1e-6);
         assert!((b - Vec3::new(0.5, 0.75, 1.0)).length() < 1e-6, "{b}");
+    }
+
+    /// The depth of `grid` seen by `camera` at `w` × `h`, traced here
+    /// independently of the renderer: the closest hit's distance per pixel
+    /// centre.
+    fn traced_depth(grid: &Grid, camera: Camera, w: u32, h: u32) -> DepthMap {
+        let mut scratch = Scratch::new();
+        let mut depth = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+                let t = grid
+                    .closest_hit(&ray, &mut scratch)
+                    .map_or(f32::INFINITY, |h| h.t);
+                depth.push(t);
+            }
+        }
+        DepthMap::from_frame(camera, [w, h], 1, &depth).unwrap()
+    }
+
+    /// Whether every piece of every edge of the box is hidden (`Some(true)`),
+    /// none is (`Some(false)`), or it is mixed (`None`).
+    fn box_class(p: &Projector, depth: &DepthMap, min: Vec3, max: Vec3) -> Option<bool> {
+        let pieces: Vec<bool> = Projector::box_edges(min, max)
+            .flat_map(|(a, b)| p.pieces(a, b, Some(depth)))
+            .map(|(_, hidden)| hidden)
+            .collect();
+        assert!(!pieces.is_empty());
+        if pieces.iter().all(|&h| h) {
+            Some(true)
+        } else if pieces.iter().all(|&h| !h) {
+            Some(false)
+        } else {
+            None
+        }
+    }
+
+    /// Looking up the z axis at the test grid's plane z = 0.6 from below.
+    fn looking_up_z() -> Camera {
+        Camera::new(
+            Vec3::new(0.5, 0.5, -2.0),
+            Vec3::new(0.5, 0.5, 0.5),
+            Vec3::Y,
+            40.0,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn boxes_behind_the_hit_surface_are_hidden() {
+        let g = grid();
+        let c = looking_up_z();
+        let (w, h) = (96, 72);
+        let depth = traced_depth(&g, c, w, h);
+        let rect = Rect::from_min_size(Pos2::ZERO, egui::vec2(w as f32, h as f32));
+        let p = Projector::new(c, rect);
+        // The picked ray's hit voxel, (2, 1, 2), straddles the plane: its
+        // near face is seen, its far face is behind the plane.
+        let ray = Ray::from_origin(Vec3::new(0.6, 0.3, -1.0), Vec3::Z).unwrap();
+        let picked = PickedRay::trace(&g, ray, [0.0, 0.0]);
+        let hit = picked.hit.unwrap().2;
+        assert!(!depth.hidden(hit), "the hit point is on the surface");
+        let (a, b) = voxel_box(g.spec(), picked.path.last().unwrap().voxel);
+        assert_eq!(box_class(&p, &depth, a, b), None);
+        // The voxel right behind the hit (beyond the plane): hidden.
+        let (a, b) = voxel_box(g.spec(), [2, 1, 3]);
+        assert_eq!(box_class(&p, &depth, a, b), Some(true));
+        // The voxels the ray stepped through before it: in front.
+        for v in &picked.path[..picked.path.len() - 1] {
+            let (a, b) = voxel_box(g.spec(), v.voxel);
+            assert_eq!(box_class(&p, &depth, a, b), Some(false), "{:?}", v.voxel);
+        }
+        // The ray's own path up to the hit is in front of the surface.
+        assert!(
+            p.pieces(ray.origin(), hit, Some(&depth))
+                .iter()
+                .all(|(_, hidden)| !hidden)
+        );
+        // Past the hit, the line would be hidden.
+        assert!(
+            p.pieces(hit + Vec3::Z * 0.05, hit + Vec3::Z * 0.3, Some(&depth))
+                .iter()
+                .all(|(_, hidden)| *hidden)
+        );
+        // Without a depth nothing is hidden.
+        assert!(
+            Projector::box_edges(a, b)
+                .flat_map(|(a, b)| p.pieces(a, b, None))
+                .all(|(_, hidden)| !hidden)
+        );
+    }
+
+    #[test]
+    fn a_preview_depth_hides_by_its_blocks() {
+        let g = grid();
+        let c = looking_up_z();
+        let (w, h, k) = (96u32, 72u32, 8u32);
+        // A preview frame: each k × k block holds its centre ray's depth.
+        let full = traced_depth(&g, c, w, h);
+        let mut blocks = vec![0.0; (w * h) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                let (cx, cy) = ((x / k) * k + k / 2, (y / k) * k + k / 2);
+                blocks[(y * w + x) as usize] =
+                    full.depth[(cy.min(h - 1) * w + cx.min(w - 1)) as usize];
+            }
+        }
+        let preview = DepthMap::from_frame(c, [w, h], k, &blocks).unwrap();
+        assert_eq!(preview.depth.len(), 12 * 9);
+        // Behind the plane and in front of it, the same answers as the
+        // full depth away from the plane's edges.
+        for z in [0.2, 0.4, 0.8, 0.95] {
+            let q = Vec3::new(0.45, 0.55, z);
+            assert_eq!(preview.hidden(q), z > 0.6, "{z}");
+            assert_eq!(full.hidden(q), z > 0.6, "{z}");
+        }
+        // Outside the frame or behind the eye: never hidden.
+        assert!(!full.hidden(c.eye() - c.forward()));
+        assert!(!full.hidden(Vec3::new(40.0, 0.5, 0.9)));
+        assert!(DepthMap::from_frame(c, [w, h], 1, &blocks[1..]).is_none());
     }
 }

@@ -17,6 +17,8 @@ use eframe::egui::ColorImage;
 use render::{Aov, RenderSettings, Scene, Totals, render, to_srgb8};
 use scene::Camera;
 
+use crate::overlay::DepthMap;
+
 /// The finest preview: one ray per 4 × 4 block, 1/16 of the rays of the
 /// full frame, which is quick yet still shows the shapes.
 pub(crate) const MIN_COARSE: u32 = 4;
@@ -64,6 +66,9 @@ pub(crate) struct PassResult {
     pub(crate) aov: Aov,
     /// The heatmap's top value (0 unless a heatmap view).
     pub(crate) heat_max: u32,
+    /// The primary hits' distances with the job's camera, one per texel
+    /// of `image`, for hiding the overlay behind the surface.
+    pub(crate) depth: Option<Arc<DepthMap>>,
     /// Wall time of the pass, tracing and encoding, in milliseconds.
     pub(crate) ms: f64,
 }
@@ -138,6 +143,8 @@ impl Scheduler {
             } else {
                 decimate(&rgb, width, height, downscale)
             };
+            let depth = DepthMap::from_frame(job.camera, [width, height], downscale, &frame.depth)
+                .map(Arc::new);
             let ms = start.elapsed().as_secs_f64() * 1e3;
             if downscale > 1 {
                 self.record_preview(ms);
@@ -153,6 +160,7 @@ impl Scheduler {
                 totals: frame.totals,
                 aov: frame.aov,
                 heat_max: frame.heat_max,
+                depth,
                 ms,
             });
         }
@@ -261,6 +269,10 @@ mod tests {
             assert_eq!(last.heat_max, reference.heat_max);
             let expected = ColorImage::from_rgb([96, 72], &to_srgb8(&reference));
             assert_eq!(*last.image, expected);
+            // The depth for the overlay: the frame's, with the job's camera.
+            let depth = DepthMap::from_frame(job.camera, [96, 72], 1, &reference.depth);
+            assert_eq!(last.depth.as_deref(), depth.as_ref());
+            assert_eq!(preview.depth.as_ref().map(|d| d.camera()), Some(job.camera));
         }
     }
 

@@ -7,20 +7,23 @@
 //! flag of the job before it, so work in flight stops at its next tile row;
 //! the render thread always works on the newest job it has been sent; a
 //! build result carries the request number it answers, so the UI can drop
-//! answers to requests it has since replaced.
+//! answers to requests it has since replaced; a grid build whose request
+//! has been replaced stops at the builder's next progress report (a chunk
+//! of primitives) and answers nothing.
 
+use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
 use render::Scene;
 use scene::{
-    GridOptions, LoadOptions, Mesh, MeshGrid, Resolution, ResolutionChoice, SceneStats,
-    default_scene, load_obj,
+    BuildProgress, GridOptions, LoadOptions, Mesh, MeshGrid, Resolution, ResolutionChoice,
+    SceneStats, default_scene, load_obj,
 };
 
 use crate::overlay::occupied_voxels;
@@ -170,30 +173,79 @@ pub(crate) struct Built {
     pub(crate) rebuild: bool,
 }
 
+/// The newest build request's number and how far its grid build has got,
+/// shared by the build thread (which writes) and the UI (which reads).
+#[derive(Default)]
+pub(crate) struct BuildStatus {
+    /// The number of the newest request submitted; a build for an older
+    /// one stops.
+    latest: AtomicU64,
+    /// The last progress report, with the number of the request it is for.
+    progress: Mutex<Option<(u64, BuildProgress)>>,
+}
+
+impl BuildStatus {
+    /// Whether request `id` has been replaced by a newer one.
+    pub(crate) fn superseded(&self, id: u64) -> bool {
+        self.latest.load(Ordering::Relaxed) != id
+    }
+
+    /// Records a progress report for request `id`.
+    fn record(&self, id: u64, progress: BuildProgress) {
+        *self.progress.lock().unwrap_or_else(PoisonError::into_inner) = Some((id, progress));
+    }
+
+    /// The last progress report for request `id`, if its grid build has
+    /// reported yet.
+    pub(crate) fn progress(&self, id: u64) -> Option<BuildProgress> {
+        match *self.progress.lock().unwrap_or_else(PoisonError::into_inner) {
+            Some((for_id, p)) if for_id == id => Some(p),
+            _ => None,
+        }
+    }
+}
+
 /// The build thread.
 pub(crate) struct BuildWorker {
     requests: Option<Sender<(u64, BuildRequest)>>,
     results: Receiver<(u64, Result<Built, String>)>,
+    status: Arc<BuildStatus>,
     next: u64,
     thread: Option<JoinHandle<()>>,
 }
 
 impl BuildWorker {
-    /// Starts the thread; `notify` is called after each result.
+    /// Starts the thread; `notify` is called after each result and each
+    /// progress report.
     pub(crate) fn start(notify: Notify) -> Result<BuildWorker> {
         let (request_tx, request_rx) = channel::<(u64, BuildRequest)>();
         let (result_tx, results) = channel();
+        let status = Arc::new(BuildStatus::default());
+        let shared = status.clone();
         let thread = std::thread::Builder::new()
             .name("build".into())
             .spawn(move || {
                 while let Ok(mut next) = request_rx.recv() {
-                    // A grid build cannot be interrupted, but requests that
-                    // were replaced while it ran need not be built at all.
+                    // Requests that were replaced while a build ran need not
+                    // be built at all.
                     while let Ok(newer) = request_rx.try_recv() {
                         next = newer;
                     }
                     let (id, request) = next;
-                    let result = build(request).map_err(|e| format!("{e:#}"));
+                    let observer = |p: BuildProgress| {
+                        if shared.superseded(id) {
+                            return ControlFlow::Break(());
+                        }
+                        shared.record(id, p);
+                        notify();
+                        ControlFlow::Continue(())
+                    };
+                    let result = match build(request, &observer) {
+                        // Stopped for a newer request, which is queued.
+                        Ok(None) => continue,
+                        Ok(Some(built)) => Ok(built),
+                        Err(e) => Err(format!("{e:#}")),
+                    };
                     if result_tx.send((id, result)).is_ok() {
                         notify();
                     }
@@ -203,14 +255,17 @@ impl BuildWorker {
         Ok(BuildWorker {
             requests: Some(request_tx),
             results,
+            status,
             next: 0,
             thread: Some(thread),
         })
     }
 
-    /// Queues `request`; returns its number.
+    /// Queues `request`, stopping the build of any request before it;
+    /// returns its number.
     pub(crate) fn submit(&mut self, request: BuildRequest) -> u64 {
         self.next += 1;
+        self.status.latest.store(self.next, Ordering::Relaxed);
         if let Some(requests) = &self.requests {
             let _ = requests.send((self.next, request));
         }
@@ -221,20 +276,31 @@ impl BuildWorker {
     pub(crate) fn poll(&self) -> Vec<(u64, Result<Built, String>)> {
         self.results.try_iter().collect()
     }
+
+    /// The last progress report of request `id`'s grid build.
+    pub(crate) fn progress(&self, id: u64) -> Option<BuildProgress> {
+        self.status.progress(id)
+    }
 }
 
 impl Drop for BuildWorker {
     fn drop(&mut self) {
+        // No request has this number: a build in progress stops at its next
+        // report (a file being read still finishes).
+        self.status.latest.store(u64::MAX, Ordering::Relaxed);
         self.requests = None;
         if let Some(thread) = self.thread.take() {
-            // A build in progress finishes first; it cannot be interrupted.
             let _ = thread.join();
         }
     }
 }
 
-/// Carries out one request.
-pub(crate) fn build(request: BuildRequest) -> Result<Built> {
+/// Carries out one request, telling `observer` how the grid build goes.
+/// `Ok(None)` if the observer stopped the build.
+pub(crate) fn build(
+    request: BuildRequest,
+    observer: scene::BuildObserver<'_>,
+) -> Result<Option<Built>> {
     let (source, resolution, mesh, load_ms, rebuild) = match request {
         BuildRequest::Load { source, resolution } => {
             let start = Instant::now();
@@ -257,14 +323,17 @@ pub(crate) fn build(request: BuildRequest) -> Result<Built> {
         resolution,
         ..GridOptions::default()
     };
-    let built = MeshGrid::build(&mesh, &name, &options)
-        .with_context(|| format!("building the grid for {name}"))?;
+    let Some(built) = MeshGrid::build_with_progress(&mesh, &name, &options, observer)
+        .with_context(|| format!("building the grid for {name}"))?
+    else {
+        return Ok(None);
+    };
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
     let choice = built.choice;
     let notes = built.notes.clone();
     let scene = Scene::from_mesh_grid(built, mesh.clone()).map_err(|e| anyhow!("{name}: {e}"))?;
     let occupied = occupied_voxels(scene.grid());
-    Ok(Built {
+    Ok(Some(Built {
         source,
         stats: mesh.stats(),
         mesh,
@@ -278,7 +347,7 @@ pub(crate) fn build(request: BuildRequest) -> Result<Built> {
         },
         load_ms,
         rebuild,
-    })
+    }))
 }
 
 #[cfg(test)]
@@ -304,17 +373,24 @@ mod tests {
                 source: Source::File(path.clone()),
                 resolution: Resolution::Auto,
             };
-            let message = build(request).err().map(|e| format!("{e:#}")).unwrap();
+            let message = build(request, &|_| ControlFlow::Continue(()))
+                .err()
+                .map(|e| format!("{e:#}"))
+                .unwrap();
             assert!(message.contains(&path.display().to_string()), "{message}");
         }
     }
 
     #[test]
     fn the_newest_job_is_rendered_to_the_end() {
-        let built = build(BuildRequest::Load {
-            source: Source::BuiltIn,
-            resolution: Resolution::Cubic(8),
-        })
+        let built = build(
+            BuildRequest::Load {
+                source: Source::BuiltIn,
+                resolution: Resolution::Cubic(8),
+            },
+            &|_| ControlFlow::Continue(()),
+        )
+        .unwrap()
         .unwrap();
         assert_eq!(built.grid.choice.spec.resolution(), [8, 8, 8]);
         assert!(built.grid.occupied.as_ref().is_some_and(|o| !o.is_empty()));
@@ -353,5 +429,58 @@ mod tests {
             "{generations:?}"
         );
         assert_eq!(results.last().map(|r| r.image.size), Some([64, 64]));
+    }
+
+    #[test]
+    fn a_build_reports_to_the_end_and_a_superseded_one_stops() {
+        let mesh = Arc::new(default_scene(&LoadOptions::TRIANGLES).unwrap());
+        let rebuild = |n| BuildRequest::Rebuild {
+            mesh: mesh.clone(),
+            source: Source::BuiltIn,
+            resolution: Resolution::Cubic(n),
+        };
+        // An observer that says stop: no grid.
+        assert!(
+            build(rebuild(16), &|_| ControlFlow::Break(()))
+                .unwrap()
+                .is_none()
+        );
+        // Request numbers: only the newest is not superseded.
+        let status = BuildStatus::default();
+        status.latest.store(2, Ordering::Relaxed);
+        assert!(status.superseded(1) && !status.superseded(2));
+
+        // Through the thread: the newest request is answered, and its last
+        // report says done.
+        let (tx, rx) = mpsc::channel();
+        let tx = std::sync::Mutex::new(tx);
+        let notify: Notify = Arc::new(move || {
+            let _ = tx.lock().map(|t| t.send(()));
+        });
+        let mut worker = BuildWorker::start(notify).unwrap();
+        let first = worker.submit(rebuild(64));
+        let second = worker.submit(rebuild(12));
+        let mut answered = Vec::new();
+        let built = loop {
+            rx.recv_timeout(PATIENCE).unwrap();
+            let mut done = None;
+            for (id, result) in worker.poll() {
+                answered.push(id);
+                if id == second {
+                    done = Some(result.unwrap());
+                }
+            }
+            if let Some(built) = done {
+                break built;
+            }
+        };
+        // The first build was either stopped or finished before the second
+        // was submitted; never answered after it.
+        assert!(answered.iter().all(|&id| id == first || id == second));
+        assert_eq!(answered.last(), Some(&second));
+        assert_eq!(built.grid.choice.spec.resolution(), [12, 12, 12]);
+        let last = worker.progress(second).unwrap();
+        assert_eq!((last.phase, last.done), (scene::BuildPhase::Done, 1.0));
+        assert!(worker.progress(first).is_none());
     }
 }

@@ -195,12 +195,19 @@ impl Grid {
                 count: lists.refs.len() as u64,
             });
         }
-        for (i, t) in triangles.iter().enumerate() {
-            if let Some(v) = t.iter().find(|v| !v.is_finite()) {
-                return Err(GridError::NonFiniteVertex {
-                    primitive: i,
-                    vertex: v.to_array(),
-                });
+        // One branch-free pass (millions of vertices); the search for the
+        // culprit runs only when there is one.
+        let finite = triangles.iter().fold(true, |ok, t| {
+            ok & t[0].is_finite() & t[1].is_finite() & t[2].is_finite()
+        });
+        if !finite {
+            for (i, t) in triangles.iter().enumerate() {
+                if let Some(v) = t.iter().find(|v| !v.is_finite()) {
+                    return Err(GridError::NonFiniteVertex {
+                        primitive: i,
+                        vertex: v.to_array(),
+                    });
+                }
             }
         }
         check_lists(&lists, spec.voxel_count(), primitives)?;
@@ -220,6 +227,9 @@ impl Grid {
         let mut polygon_cells = Vec::new();
         let mut polygon_edges = Vec::new();
         for (k, &cell) in cells.iter().enumerate() {
+            if polygons.is_empty() {
+                break;
+            }
             let voxel = spec.voxel_of(cell as usize);
             let (lo, hi) = spec.overlap_box(voxel);
             for r in &mut refs[offsets[k] as usize..offsets[k + 1] as usize] {

@@ -31,9 +31,90 @@ const BOX_AXES: [DVec3; 3] = [DVec3::X, DVec3::Y, DVec3::Z];
 /// Separating-axis test (Akenine-Möller 2001: 3 box axes, the triangle
 /// normal, 9 edge cross products) of a closed triangle against a closed
 /// axis-aligned box.
+///
+/// The builder runs it for every voxel a triangle's box touches on two or
+/// three axes, so it is written for speed: the nine axes `e × X`, `e × Y`,
+/// `e × Z` have a zero component, and their projections skip it. Dropping
+/// a product with an exact zero and adding an exact zero change no bits
+/// (only, perhaps, the sign of a zero, which no comparison sees), so the
+/// answers are exactly [`triangle_box_overlap_general`]'s, the textbook
+/// form (a test checks it). Non-finite input goes to the textbook form.
 pub fn triangle_box_overlap(v: &[Vec3; 3], box_min: DVec3, box_max: DVec3) -> bool {
-    let p = v.map(Vec3::as_dvec3);
+    // Arrays built element by element: `array::map` does not inline here,
+    // and its calls cost more than the arithmetic.
+    let p = [v[0].as_dvec3(), v[1].as_dvec3(), v[2].as_dvec3()];
+    let finite = p[0].is_finite()
+        && p[1].is_finite()
+        && p[2].is_finite()
+        && box_min.is_finite()
+        && box_max.is_finite();
+    if !finite {
+        return triangle_box_overlap_general(v, box_min, box_max);
+    }
     // Box axes: the triangle's bounds against the box, exactly.
+    let lo = p[0].min(p[1]).min(p[2]);
+    let hi = p[0].max(p[1]).max(p[2]);
+    if lo.cmpgt(box_max).any() || hi.cmplt(box_min).any() {
+        return false;
+    }
+    let extent = box_max - box_min;
+    let w = [p[0] - box_min, p[1] - box_min, p[2] - box_min];
+    let edges = [p[1] - p[0], p[2] - p[1], p[0] - p[2]];
+    if separates(edges[0].cross(edges[1]), &w, extent) {
+        return false;
+    }
+    // e × X = (0, e.z, −e.y), e × Y = (−e.z, 0, e.x), e × Z = (e.y, −e.x, 0):
+    // each a 2D projection onto the other two axes.
+    for e in edges {
+        if separates_2d([e.z, -e.y], [1, 2], &w, extent)
+            || separates_2d([-e.z, e.x], [0, 2], &w, extent)
+            || separates_2d([e.y, -e.x], [0, 1], &w, extent)
+        {
+            return false;
+        }
+    }
+    true
+}
+
+/// [`separates`] for an axis whose only non-zero components are `axis`, on
+/// the world axes `k` (in increasing order, as `dot` adds them).
+#[inline(always)]
+fn separates_2d(axis: [f64; 2], k: [usize; 2], w: &[DVec3; 3], extent: DVec3) -> bool {
+    let [a, b] = axis;
+    if a == 0.0 && b == 0.0 {
+        return false;
+    }
+    let d = [
+        a * w[0][k[0]] + b * w[0][k[1]],
+        a * w[1][k[0]] + b * w[1][k[1]],
+        a * w[2][k[0]] + b * w[2][k[1]],
+    ];
+    let tri_lo = min(min(d[0], d[1]), d[2]);
+    let tri_hi = max(max(d[0], d[1]), d[2]);
+    let (ra, rb) = (a * extent[k[0]], b * extent[k[1]]);
+    let box_lo = min(ra, 0.0) + min(rb, 0.0);
+    let box_hi = max(ra, 0.0) + max(rb, 0.0);
+    tri_lo > box_hi || tri_hi < box_lo
+}
+
+/// The smaller of two finite values (one instruction; `f64::min`'s NaN rule
+/// costs several and the inputs here are finite).
+#[inline(always)]
+fn min(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
+/// The larger of two finite values.
+#[inline(always)]
+fn max(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
+}
+
+/// The textbook separating-axis test, all thirteen axes computed in full:
+/// the reference for [`triangle_box_overlap`], and its path for non-finite
+/// input.
+pub(crate) fn triangle_box_overlap_general(v: &[Vec3; 3], box_min: DVec3, box_max: DVec3) -> bool {
+    let p = v.map(Vec3::as_dvec3);
     let lo = p[0].min(p[1]).min(p[2]);
     let hi = p[0].max(p[1]).max(p[2]);
     if lo.cmpgt(box_max).any() || hi.cmplt(box_min).any() {
@@ -66,7 +147,7 @@ fn separates(axis: DVec3, w: &[DVec3; 3], extent: DVec3) -> bool {
     if axis == DVec3::ZERO {
         return false;
     }
-    let d = w.map(|q| axis.dot(q));
+    let d = [axis.dot(w[0]), axis.dot(w[1]), axis.dot(w[2])];
     let tri_lo = d[0].min(d[1]).min(d[2]);
     let tri_hi = d[0].max(d[1]).max(d[2]);
     // The box's extreme corners; each sum adds the same products, in the same
@@ -353,6 +434,23 @@ mod tests {
             if let Some(want) = triangle_reference(&v, lo, hi) {
                 let got = triangle_box_overlap(&v, lo, hi);
                 prop_assert_eq!(got, want, "{:?} vs [{}, {}]", v, lo, hi);
+            }
+            // The fast form answers exactly as the textbook one, also on
+            // boxes whose faces pass through a vertex, where only exact
+            // agreement keeps the builder's lists what `Grid::validate`
+            // expects.
+            let snapped = [
+                (lo, hi),
+                (DVec3::new(v0.x, lo.y, lo.z), hi),
+                (lo, DVec3::new(hi.x, v1.y.max(lo.y), hi.z)),
+                (DVec3::new(lo.x, lo.y, v2.z.min(hi.z)), hi),
+            ];
+            for (lo, hi) in snapped {
+                prop_assert_eq!(
+                    triangle_box_overlap(&v, lo, hi),
+                    triangle_box_overlap_general(&v, lo, hi),
+                    "{:?} vs [{}, {}]", v, lo, hi
+                );
             }
         }
 

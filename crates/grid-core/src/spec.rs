@@ -53,12 +53,16 @@ impl Aabb {
     pub fn around(points: impl IntoIterator<Item = Vec3>) -> Option<Aabb> {
         let mut min = Vec3::INFINITY;
         let mut max = Vec3::NEG_INFINITY;
+        // No early exit: a branch-free loop over millions of points is
+        // faster, and a non-finite point is rare.
+        let mut finite = true;
         for p in points {
-            if !p.is_finite() {
-                return None;
-            }
+            finite &= p.is_finite();
             min = min.min(p);
             max = max.max(p);
+        }
+        if !finite {
+            return None;
         }
         Aabb::new(min, max).ok()
     }
@@ -243,21 +247,26 @@ impl GridSpec {
     pub fn voxel_range(&self, lo: Vec3, hi: Vec3) -> [Range<u32>; 3] {
         let cell = self.cell_size();
         let min = self.bounds.min.as_dvec3();
-        core::array::from_fn(|a| {
+        // Called for every primitive of a build: unrolled by hand (a
+        // `from_fn` closure was not inlined) and without libm's floor.
+        let axis = |a: usize| {
             let n = self.resolution[a];
-            let first = libm::floor((f64::from(lo[a]) - min[a]) / cell[a] - OVERLAP_MARGIN);
-            let last = libm::floor((f64::from(hi[a]) - min[a]) / cell[a] + OVERLAP_MARGIN);
+            let first = (f64::from(lo[a]) - min[a]) / cell[a] - OVERLAP_MARGIN;
+            let last = (f64::from(hi[a]) - min[a]) / cell[a] + OVERLAP_MARGIN;
             // Also catches NaN from a degenerate box.
             if last < 0.0
-                || first > f64::from(n - 1)
+                || first >= f64::from(n)
                 || first.partial_cmp(&last).is_none_or(|o| o.is_gt())
             {
                 return 0..0;
             }
-            let first = first.max(0.0) as u32;
-            let last = last.min(f64::from(n - 1)) as u32;
+            // Both are now finite or ±inf with first <= last, last >= 0 and
+            // first < n: clamped into [0, n - 1] they floor by truncation.
+            let first = first.clamp(0.0, f64::from(n - 1)) as u32;
+            let last = last.clamp(0.0, f64::from(n - 1)) as u32;
             first..last + 1
-        })
+        };
+        [axis(0), axis(1), axis(2)]
     }
 }
 

@@ -42,7 +42,8 @@ mod prepare;
 mod synth;
 
 pub use build::{
-    BOUNDS_PADDING, BuildOptions, DEFAULT_MEMORY_BUDGET, build_grid, empty_bounds, grid_bounds,
+    BOUNDS_PADDING, BuildObserver, BuildOptions, BuildPhase, BuildProgress, DEFAULT_MEMORY_BUDGET,
+    build_grid, build_grid_with_progress, empty_bounds, grid_bounds,
 };
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use cost::{CostModel, Geometry, Resolution, ResolutionChoice, build_bytes, choose_resolution};

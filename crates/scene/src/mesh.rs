@@ -15,6 +15,8 @@ use std::ops::Range;
 
 use glam::{DVec2, DVec3, Vec3};
 use grid_core::Aabb;
+#[cfg(not(target_arch = "wasm32"))]
+use rayon::prelude::*;
 
 use crate::error::{LoadWarning, SceneError};
 use crate::material::Material;
@@ -248,9 +250,13 @@ impl Mesh {
     /// Every triangle as its three corner positions, in PROTOCOL order (the
     /// form the grid builder takes).
     pub fn triangle_soup(&self) -> Vec<[Vec3; 3]> {
-        (0..self.triangles.len())
-            .map(|t| self.triangle_positions(t))
-            .collect()
+        let p = &self.positions;
+        // Indices were checked against the positions when the mesh was made.
+        let corners = |t: &[u32; 3]| [p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]];
+        #[cfg(not(target_arch = "wasm32"))]
+        return self.triangles.par_iter().map(corners).collect();
+        #[cfg(target_arch = "wasm32")]
+        return self.triangles.iter().map(corners).collect();
     }
 
     /// The material index (into [`Mesh::materials`]) of every triangle.
@@ -423,13 +429,7 @@ impl Mesh {
     pub fn stats(&self) -> SceneStats {
         let mut acc = StatsAccumulator::default();
         match &self.faces {
-            None => {
-                for t in 0..self.triangles.len() {
-                    let p = self.triangle_positions(t);
-                    let area = 0.5 * length(triangle_vector_area(p));
-                    acc.add(p.into_iter(), area);
-                }
-            }
+            None => return self.triangle_stats(),
             Some(_) => {
                 for face in self.faces() {
                     let points = face.vertices.iter().map(|&i| self.positions[i as usize]);
@@ -439,6 +439,87 @@ impl Mesh {
             }
         }
         acc.finish(self.primitives())
+    }
+}
+
+impl Mesh {
+    /// [`Mesh::stats`] for a triangle mesh: fixed chunks of triangles
+    /// summed in parallel, the chunk sums then added in order, so the result
+    /// is the same on any number of threads (the resolution chosen from it
+    /// must not depend on the machine).
+    fn triangle_stats(&self) -> SceneStats {
+        let chunk = |c: &[[u32; 3]]| {
+            let mut acc = TriangleSums::default();
+            for t in c {
+                acc.add(t.map(|v| self.positions[v as usize]));
+            }
+            acc
+        };
+        #[cfg(not(target_arch = "wasm32"))]
+        let sums: Vec<TriangleSums> = self.triangles.par_chunks(STATS_CHUNK).map(chunk).collect();
+        #[cfg(target_arch = "wasm32")]
+        let sums: Vec<TriangleSums> = self.triangles.chunks(STATS_CHUNK).map(chunk).collect();
+        let total = sums.iter().fold(TriangleSums::default(), |a, b| a.merge(b));
+        let acc = StatsAccumulator {
+            total: self.triangles.len(),
+            count: total.count,
+            area: total.area,
+            circumference: total.circumference,
+            bounds: (total.count > 0).then_some((total.lo, total.hi)),
+        };
+        acc.finish(self.primitives())
+    }
+}
+
+/// Triangles per parallel work item of [`Mesh::triangle_stats`].
+const STATS_CHUNK: usize = 4096;
+
+/// Sums over a run of triangles (only those with non-zero area count).
+#[derive(Clone, Copy)]
+struct TriangleSums {
+    count: usize,
+    area: f64,
+    circumference: f64,
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Default for TriangleSums {
+    fn default() -> Self {
+        TriangleSums {
+            count: 0,
+            area: 0.0,
+            circumference: 0.0,
+            lo: Vec3::INFINITY,
+            hi: Vec3::NEG_INFINITY,
+        }
+    }
+}
+
+impl TriangleSums {
+    #[inline]
+    fn add(&mut self, p: [Vec3; 3]) {
+        let area = 0.5 * length(triangle_vector_area(p));
+        if area == 0.0 {
+            return;
+        }
+        let [a, b, c] = p.map(Vec3::as_dvec3);
+        self.count += 1;
+        self.area += area;
+        // The same order of terms as `StatsAccumulator::add`.
+        self.circumference += length(a - c) + length(b - a) + length(c - b);
+        self.lo = self.lo.min(p[0]).min(p[1]).min(p[2]);
+        self.hi = self.hi.max(p[0]).max(p[1]).max(p[2]);
+    }
+
+    fn merge(self, other: &TriangleSums) -> TriangleSums {
+        TriangleSums {
+            count: self.count + other.count,
+            area: self.area + other.area,
+            circumference: self.circumference + other.circumference,
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+        }
     }
 }
 

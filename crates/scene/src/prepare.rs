@@ -11,11 +11,21 @@
 //!   finds more references than predicted and would exceed the budget, it
 //!   is retried with half the voxels until it fits, so an adversarial scene
 //!   gives a coarse grid, never an out-of-memory abort.
+//! - Progress ([`MeshGrid::build_with_progress`]): the builder's reports,
+//!   with a retry's reports squeezed into what is left of the bar after the
+//!   refused attempt, so `done` still never decreases and ends at 1.
+
+use std::ops::ControlFlow;
+use std::sync::Mutex;
+use std::sync::PoisonError;
 
 use glam::Vec3;
 use grid_core::{Grid, GridError, GridSpec, Hit, Layout, Polygon};
 
-use crate::build::{BuildOptions, DEFAULT_MEMORY_BUDGET, build_grid, empty_bounds, grid_bounds};
+use crate::build::{
+    BuildObserver, BuildOptions, BuildProgress, DEFAULT_MEMORY_BUDGET, build_grid_with_progress,
+    empty_bounds, grid_bounds,
+};
 use crate::cost::{CostModel, Geometry, Resolution, ResolutionChoice, choose_resolution};
 use crate::error::SceneError;
 use crate::mesh::{Mesh, Primitives};
@@ -85,6 +95,30 @@ impl MeshGrid {
     /// Builds the grid for `mesh` (triangles or polygons, as it was loaded).
     /// `name` is the scene's file name, for errors.
     pub fn build(mesh: &Mesh, name: &str, options: &GridOptions) -> Result<MeshGrid, SceneError> {
+        let built =
+            MeshGrid::build_with_progress(mesh, name, options, &|_| ControlFlow::Continue(()))?;
+        // An observer that never stops the build: it always ends with a grid.
+        Ok(built.unwrap_or_else(|| unreachable!("a build that is never stopped finishes")))
+    }
+
+    /// [`MeshGrid::build`], telling `observer` how far it has got (see
+    /// [`build_grid_with_progress`](crate::build_grid_with_progress)). A
+    /// retry at a coarser resolution after a budget refusal continues the
+    /// bar from where the refused attempt left it, with `attempt` counting
+    /// up; `done` never decreases and is 1 exactly once, at the end. The
+    /// grid is the one [`MeshGrid::build`] builds.
+    ///
+    /// Returns `Ok(None)` if the observer returned `ControlFlow::Break`
+    /// (for a build that has been superseded).
+    ///
+    /// # Errors
+    /// As [`MeshGrid::build`].
+    pub fn build_with_progress(
+        mesh: &Mesh,
+        name: &str,
+        options: &GridOptions,
+        observer: BuildObserver<'_>,
+    ) -> Result<Option<MeshGrid>, SceneError> {
         let grid_error = |source: GridError| SceneError::Grid {
             file: name.to_string(),
             source,
@@ -141,6 +175,10 @@ impl MeshGrid {
             &options.model,
         )
         .map_err(grid_error)?;
+        let build = BuildOptions {
+            layout: options.layout,
+            memory_budget: options.memory_budget,
+        };
         if let Some(wanted) = choice.reduced_from {
             notes.push(format!(
                 "the resolution wanted ({wanted} voxels) would exceed the memory budget of {} bytes; using {:?}",
@@ -148,14 +186,31 @@ impl MeshGrid {
                 choice.spec.resolution()
             ));
         }
-        let build = BuildOptions {
-            layout: options.layout,
-            memory_budget: options.memory_budget,
-        };
+        // Where the bar stands: a retry maps its own 0..1 onto what is left.
+        let reached = Mutex::new(0.0f32);
+        let mut attempt = 1u32;
         let grid = loop {
-            match build_grid(triangles.clone(), polygons.clone(), choice.spec, &build) {
-                Ok(grid) => break grid,
+            let base = *reached.lock().unwrap_or_else(PoisonError::into_inner);
+            let remapped = |p: BuildProgress| {
+                let done = if p.done >= 1.0 {
+                    1.0
+                } else {
+                    (base + (1.0 - base) * p.done).min(1.0_f32.next_down())
+                };
+                *reached.lock().unwrap_or_else(PoisonError::into_inner) = done;
+                observer(BuildProgress { done, attempt, ..p })
+            };
+            match build_grid_with_progress(
+                triangles.clone(),
+                polygons.clone(),
+                choice.spec,
+                &build,
+                &remapped,
+            ) {
+                Ok(Some(grid)) => break grid,
+                Ok(None) => return Ok(None),
                 Err(GridError::OverBudget { needed, limit }) if choice.spec.voxel_count() > 1 => {
+                    attempt += 1;
                     let spec = coarser(&choice.spec).map_err(grid_error)?;
                     notes.push(format!(
                         "the grid {:?} needs at least {needed} bytes, over the budget of {limit}; retrying with {:?}",
@@ -168,12 +223,12 @@ impl MeshGrid {
                 Err(e) => return Err(grid_error(e)),
             }
         };
-        Ok(MeshGrid {
+        Ok(Some(MeshGrid {
             grid,
             choice,
             notes,
             sources,
-        })
+        }))
     }
 
     /// The protocol triangle number of a hit (for polygon hits, the fan
@@ -201,5 +256,107 @@ impl MeshGrid {
             Source::Face(f) => Some(*f),
             Source::Triangle(_) => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::BuildPhase;
+    use crate::obj::LoadOptions;
+
+    /// Builds with an observer that records every report.
+    fn observed(
+        mesh: &Mesh,
+        options: &GridOptions,
+    ) -> (Result<Option<MeshGrid>, SceneError>, Vec<BuildProgress>) {
+        let seen = Mutex::new(Vec::new());
+        let result = MeshGrid::build_with_progress(mesh, "test", options, &|p| {
+            seen.lock().unwrap().push(p);
+            ControlFlow::Continue(())
+        });
+        (result, seen.into_inner().unwrap())
+    }
+
+    fn assert_monotone_to_one(reports: &[BuildProgress]) {
+        for w in reports.windows(2) {
+            assert!(w[0].done <= w[1].done, "done went back: {w:?}");
+            assert!(w[0].attempt <= w[1].attempt, "{w:?}");
+        }
+        let last = reports.last().unwrap();
+        assert_eq!((last.phase, last.done), (BuildPhase::Done, 1.0));
+        assert_eq!(reports.iter().filter(|r| r.done >= 1.0).count(), 1);
+    }
+
+    #[test]
+    fn progress_builds_the_same_mesh_grid() {
+        for primitives in [LoadOptions::TRIANGLES, LoadOptions::POLYGONS] {
+            let mesh = crate::default_scene(&primitives).unwrap();
+            for resolution in [Resolution::Auto, Resolution::Cubic(7)] {
+                let options = GridOptions {
+                    resolution,
+                    ..GridOptions::default()
+                };
+                let (built, reports) = observed(&mesh, &options);
+                let built = built.unwrap().unwrap();
+                assert_monotone_to_one(&reports);
+                let plain = MeshGrid::build(&mesh, "test", &options).unwrap();
+                assert_eq!(built.grid.to_bytes(), plain.grid.to_bytes());
+                assert_eq!(built.choice, plain.choice);
+                assert_eq!(built.notes, plain.notes);
+                assert_eq!(built.sources, plain.sources);
+            }
+        }
+    }
+
+    #[test]
+    fn a_budget_retry_continues_the_bar() {
+        // Slivers along the box's main diagonal, which passes through a
+        // corner of every diagonal voxel and so touches six voxels more at
+        // each: the builder lists about three times the references the
+        // cost model's (5a) predicts from their circumference.
+        // With four chunks of primitives, a budget a little short of the
+        // first grid's needs and one thread (so the chunks run in order),
+        // most of the counting is done when it is refused.
+        let positions = vec![Vec3::ZERO, Vec3::ONE, Vec3::new(1.0, 1.0, 0.999)];
+        let mesh = Mesh::from_triangles(positions, vec![[0, 1, 2]; 8000]).unwrap();
+        let options = GridOptions {
+            memory_budget: 24 << 20,
+            resolution: Resolution::Cubic(16),
+            ..GridOptions::default()
+        };
+        let one_thread = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let (built, reports) = one_thread.install(|| observed(&mesh, &options));
+        let built = built.unwrap().unwrap();
+        assert_monotone_to_one(&reports);
+        let attempts = reports.last().unwrap().attempt;
+        assert!(attempts > 1, "no retry: {:?}", built.notes);
+        assert!(built.notes.iter().any(|n| n.contains("retrying")));
+        let plain = MeshGrid::build(&mesh, "test", &options).unwrap();
+        assert_eq!(built.grid.to_bytes(), plain.grid.to_bytes());
+        // Each attempt starts where the one before was refused.
+        for a in 2..=attempts {
+            let first = reports.iter().position(|r| r.attempt == a).unwrap();
+            assert_eq!(reports[first].done, reports[first - 1].done);
+            assert_eq!(reports[first].phase, BuildPhase::Counting);
+        }
+        let second = reports.iter().position(|r| r.attempt == 2).unwrap();
+        assert!(reports[second].done > 0.0, "the retry restarted the bar");
+    }
+
+    #[test]
+    fn a_stopped_build_is_none() {
+        let mesh = crate::default_scene(&LoadOptions::TRIANGLES).unwrap();
+        let result = MeshGrid::build_with_progress(&mesh, "test", &GridOptions::default(), &|p| {
+            if p.phase >= BuildPhase::Filling {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        });
+        assert!(result.unwrap().is_none());
     }
 }
