@@ -37,8 +37,8 @@ const BOX_AXES: [DVec3; 3] = [DVec3::X, DVec3::Y, DVec3::Z];
 /// `e × Z` have a zero component, and their projections skip it. Dropping
 /// a product with an exact zero and adding an exact zero change no bits
 /// (only, perhaps, the sign of a zero, which no comparison sees), so the
-/// answers are exactly [`triangle_box_overlap_general`]'s, the textbook
-/// form (a test checks it). Non-finite input goes to the textbook form.
+/// answers are exactly those of the textbook form, all thirteen axes in
+/// full (a test checks it). Non-finite input goes to the textbook form.
 pub fn triangle_box_overlap(v: &[Vec3; 3], box_min: DVec3, box_max: DVec3) -> bool {
     // Arrays built element by element: `array::map` does not inline here,
     // and its calls cost more than the arithmetic.
