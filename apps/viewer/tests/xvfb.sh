@@ -14,9 +14,13 @@ if ! command -v xvfb-run >/dev/null; then
     exit 1
 fi
 
-cargo build "$@" -p gridtrace -p viewer
+# Built as `cargo test --workspace` builds them (the gridtrace binary is
+# built for its own CLI tests): the same features, so after the test step
+# of CI nothing is compiled again. `-p viewer` would unify features
+# differently and rebuild most dependencies.
+cargo test "$@" --workspace --no-run
 runtime=$(mktemp -d)
 trap 'rm -rf "$runtime"' EXIT
 # llvmpipe is the GL driver under Xvfb; XDG_RUNTIME_DIR silences winit.
 XDG_RUNTIME_DIR=$runtime xvfb-run -a -s "-screen 0 1280x800x24" \
-    cargo test "$@" -p viewer --test window -- --ignored --nocapture
+    cargo test "$@" --workspace --test window -- --ignored --nocapture
