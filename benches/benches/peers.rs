@@ -49,7 +49,7 @@ use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::RayHit;
 use obvhs::triangle::Triangle;
 use rayon::prelude::*;
-use scene::{Camera, GridOptions, LoadOptions, MeshGrid, default_light, load_obj};
+use scene::{Camera, GridOptions, LoadOptions, MeshGrid, SplitMix64, default_light, load_obj};
 
 /// The shared scenes, by file stem, in the order they are reported.
 const SHARED_SCENES: [&str; 8] = [
@@ -183,13 +183,11 @@ fn view_of(path: &Path, bounds: grid_core::Aabb) -> Result<View> {
     })
 }
 
-/// A small deterministic hash (SplitMix64's finaliser), so each bounce
-/// direction depends on its pixel only, never on thread scheduling.
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+/// A random 64-bit value keyed by `key` alone (SplitMix64's first output
+/// for that seed), so each bounce direction depends on its pixel only,
+/// never on thread scheduling.
+fn mix(key: u64) -> u64 {
+    SplitMix64::new(key).next_u64()
 }
 
 fn unit_f32(bits: u64) -> f32 {

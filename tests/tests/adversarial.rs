@@ -13,16 +13,17 @@ use scene::{
     grid_bounds, load_obj, load_obj_bytes,
 };
 
-/// A small deterministic generator (SplitMix64): the tests need no `rand`.
-struct Rng(u64);
+/// `scene::SplitMix64` with the helpers these tests draw from: the tests
+/// need no `rand`.
+struct Rng(scene::SplitMix64);
 
 impl Rng {
+    fn new(seed: u64) -> Rng {
+        Rng(scene::SplitMix64::new(seed))
+    }
+
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1).
@@ -55,7 +56,7 @@ fn brute(tris: &[[Vec3; 3]], ray: &Ray) -> Option<f32> {
 /// target in it), the rest aimed at a random point of a random triangle,
 /// half of those exactly at a vertex or an edge midpoint.
 fn rays_for(tris: &[[Vec3; 3]], lo: Vec3, hi: Vec3, count: usize, seed: u64) -> Vec<Ray> {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let centre = (lo + hi) * 0.5;
     let size = (hi - lo).max_element().max(f32::MIN_POSITIVE);
     (0..count)
@@ -156,7 +157,7 @@ fn load(file: &str) -> Vec<[Vec3; 3]> {
 fn all_triangles_span_the_whole_box() {
     // 2000 large triangles, each with a vertex near three different corners
     // of the unit cube: every one overlaps most voxels of any grid.
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     let corners: Vec<Vec3> = (0..8)
         .map(|c| Vec3::new((c & 1) as f32, ((c >> 1) & 1) as f32, ((c >> 2) & 1) as f32))
         .collect();
@@ -244,7 +245,7 @@ fn a_million_coincident_triangles() {
     let grid = &built.grid;
     assert!(grid.memory_bytes().total() as u64 <= budget);
     let mut scratch = Scratch::new();
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     for _ in 0..32 {
         let (a, b) = (rng.unit(), rng.unit());
         let inside = a + b < 0.99;
@@ -283,7 +284,7 @@ fn a_scene_flat_in_one_axis() {
         "{:?}",
         built.grid.spec()
     );
-    let mut rng = Rng(9);
+    let mut rng = Rng::new(9);
     let in_plane: Vec<Ray> = (0..500)
         .filter_map(|_| {
             let o = Vec3::new(rng.range(-1.0, 2.0), rng.range(-1.0, 2.0), 0.0);
@@ -519,7 +520,7 @@ fn check_watertight(name: &str, tris: Vec<[Vec3; 3]>, every: usize, closed: bool
     );
     let mut rays = targets.len();
     if closed {
-        let mut rng = Rng(3);
+        let mut rng = Rng::new(3);
         let mut origins = Vec::new();
         while origins.len() < 3 {
             let p = rng.point_in(bounds.min(), bounds.max());

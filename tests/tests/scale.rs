@@ -21,16 +21,17 @@ const SECONDARY_TMIN: f32 = f32::MIN_POSITIVE;
 /// Secondary rays per scale.
 const SECONDARY_PER_SCALE: usize = 1_000_000;
 
-/// SplitMix64.
-struct Rng(u64);
+/// `scene::SplitMix64` with the helpers these tests draw from: the tests
+/// need no `rand`.
+struct Rng(scene::SplitMix64);
 
 impl Rng {
+    fn new(seed: u64) -> Rng {
+        Rng(scene::SplitMix64::new(seed))
+    }
+
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     fn unit(&mut self) -> f32 {
@@ -118,7 +119,7 @@ fn self_hits(grid: &Grid, scale: f32, shift: Vec3, primary: usize) -> (usize, us
         .map_init(Scratch::new, |s, chunk| {
             let (mut rays, mut hits) = (0usize, 0usize);
             for i in chunk {
-                let mut rng = Rng(i as u64 * 7919 + 1);
+                let mut rng = Rng::new(i as u64 * 7919 + 1);
                 let k = rng.next() as usize % tris.len();
                 let target = rng.on(&tris[k], 0.0);
                 let o = target + rng.signed().normalize_or(Vec3::Y) * (3.0 * scale);
@@ -214,7 +215,7 @@ fn skipped(c: Vec3, n: Vec3, size: f32, rays: usize) -> (usize, usize) {
     let a_only = grid_of(planes[..2].to_vec());
     let both = grid_of(planes.to_vec());
     let mut s = Scratch::new();
-    let mut rng = Rng(17);
+    let mut rng = Rng::new(17);
     let (mut traced, mut missed) = (0usize, 0usize);
     for i in 0..rays {
         // Aim at the middle 80% of A, from either side at a moderate angle.

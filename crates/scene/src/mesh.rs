@@ -506,7 +506,6 @@ impl TriangleSums {
         let [a, b, c] = p.map(Vec3::as_dvec3);
         self.count += 1;
         self.area += area;
-        // The same order of terms as `StatsAccumulator::add`.
         self.circumference += length(a - c) + length(b - a) + length(c - b);
         self.lo = self.lo.min(p[0]).min(p[1]).min(p[2]);
         self.hi = self.hi.max(p[0]).max(p[1]).max(p[2]);
