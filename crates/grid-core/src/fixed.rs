@@ -52,8 +52,6 @@ pub const WALK_RESOLUTION: f64 = 1.0 / (1u64 << 24) as f64;
 pub(crate) struct Fixed(pub(crate) u64);
 
 impl Fixed {
-    /// Zero: where the span starts.
-    pub(crate) const ZERO: Fixed = Fixed(0);
     /// The whole span.
     pub(crate) const ONE: Fixed = Fixed(1 << FRACTION_BITS);
     /// Largest initial distance or increment set-up produces: two spans.
@@ -63,29 +61,29 @@ impl Fixed {
 
     /// Converts a distance given in spans (may be any f64) to fixed point,
     /// clamped to `[0, CLAMP]`; NaN and negatives give zero.
+    #[inline]
     pub(crate) fn from_spans(x: f64) -> Fixed {
         // Clamping in f64 first keeps the overflow proof's bound and lets
         // the value convert through i64: one instruction on x86-64, where a
-        // u64 conversion takes a dozen.
+        // u64 conversion takes a dozen. Written as selects (maxsd, minsd):
+        // the set-up runs once per ray and branches here mispredict.
         const CLAMP: f64 = Fixed::CLAMP.0 as f64;
         let units = x * Fixed::ONE.0 as f64;
-        if units >= CLAMP {
-            Fixed::CLAMP
-        } else if units >= 0.0 {
-            Fixed(units as i64 as u64)
-        } else {
-            Fixed::ZERO
-        }
+        let units = if units > 0.0 { units } else { 0.0 }; // NaN → 0
+        let units = if units < CLAMP { units } else { CLAMP };
+        Fixed(units as i64 as u64)
     }
 
     /// An increment: like [`Fixed::from_spans`] but at least one unit, so
     /// that every axis the ray moves along makes progress.
+    #[inline]
     pub(crate) fn increment_from_spans(x: f64) -> Fixed {
         Fixed(Fixed::from_spans(x).0.max(1))
     }
 
     /// `self + k * step`, for the exit limit `s = d + k·∂` (see the module
     /// docs for why it cannot overflow; saturating anyway costs nothing at set-up).
+    #[inline]
     pub(crate) fn plus_steps(self, k: u32, step: Fixed) -> Fixed {
         Fixed(self.0.saturating_add(step.0.saturating_mul(u64::from(k))))
     }
@@ -112,8 +110,8 @@ mod tests {
 
     #[test]
     fn conversions_clamp() {
-        assert_eq!(Fixed::from_spans(-1.0), Fixed::ZERO);
-        assert_eq!(Fixed::from_spans(f64::NAN), Fixed::ZERO);
+        assert_eq!(Fixed::from_spans(-1.0), Fixed(0));
+        assert_eq!(Fixed::from_spans(f64::NAN), Fixed(0));
         assert_eq!(Fixed::from_spans(1.0), Fixed::ONE);
         assert_eq!(Fixed::from_spans(1e300), Fixed::CLAMP);
         assert_eq!(Fixed::from_spans(f64::INFINITY), Fixed::CLAMP);

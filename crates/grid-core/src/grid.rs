@@ -701,16 +701,24 @@ impl<'a, L: Lists> Query<'a, L> {
         }
     }
 
-    /// Tests triangle `id` once per ray: a repeated check is answered by
-    /// the signature (its result is already in the caller's nearest hit).
+    /// Whether triangle `id` is new to this ray, recording it if so (paper
+    /// §II, ray signatures): a repeated check is answered here, since its
+    /// result is already in the caller's nearest hit.
     #[inline]
-    fn triangle<const COUNT: bool>(&mut self, id: u32, tmax: f32) -> Option<Hit> {
+    fn fresh<const COUNT: bool>(&mut self, id: u32) -> bool {
         let c = &mut *self.stats;
         if self.triangle_box.check(id as usize, || ()).1 {
             count!(COUNT, c.repeated_checks += 1);
-            return None;
+            false
+        } else {
+            count!(COUNT, c.initial_tests += 1);
+            true
         }
-        count!(COUNT, c.initial_tests += 1);
+    }
+
+    /// The watertight test of triangle `id`.
+    #[inline]
+    fn triangle(&self, id: u32, tmax: f32) -> Option<Hit> {
         let tri = &self.grid.triangles[id as usize];
         triangle::intersect(&self.sheared, tri, self.ray.tmin(), tmax).map(|h| Hit {
             t: h.t,
@@ -718,6 +726,18 @@ impl<'a, L: Lists> Query<'a, L> {
             u: h.u,
             v: h.v,
         })
+    }
+
+    /// Which of four fresh triangles may be hit (bit i for `ids[i]`): the
+    /// watertight test's edge functions for all four in SIMD lanes, so
+    /// that a long voxel list costs a quarter of the tests
+    /// ([`triangle::candidates4`]); the candidates still get the full test.
+    #[inline]
+    fn candidates(&self, ids: [u32; 4]) -> u32 {
+        let tris = &self.grid.triangles;
+        let [a, b, c, d] = ids;
+        let tri = |id: u32| &tris[id as usize];
+        triangle::candidates4(&self.sheared, [tri(a), tri(b), tri(c), tri(d)])
     }
 
     /// A polygon in one voxel (paper §II, "Intersection calculations"):
@@ -786,6 +806,26 @@ struct Nearest<'a, L, const COUNT: bool> {
     best_fixed: Fixed,
 }
 
+impl<L: Lists, const COUNT: bool> Nearest<'_, L, COUNT> {
+    /// The full test of triangle `id`, keeping a nearer hit.
+    #[inline]
+    fn consider(&mut self, id: u32) {
+        if let Some(h) = self.q.triangle(id, self.tmax) {
+            self.best = Some(h);
+            self.tmax = h.t;
+            self.best_fixed = self.q.walk.fixed_at(h.t);
+        }
+    }
+
+    /// Tests the fresh triangles gathered so far, in list order.
+    #[inline]
+    fn flush(&mut self, batch: &[u32]) {
+        for &id in batch {
+            self.consider(id);
+        }
+    }
+}
+
 impl<L: Lists, const COUNT: bool> Visit for Nearest<'_, L, COUNT> {
     const ALL_VOXELS: bool = false;
     const COUNT: bool = COUNT;
@@ -796,20 +836,37 @@ impl<L: Lists, const COUNT: bool> Visit for Nearest<'_, L, COUNT> {
         count!(COUNT, c.hash_lookups += 1);
         let grid = self.q.grid;
         let exit = Walk::exit_of(next);
+        // Fresh triangles are tested four at a time; the candidates, and a
+        // remainder of fewer than four, one at a time in list order, so the
+        // hits are exactly those of testing the list one by one.
+        let mut batch = [0u32; 4];
+        let mut len = 0;
         for &r in &grid.refs[self.q.lists.list(p)] {
             if r & POLYGON_REF == 0 {
-                if let Some(h) = self.q.triangle::<COUNT>(r, self.tmax) {
+                if !self.q.fresh::<COUNT>(r) {
+                    continue;
+                }
+                batch[len] = r;
+                len += 1;
+                if len == 4 {
+                    len = 0;
+                    let mut lanes = self.q.candidates(batch);
+                    while lanes != 0 {
+                        self.consider(batch[lanes.trailing_zeros() as usize]);
+                        lanes &= lanes - 1;
+                    }
+                }
+            } else {
+                self.flush(&batch[..len]);
+                len = 0;
+                if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, next, self.tmax) {
                     self.best = Some(h);
                     self.tmax = h.t;
-                    self.best_fixed = self.q.walk.fixed_at(h.t);
+                    self.best_fixed = at;
                 }
-            } else if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, next, self.tmax)
-            {
-                self.best = Some(h);
-                self.tmax = h.t;
-                self.best_fixed = at;
             }
         }
+        self.flush(&batch[..len]);
         if self.best_fixed <= exit {
             ControlFlow::Break(())
         } else {
@@ -834,18 +891,52 @@ impl<L: Lists, const COUNT: bool> Visit for Occluded<'_, L, COUNT> {
         count!(COUNT, c.hash_lookups += 1);
         let grid = self.q.grid;
         let tmax = self.q.ray.tmax();
+        // As in `Nearest`: four fresh triangles at a time.
+        let mut batch = [0u32; 4];
+        let mut len = 0;
         for &r in &grid.refs[self.q.lists.list(p)] {
             let hit = if r & POLYGON_REF == 0 {
-                self.q.triangle::<COUNT>(r, tmax).is_some()
+                if !self.q.fresh::<COUNT>(r) {
+                    continue;
+                }
+                batch[len] = r;
+                len += 1;
+                if len < 4 {
+                    continue;
+                }
+                len = 0;
+                let mut lanes = self.q.candidates(batch);
+                let mut hit = false;
+                while lanes != 0 && !hit {
+                    hit = self
+                        .q
+                        .triangle(batch[lanes.trailing_zeros() as usize], tmax)
+                        .is_some();
+                    lanes &= lanes - 1;
+                }
+                hit
             } else {
-                self.q
-                    .polygon::<COUNT>(r & !POLYGON_REF, next, tmax)
-                    .is_some()
+                batch[..len]
+                    .iter()
+                    .any(|&id| self.q.triangle(id, tmax).is_some())
+                    || {
+                        len = 0;
+                        self.q
+                            .polygon::<COUNT>(r & !POLYGON_REF, next, tmax)
+                            .is_some()
+                    }
             };
             if hit {
                 self.hit = true;
                 return ControlFlow::Break(());
             }
+        }
+        if batch[..len]
+            .iter()
+            .any(|&id| self.q.triangle(id, tmax).is_some())
+        {
+            self.hit = true;
+            return ControlFlow::Break(());
         }
         ControlFlow::Continue(())
     }

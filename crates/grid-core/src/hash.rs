@@ -4,9 +4,8 @@
 //! Lists are stored CSR-style for both layouts: one `offsets` array and one
 //! `refs` array, list `k` being `refs[offsets[k]..offsets[k + 1]]` — no
 //! allocation per voxel.
-//! - [`VoxelHash`]: an open-addressing hash table (hashbrown, with a fixed
-//!   foldhash seed since `no_std` has no random state) from voxel index to
-//!   list number. Space grows with the non-empty voxels only.
+//! - [`VoxelHash`]: the paper's open hash table from voxel index to list
+//!   number. Space grows with the non-empty voxels only.
 //! - [`DenseIndex`]: an offset per voxel, no hash: one load instead of a
 //!   probe, 4 bytes for every voxel, empty or not. Selectable when the grid is
 //!   built, so the paper's space/speed trade-off can be measured.
@@ -15,52 +14,97 @@
 //! that the hash index is `p` itself; we keep the unreduced `p` because the
 //! bit table is addressed by it, and hash only when the bit says the voxel
 //! is non-empty, which is when the paper consults its table too.
+//!
+//! # Why not a general hash map
+//! The bit table already says whether a voxel is in the table, so every
+//! lookup the walk makes is a hit. A general map (hashbrown, which we used
+//! first) pays for fast *misses* with control bytes and group probes, ~45
+//! instructions per lookup; this table hashes with one multiply
+//! (Fibonacci hashing, so the regular strides of a surface's voxels do not
+//! collide the way the paper's `p mod M` does unless n is odd) and probes
+//! linearly, a handful of instructions for the usual one or two probes. As
+//! the paper says, each entry carries the voxel's identifier, "necessary
+//! because more than one voxel may hash to the same location".
 
+use alloc::vec;
 use alloc::vec::Vec;
-use core::hash::BuildHasher;
 use core::ops::Range;
 
-use foldhash::fast::FixedState;
-use hashbrown::HashTable;
+/// The key of an unused slot: never a voxel index, since a grid has at most
+/// [`crate::MAX_VOXELS`] = 2^31 voxels.
+const EMPTY: u32 = u32::MAX;
 
-/// Seed of the fixed hasher: any constant works, it only has to be the same
-/// on every target so that builds are reproducible.
-const HASH_SEED: u64 = 0x9e37_79b9_7f4a_7c15;
+/// Fibonacci hashing's multiplier: 2^32 / φ, odd.
+const GOLDEN: u32 = 0x9e37_79b9;
 
-/// Hash table from voxel index to list number.
+/// Open-addressing hash table from voxel index to list number: slot `h(p)`
+/// or the first slot after it holding `p`, with the load factor λ kept at
+/// most 1/2 (short probe runs, and always an empty slot to stop a lookup
+/// for a voxel that is not in the table).
 #[derive(Clone, Debug)]
 pub(crate) struct VoxelHash {
-    table: HashTable<(u32, u32)>,
-    hasher: FixedState,
+    /// (voxel index, list number), or (`EMPTY`, 0).
+    slots: Vec<(u32, u32)>,
+    /// `32 − log2(slots.len())`: the top bits of the product are the slot.
+    shift: u32,
+    /// Number of voxels stored.
+    len: usize,
 }
 
 impl VoxelHash {
-    /// A table for the given non-empty voxels (`cells[k]` has list `k`).
+    /// A table for the given non-empty voxels (`cells[k]` has list `k`;
+    /// distinct, each below [`crate::MAX_VOXELS`]).
     pub(crate) fn new(cells: &[u32]) -> VoxelHash {
-        let hasher = FixedState::with_seed(HASH_SEED);
-        let mut table = HashTable::with_capacity(cells.len());
+        // At least two slots so that one is always empty; λ ≤ 1/2.
+        let size = (2 * cells.len()).next_power_of_two().max(2);
+        let mut table = VoxelHash {
+            slots: vec![(EMPTY, 0); size],
+            shift: 32 - size.trailing_zeros(),
+            len: cells.len(),
+        };
+        let mask = size - 1;
         for (k, &cell) in cells.iter().enumerate() {
-            let h = hasher.hash_one(cell);
-            table.insert_unique(h, (cell, k as u32), |e| hasher.hash_one(e.0));
+            let mut i = table.slot(cell);
+            while table.slots[i].0 != EMPTY {
+                i = (i + 1) & mask;
+            }
+            table.slots[i] = (cell, k as u32);
         }
-        VoxelHash { table, hasher }
+        table
+    }
+
+    /// The home slot of voxel `p`.
+    #[inline(always)]
+    fn slot(&self, p: u32) -> usize {
+        // `shift` is at most 31; a one-slot table cannot occur (see `new`).
+        (p.wrapping_mul(GOLDEN) >> self.shift) as usize
     }
 
     /// The list number of voxel `p`, if it is non-empty.
     #[inline]
     pub(crate) fn get(&self, p: u32) -> Option<u32> {
-        let h = self.hasher.hash_one(p);
-        self.table.find(h, |e| e.0 == p).map(|e| e.1)
+        let mask = self.slots.len() - 1;
+        let mut i = self.slot(p);
+        loop {
+            let (key, list) = self.slots[i];
+            if key == p {
+                return Some(list);
+            }
+            if key == EMPTY {
+                return None;
+            }
+            i = (i + 1) & mask;
+        }
     }
 
     /// Number of voxels stored.
     pub(crate) fn len(&self) -> usize {
-        self.table.len()
+        self.len
     }
 
     /// Bytes allocated by the table (the paper's `s_h R / λ`).
     pub(crate) fn memory_bytes(&self) -> usize {
-        self.table.allocation_size()
+        self.slots.len() * core::mem::size_of::<(u32, u32)>()
     }
 }
 
@@ -116,6 +160,20 @@ mod tests {
                 let p = probe * 499;
                 prop_assert_eq!(h.get(p).is_some(), cells.binary_search(&p).is_ok());
             }
+        }
+
+        /// Keys that share home slots (multiples of a power of two, a
+        /// surface's regular strides) still round-trip, and a table built
+        /// full to its load limit stops on an empty slot for absent keys.
+        #[test]
+        fn hash_handles_clustered_keys(count in 1usize..600, stride_log in 0u32..20) {
+            let cells: Vec<u32> = (0..count as u32).map(|k| k << stride_log).filter(|&c| c < 1 << 31).collect();
+            let h = VoxelHash::new(&cells);
+            prop_assert!(2 * h.len() <= h.slots.len());
+            for (k, &c) in cells.iter().enumerate() {
+                prop_assert_eq!(h.get(c), Some(k as u32));
+            }
+            prop_assert_eq!(h.get((1 << 31) - 1), None);
         }
 
         #[test]

@@ -124,15 +124,17 @@ impl Walk {
     pub(crate) fn new(frame: &Frame, ray: &Ray) -> Option<Walk> {
         // Grid space: voxels are unit cubes, as the paper assumes. f64 keeps
         // far-from-origin scenes exact: (origin - min) of two f32 is exact.
-        let n = frame.n;
-        let o = (ray.origin().as_dvec3() - frame.min) * frame.inv_cell;
-        let c = ray.direction().as_dvec3() * frame.inv_cell;
+        // Plain arrays, not `DVec3`, whose `Index` is a `match` per access.
+        let n = frame.n.to_array();
+        let o = ((ray.origin().as_dvec3() - frame.min) * frame.inv_cell).to_array();
+        let c = (ray.direction().as_dvec3() * frame.inv_cell).to_array();
         // 1/c once per axis: every later per-axis quotient is a product.
-        let inv_c = DVec3::ONE / c;
+        let inv_c = c.map(|c| 1.0 / c);
 
         let mut t0 = f64::from(ray.tmin());
         let mut t1 = f64::from(ray.tmax());
         for a in 0..3 {
+            // A zero component is rare and well predicted: a branch.
             if c[a] == 0.0 {
                 if !(o[a] >= 0.0 && o[a] <= n[a]) {
                     return None;
@@ -155,8 +157,6 @@ impl Walk {
             f64::MAX
         };
 
-        let entry = o + c * t0;
-        let exit = o + c * t1;
         let mut walk = Walk {
             p: 0,
             d: [Fixed::NEVER; 3],
@@ -169,31 +169,32 @@ impl Walk {
             inv_span,
         };
         for a in 0..3 {
+            let entry = o[a] + c[a] * t0;
+            let exit = o[a] + c[a] * t1;
             // ⌊x⌋ clamped into the grid: the truncating cast is ⌊x⌋ for
             // x ≥ 0, and a slightly negative x (rounding at the box's face)
-            // belongs to cell 0 anyway. No libm call in the set-up.
+            // belongs to cell 0 anyway. `max(0, x)` turns NaN into 0. No
+            // libm call in the set-up.
             let last = n[a] - 1.0;
-            let i0 = min(max(entry[a], 0.0) as u32 as f64, last);
-            let i1 = min(max(exit[a], 0.0) as u32 as f64, last);
-            walk.p += i0 as usize * frame.strides[a];
+            let i0 = min(max(0.0, entry) as u32 as f64, last);
+            let i1 = min(max(0.0, exit) as u32 as f64, last);
+            walk.p += i0 as u32 as usize * frame.strides[a];
             if c[a] == 0.0 {
                 continue;
             }
             // The paper's dx = (⌊x⌋ + 1 − x)·∂x heading right, (x − ⌊x⌋)·∂x
-            // heading left, with ∂x = 1/|cx| in units of the span.
-            let (first, walls, stride) = if c[a] > 0.0 {
-                ((i0 + 1.0 - entry[a]) * inv_c[a], i1 - i0, frame.strides[a])
-            } else {
-                (
-                    (i0 - entry[a]) * inv_c[a],
-                    i0 - i1,
-                    frame.strides[a].wrapping_neg(),
-                )
-            };
-            walk.d[a] = Fixed::from_spans(max(first, 0.0) * inv_span);
+            // heading left, with ∂x = 1/|cx| in units of the span. The sign
+            // of a random direction is a coin toss, so the two cases are
+            // selects rather than a mispredicting branch.
+            let right = c[a] > 0.0;
+            let frac = entry - i0;
+            let first = if right { 1.0 - frac } else { frac } * inv_c[a].abs();
+            let walls = if right { i1 - i0 } else { i0 - i1 };
+            let stride = frame.strides[a];
+            walk.step[a] = if right { stride } else { stride.wrapping_neg() };
+            walk.d[a] = Fixed::from_spans(first * inv_span);
             walk.delta[a] = Fixed::increment_from_spans(inv_span * inv_c[a].abs());
-            walk.s[a] = walk.d[a].plus_steps(max(walls, 0.0) as u32, walk.delta[a]);
-            walk.step[a] = stride;
+            walk.s[a] = walk.d[a].plus_steps(max(0.0, walls) as u32, walk.delta[a]);
         }
         // First axis (x, y, z order) with the smallest limit: see `walk`.
         walk.exit_axis = (0..3).fold(X, |e, a| if walk.s[a] < walk.s[e] { a } else { e });

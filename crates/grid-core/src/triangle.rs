@@ -53,16 +53,18 @@ impl ShearedRay {
         // Mirroring z (a negative dominant component) flips the handedness of
         // ray space; swapping x and y flips it back, so the triangle's winding
         // keeps its meaning in the sign of det.
-        if dir[kz] < 0.0 {
+        // Arrays, not `Vec3`, whose `Index` is a `match` per access.
+        let (d, o) = (dir.to_array(), origin.to_array());
+        if d[kz] < 0.0 {
             core::mem::swap(&mut kx, &mut ky);
         }
-        let dz = dir[kz];
+        let dz = d[kz];
         ShearedRay {
             origin,
             dir,
             k: [kx, ky, kz],
-            o: [kx, ky, kz].map(|k| Vec4::splat(origin[k])),
-            s: [Vec4::splat(dir[kx] / dz), Vec4::splat(dir[ky] / dz)],
+            o: [kx, ky, kz].map(|k| Vec4::splat(o[k])),
+            s: [Vec4::splat(d[kx] / dz), Vec4::splat(d[ky] / dz)],
         }
     }
 
@@ -137,6 +139,49 @@ pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -
     // from the plane in f64 (see `accept`), so no f32 T is needed here.
     let rcp = 1.0 / det;
     accept(ray, v, ev * rcp, ew * rcp, tmin, tmax)
+}
+
+/// The first half of [`intersect`] for four triangles at once, one per
+/// SIMD lane (a voxel's list is tested four at a time): a bit per lane,
+/// set when [`intersect`] could hit that triangle and clear when it
+/// certainly rejects it (its three edge functions are non-zero, det is
+/// finite and the signs are mixed).
+///
+/// Lane i computes exactly the f32 operations, in the same order, that
+/// [`intersect`] computes for triangle i, so the two decide every triangle
+/// alike; the few candidates are then given to [`intersect`] itself, which
+/// keeps the whole test watertight and the hits bit-identical.
+#[inline]
+pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
+    let [kx, ky, kz] = ray.k;
+    // Vertex j of the four triangles on world axis k, one per lane
+    // (arrays, not `Vec3`, whose `Index` is a `match`).
+    let [a, b, c, d] = tris;
+    let at = |v: &Vec3, k: usize| -> f32 { AsRef::<[f32; 3]>::as_ref(v)[k] };
+    let lanes =
+        |j: usize, k: usize| Vec4::new(at(&a[j], k), at(&b[j], k), at(&c[j], k), at(&d[j], k));
+    let sheared = |j: usize| {
+        let az = lanes(j, kz) - ray.o[2];
+        let x = (lanes(j, kx) - ray.o[0]) - ray.s[0] * az;
+        let y = (lanes(j, ky) - ray.o[1]) - ray.s[1] * az;
+        (x, y)
+    };
+    let [(x0, y0), (x1, y1), (x2, y2)] = [sheared(0), sheared(1), sheared(2)];
+    // U, V, W as in `intersect`: edge p→q gives q.x·p.y − q.y·p.x.
+    let eu = x2 * y1 - y2 * x1;
+    let ev = x0 * y2 - y0 * x2;
+    let ew = x1 * y0 - y1 * x0;
+    let det = eu + ev + ew;
+    let zero = eu.cmpeq(Vec4::ZERO) | ev.cmpeq(Vec4::ZERO) | ew.cmpeq(Vec4::ZERO);
+    let finite = det.abs().cmplt(Vec4::INFINITY);
+    let (nu, nv, nw) = (
+        eu.cmplt(Vec4::ZERO),
+        ev.cmplt(Vec4::ZERO),
+        ew.cmplt(Vec4::ZERO),
+    );
+    let mixed = (nu | nv | nw) & !(nu & nv & nw);
+    let rejected = !zero & finite & mixed;
+    !rejected.bitmask() & 0b1111
 }
 
 /// The paper's double-precision fallback. It works on the same f32 sheared
@@ -312,6 +357,34 @@ mod tests {
             let (x1, y1, x2, y2) = (x.yzxw(), y.yzxw(), x.zxyw(), y.zxyw());
             let e = (x2 * y1 - y2 * x1).to_array();
             prop_assert_eq!([e[0], e[1], e[2]], scalar_edges(&ray, &v));
+        }
+
+        /// The four-lane prefilter never rejects a triangle the one-lane
+        /// test hits, and keeps every lane whose edge functions that test
+        /// does not reject on (same operations, same bits).
+        #[test]
+        fn candidates4_agree_with_intersect(
+            tris in prop::array::uniform4(triangle_in(10.0)),
+            o in vec3_in(10.0),
+            pick in 0usize..4,
+            b1 in -0.25f64..1.25,
+            b2 in prop_oneof![Just(0.0f64), -0.25f64..1.25],
+            scale in prop_oneof![Just(1.0f64), Just(1e-3), Just(-1.0)],
+        ) {
+            let (d, _) = aimed_ray(o, &tris[pick], b1, b2, scale);
+            prop_assume!(d.abs().max_element() >= f32::MIN_POSITIVE);
+            let ray = ShearedRay::new(o, d);
+            let mask = candidates4(&ray, [&tris[0], &tris[1], &tris[2], &tris[3]]);
+            for (i, t) in tris.iter().enumerate() {
+                let e = scalar_edges(&ray, t);
+                let det = e[0] + e[1] + e[2];
+                let neg = e.iter().filter(|x| **x < 0.0).count();
+                let rejected = !e.contains(&0.0) && det.is_finite() && neg != 0 && neg != 3;
+                prop_assert_eq!(mask >> i & 1 == 0, rejected, "lane {}", i);
+                if rejected {
+                    prop_assert!(intersect(&ray, t, -INF, INF).is_none());
+                }
+            }
         }
 
         #[test]

@@ -64,15 +64,15 @@ impl CostModel {
     /// t_r ≈ 9 ns) underestimate a real scene's per-step cost many times
     /// over: each step of an incoherent ray through a large bit table and
     /// voxel hash is a cache miss. Sizes are those of the data structures:
-    /// 1/8 byte per voxel bit; hashbrown's 8-byte entry plus control byte at
-    /// its 7/8 maximum load; a 4-byte id plus a 4-byte offset; 36 bytes per
-    /// triangle.
+    /// 1/8 byte per voxel bit; the open hash's 8-byte entry at its mean
+    /// load (λ between 1/4 and 1/2, a power-of-two table: 3/8 on average); a
+    /// 4-byte id plus a 4-byte offset; 36 bytes per triangle.
     pub const MEASURED: CostModel = CostModel {
         t_x: T_X_NS,
         t_i: T_I_NS,
         t_r: T_R_NS,
         s_b: 1.0 / 8.0,
-        s_h_over_lambda: 9.0 / 0.875,
+        s_h_over_lambda: 8.0 / 0.375,
         s_r: 8.0,
         s_o: 36.0,
     };
