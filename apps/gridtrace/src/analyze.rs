@@ -41,10 +41,9 @@ const SYNTH_BUDGET: u64 = 1 << 30;
 const SWEEP_HALF_WIDTH: i32 = 4;
 /// Largest n the model's minimisation considers (the paper: 50–1000).
 const MODEL_MAX_N: f64 = 2000.0;
-/// Largest N of the scaled scenes of Figures 11 and 12: the paper goes to
-/// 10⁶, but a sweep of 10⁶ polygons takes over 5 minutes on the shared
-/// 2-core machine.
-const SCALED_MAX_N: usize = 100_000;
+/// Largest N of the scaled scenes of Figures 11 and 12, as in the paper
+/// (the 10⁶-polygon sweep alone takes several minutes on a 2-core machine).
+const SCALED_MAX_N: usize = 1_000_000;
 /// Largest N of the unscaled scenes: at 10⁶ squares of side 0.02 the
 /// optimum grid needs more references than the build budget allows (the
 /// paper's "space requirements ... explode").
@@ -237,13 +236,69 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// Counts, then times, `rays` through `grid` (closest hits).
 fn measure(grid: &Grid, rays: &[Ray], repeats: usize) -> Measure {
+    measure_interleaved(&[grid], rays, repeats)[0]
+}
+
+/// [`measure`] for several grids on the same rays, their timed passes
+/// taken in turns (the order rotating each round): a slow spell of the
+/// machine then falls on all of them alike instead of on whichever grid
+/// happened to be measured during it.
+fn measure_interleaved(grids: &[&Grid], rays: &[Ray], repeats: usize) -> Vec<Measure> {
     let mut scratch = Scratch::new();
+    let k = rays.len().max(1) as f64;
+    let mut out: Vec<Measure> = grids
+        .iter()
+        .map(|g| counted(g, rays, &mut scratch))
+        .collect();
+    let mut sink = 0.0f32;
+    // Warm-up: caches, branch predictors, mailbox sizes.
+    for grid in grids {
+        for ray in rays {
+            sink += shade(grid, ray, grid.closest_hit(ray, &mut scratch));
+        }
+    }
+    // Each chunk of rays is timed on its own in every pass and the fastest
+    // pass of each chunk is kept: on a shared machine interference only
+    // ever adds time, and a short chunk is often untouched by it.
+    let chunks: Vec<&[Ray]> = rays.chunks(TIMING_CHUNK).collect();
+    let mut fastest = vec![vec![f64::INFINITY; chunks.len()]; grids.len()];
+    let mut passes = vec![Vec::with_capacity(repeats); grids.len()];
+    for round in 0..repeats {
+        for turn in 0..grids.len() {
+            let i = (turn + round) % grids.len();
+            let grid = grids[i];
+            let mut pass = 0.0;
+            for (c, chunk) in chunks.iter().enumerate() {
+                let start = Instant::now();
+                for ray in *chunk {
+                    sink += shade(grid, ray, grid.closest_hit(ray, &mut scratch));
+                }
+                let dt = start.elapsed().as_secs_f64() * 1e9;
+                fastest[i][c] = fastest[i][c].min(dt);
+                pass += dt;
+            }
+            passes[i].push(pass / k);
+        }
+    }
+    std::hint::black_box(sink);
+    for (i, m) in out.iter_mut().enumerate() {
+        m.ns = fastest[i].iter().sum::<f64>() / k;
+        m.ns_median = median(&mut passes[i]);
+        m.ns_worst = passes[i].iter().copied().fold(0.0, f64::max);
+    }
+    out
+}
+
+/// The counted pass of [`measure`]: per-ray means of the operations and
+/// of the ray geometry (times left at zero).
+fn counted(grid: &Grid, rays: &[Ray], scratch: &mut Scratch) -> Measure {
+    scratch.reset_stats();
     let bounds = grid.spec().bounds();
     let res = grid.spec().resolution();
     let cell = grid.spec().bounds().extent() / Vec3::from_array(res.map(|r| r as f32));
     let (mut rho, mut walls, mut ends, mut hits) = (0.0f64, 0.0f64, 0.0f64, 0usize);
     for ray in rays {
-        let hit = grid.closest_hit_counted(ray, &mut scratch);
+        let hit = grid.closest_hit_counted(ray, scratch);
         if let Some((t0, t1)) = chord(&bounds, ray) {
             let end = hit.map_or(t1, |h| h.t.min(t1));
             let seg = ray.direction() * (end - t0).max(0.0);
@@ -256,37 +311,10 @@ fn measure(grid: &Grid, rays: &[Ray], repeats: usize) -> Measure {
     }
     let s = scratch.stats();
     let k = rays.len().max(1) as f64;
-    let mut sink = 0.0f32;
-    // Warm-up: caches, branch predictors, mailbox sizes.
-    for ray in rays {
-        sink += shade(grid, ray, grid.closest_hit(ray, &mut scratch));
-    }
-    // Each chunk of rays is timed on its own in every pass and the fastest
-    // pass of each chunk is kept: on a shared machine interference only
-    // ever adds time, and a short chunk is often untouched by it.
-    let chunks: Vec<&[Ray]> = rays.chunks(TIMING_CHUNK).collect();
-    let mut fastest = vec![f64::INFINITY; chunks.len()];
-    let mut passes = Vec::with_capacity(repeats);
-    for _ in 0..repeats {
-        let mut pass = 0.0;
-        for (c, chunk) in chunks.iter().enumerate() {
-            let start = Instant::now();
-            for ray in *chunk {
-                sink += shade(grid, ray, grid.closest_hit(ray, &mut scratch));
-            }
-            let dt = start.elapsed().as_secs_f64() * 1e9;
-            fastest[c] = fastest[c].min(dt);
-            pass += dt;
-        }
-        passes.push(pass / k);
-    }
-    std::hint::black_box(sink);
-    let ns_median = median(&mut passes);
-    let ns_worst = passes.iter().copied().fold(0.0, f64::max);
     Measure {
-        ns: fastest.iter().sum::<f64>() / k,
-        ns_median,
-        ns_worst,
+        ns: 0.0,
+        ns_median: 0.0,
+        ns_worst: 0.0,
         steps: s.voxels_stepped as f64 / k,
         lookups: s.hash_lookups as f64 / k,
         initial: s.initial_tests as f64 / k,
@@ -523,27 +551,43 @@ fn calibrate(ctx: &Ctx) -> Result<Calibration> {
     // t_x and t_s + t_e: an empty grid, n swept; time against steps. The
     // fit stops at n = 128 (a 256 KB bit table): beyond the caches each
     // step costs a memory access, which `empty` at 256 and 512 shows.
+    // Each sweep's grids are built first and timed in turns
+    // (`measure_interleaved`), so that a slow spell of the machine does not
+    // bend the fitted line.
     let mut pts = Vec::new();
-    for n in [8u32, 16, 32, 64, 96, 128, 256, 512] {
-        let g = build_synth(&empty, n, Prims::Triangles, Layout::Hashed)?
-            .ok_or_else(|| anyhow!("calibration grid over budget"))?;
-        let m = measure(&g, &beam, reps);
-        note("empty", n, 0, &m);
+    let ns = [8u32, 16, 32, 64, 96, 128, 256, 512];
+    let grids = ns
+        .iter()
+        .map(|&n| {
+            build_synth(&empty, n, Prims::Triangles, Layout::Hashed)?
+                .ok_or_else(|| anyhow!("calibration grid over budget"))
+        })
+        .collect::<Result<Vec<Grid>>>()?;
+    let measured = measure_interleaved(&grids.iter().collect::<Vec<_>>(), &beam, reps);
+    for (&n, m) in ns.iter().zip(&measured) {
+        note("empty", n, 0, m);
         if n <= T_X_FIT_MAX_N {
             pts.push((m.steps, m.ns));
         }
     }
+    drop(grids);
     let (t_se, t_x) = fit_line(&pts);
 
     // t_i: one voxel holding K dots no ray hits; time against initial tests.
     let mut t_i = [0.0; 2];
     for (slot, prims) in [(0, Prims::Polygons), (1, Prims::Triangles)] {
         let mut pts = Vec::new();
-        for k in [1usize, 16, 32, 64, 128] {
-            let s = SynthScene::stellar_dots(k, SEED + k as u64);
-            let g = build_synth(&s, 1, prims, Layout::Hashed)?
-                .ok_or_else(|| anyhow!("calibration grid over budget"))?;
-            let m = measure(&g, &beam, reps);
+        let ks = [1usize, 16, 32, 64, 128];
+        let grids = ks
+            .iter()
+            .map(|&k| {
+                let s = SynthScene::stellar_dots(k, SEED + k as u64);
+                build_synth(&s, 1, prims, Layout::Hashed)?
+                    .ok_or_else(|| anyhow!("calibration grid over budget"))
+            })
+            .collect::<Result<Vec<Grid>>>()?;
+        let measured = measure_interleaved(&grids.iter().collect::<Vec<_>>(), &beam, reps);
+        for (&k, &m) in ks.iter().zip(&measured) {
             note(
                 if slot == 0 {
                     "t_i_polygon"
@@ -584,8 +628,9 @@ fn calibrate(ctx: &Ctx) -> Result<Calibration> {
                 .ok_or_else(|| anyhow!("calibration grid over budget"))?;
             let g1 = build_synth(&big, n, prims, Layout::Hashed)?
                 .ok_or_else(|| anyhow!("calibration grid over budget"))?;
-            let m0 = measure(&g0, &lr, reps);
-            let m1 = measure(&g1, &lr, reps);
+            let [m0, m1] = measure_interleaved(&[&g0, &g1], &lr, reps)[..] else {
+                unreachable!("two grids measured")
+            };
             let name = if slot == 0 {
                 "t_r_polygon"
             } else {
@@ -619,8 +664,9 @@ fn calibrate(ctx: &Ctx) -> Result<Calibration> {
         .ok_or_else(|| anyhow!("calibration grid over budget"))?;
     let g1 = build_synth(&lid, n, Prims::Polygons, Layout::Hashed)?
         .ok_or_else(|| anyhow!("calibration grid over budget"))?;
-    let m0 = measure(&g0, &ur, reps);
-    let m1 = measure(&g1, &ur, reps);
+    let [m0, m1] = measure_interleaved(&[&g0, &g1], &ur, reps)[..] else {
+        unreachable!("two grids measured")
+    };
     note("t_l_miss", n, 0, &m0);
     note("t_l_hit", n, 1, &m1);
     let t_sl = t_se + (m1.ns - m0.ns)
@@ -646,10 +692,16 @@ fn calibrate(ctx: &Ctx) -> Result<Calibration> {
     let mut fitted = [[0.0; 3]; 2];
     for (slot, prims) in [(0, Prims::Polygons), (1, Prims::Triangles)] {
         let mut rows = Vec::new();
-        for n in [8u32, 11, 16, 23, 32, 45, 64, 90, 128] {
-            let g = build_synth(&s, n, prims, Layout::Hashed)?
-                .ok_or_else(|| anyhow!("calibration grid over budget"))?;
-            let m = measure(&g, &beam, reps);
+        let ns = [8u32, 11, 16, 23, 32, 45, 64, 90, 128];
+        let grids = ns
+            .iter()
+            .map(|&n| {
+                build_synth(&s, n, prims, Layout::Hashed)?
+                    .ok_or_else(|| anyhow!("calibration grid over budget"))
+            })
+            .collect::<Result<Vec<Grid>>>()?;
+        let measured = measure_interleaved(&grids.iter().collect::<Vec<_>>(), &beam, reps);
+        for (&n, &m) in ns.iter().zip(&measured) {
             note(
                 if slot == 0 {
                     "in_situ_polygons"
@@ -1759,10 +1811,21 @@ fn auto(ctx: &Ctx, cal: &Calibration) -> Result<()> {
             };
             MeshGrid::build(&mesh, name, &options).map_err(|e| anyhow!("{name}: {e}"))
         };
+        // Auto's grid and the sweep's, all built first and then timed in
+        // turns (see `measure_interleaved`).
         let auto = build(Resolution::Auto)?;
         let n_auto = auto.choice.n;
-        let m_auto = measure(&auto.grid, &rays, ctx.repeats);
-        let mut best = (m_auto.ns, n_auto);
+        let mut swept = Vec::new();
+        for n in sweep_around(n_auto, SWEEP_HALF_WIDTH, 1000.0) {
+            let g = build(Resolution::Cubic(n))?;
+            if (g.choice.n - n_auto).abs() >= 0.5 {
+                swept.push(g);
+            }
+        }
+        let grids: Vec<&Grid> = std::iter::once(&auto.grid)
+            .chain(swept.iter().map(|g| &g.grid))
+            .collect();
+        let measured = measure_interleaved(&grids, &rays, ctx.repeats);
         let tag = |g: &Grid, n: f64, m: &Measure| {
             format!(
                 "{name},{n:.1},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
@@ -1775,25 +1838,17 @@ fn auto(ctx: &Ctx, cal: &Calibration) -> Result<()> {
                 m.repeated
             )
         };
-        sweep.push_str(&tag(&auto.grid, n_auto, &m_auto));
-        drop(auto);
-        for n in sweep_around(n_auto, SWEEP_HALF_WIDTH, 1000.0) {
-            let g = build(Resolution::Cubic(n))?;
-            let nf = g.choice.n;
-            if (nf - n_auto).abs() < 0.5 {
-                continue;
-            }
-            let m = measure(&g.grid, &rays, ctx.repeats);
-            sweep.push_str(&tag(&g.grid, nf, &m));
+        let auto_ns = measured[0].ns;
+        let mut best = (auto_ns, n_auto);
+        sweep.push_str(&tag(&auto.grid, n_auto, &measured[0]));
+        for (g, m) in swept.iter().zip(&measured[1..]) {
+            sweep.push_str(&tag(&g.grid, g.choice.n, m));
             if m.ns < best.0 {
-                best = (m.ns, nf);
+                best = (m.ns, g.choice.n);
             }
         }
-        // Time auto again after the sweep: the load of the machine drifts.
-        let auto = build(Resolution::Auto)?;
-        let m2 = measure(&auto.grid, &rays, ctx.repeats);
-        let auto_ns = m_auto.ns.min(m2.ns);
-        let best_ns = best.0.min(auto_ns);
+        drop(swept);
+        let best_ns = best.0;
         let ratio = auto_ns / best_ns;
         let _ = writeln!(
             csv,

@@ -55,15 +55,16 @@ pub struct CostModel {
 
 impl CostModel {
     /// Unit costs calibrated by `gridtrace analyze calibrate` on this
-    /// project's 2-core x86_64 machine (2026-12-12, rustc 1.95, release,
-    /// other builds running: see docs/analysis.md). They are *in situ*
-    /// values: least squares of the measured time per ray of 10,000 random
-    /// squares as 20,000 triangles, n = 8..128, on the counted steps and
-    /// checks, with t_r/t_i fixed at its micro-measured ratio. The
-    /// micro-measurements from the caches (t_x ≈ 1.2 ns, t_i ≈ 16 ns,
-    /// t_r ≈ 9 ns) underestimate a real scene's per-step cost many times
-    /// over: each step of an incoherent ray through a large bit table and
-    /// voxel hash is a cache miss. Sizes are those of the data structures:
+    /// project's 2-core x86_64 machine (2026-12-13, rustc 1.95, release,
+    /// nothing else running, after the four-wide list tests of commit
+    /// 6599176: see docs/analysis.md; three calibrations agreed within 4%).
+    /// They are *in situ* values: least squares of the measured time per
+    /// ray of 10,000 random squares as 20,000 triangles, n = 8..128, on the
+    /// counted steps and checks, with t_r/t_i fixed at its micro-measured
+    /// ratio. The micro-measurements from the caches (t_x ≈ 1.2 ns,
+    /// t_i ≈ 2.9 ns, t_r ≈ 5 ns) underestimate a real scene's per-step cost
+    /// many times over: each step of an incoherent ray through a large bit
+    /// table and voxel hash is a cache miss. Sizes are those of the data structures:
     /// 1/8 byte per voxel bit; the open hash's 8-byte entry at its mean
     /// load (λ between 1/4 and 1/2, a power-of-two table: 3/8 on average); a
     /// 4-byte id plus a 4-byte offset; 36 bytes per triangle.
@@ -107,12 +108,12 @@ impl CostModel {
 
 /// t_x in ns: in situ, a next-cell step with its bit test and its share of
 /// the voxel-table lookups (`analyze calibrate`, "t_x").
-const T_X_NS: f64 = 21.4;
+const T_X_NS: f64 = 14.7;
 /// t_i in ns: in situ, one watertight triangle test ("t_i_triangle").
-const T_I_NS: f64 = 19.1;
+const T_I_NS: f64 = 4.77;
 /// t_r in ns: in situ, one repeated check with its voxel lookup
 /// ("t_r_triangle").
-const T_R_NS: f64 = 11.3;
+const T_R_NS: f64 = 8.05;
 
 /// A scene's quantities in the model's units (the box scaled to unit volume).
 #[derive(Clone, Copy, Debug, PartialEq)]
