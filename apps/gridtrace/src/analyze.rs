@@ -44,10 +44,11 @@ const MODEL_MAX_N: f64 = 2000.0;
 /// Largest N of the scaled scenes of Figures 11 and 12, as in the paper
 /// (the 10⁶-polygon sweep alone takes several minutes on a 2-core machine).
 const SCALED_MAX_N: usize = 1_000_000;
-/// Largest N of the unscaled scenes: at 10⁶ squares of side 0.02 the
-/// optimum grid needs more references than the build budget allows (the
-/// paper's "space requirements ... explode").
-const UNSCALED_MAX_N: usize = 100_000;
+/// Largest N of the unscaled scenes, as in the paper. At 10⁶ squares of
+/// side 0.02 the finer sweep points need more memory than a sweep point's
+/// budget allows (the paper's "space requirements ... explode"); they are
+/// skipped and reported as over budget.
+const UNSCALED_MAX_N: usize = 1_000_000;
 /// Largest N of the Examples 2 and 3 sweeps (dots go to ten times this).
 const EXAMPLES_MAX_N: usize = 10_000;
 /// Length of a spider's-web strip at [`SQUARES_MATCH_N`] objects.
