@@ -449,23 +449,61 @@ const CALIBRATION_CSV: &str = "calibration.csv";
 
 fn load_or_calibrate(ctx: &Ctx) -> Result<Calibration> {
     let p = ctx.path(CALIBRATION_CSV);
-    if let Ok(text) = std::fs::read_to_string(&p) {
-        let mut v = [f64::NAN; 8];
-        for line in text.lines().skip(1) {
-            let mut f = line.split(',');
-            let (Some(name), Some(value)) = (f.next(), f.next()) else {
-                continue;
-            };
-            if let Some(i) = Calibration::NAMES.iter().position(|n| *n == name) {
-                v[i] = value.parse().unwrap_or(f64::NAN);
-            }
-        }
-        if v.iter().all(|x| x.is_finite()) {
-            ctx.log(&format!("using the calibration in {}", p.display()));
-            return Ok(Calibration::from_values(v));
-        }
+    if let Ok(text) = std::fs::read_to_string(&p)
+        && let Ok(cal) = parse_calibration(&text)
+    {
+        ctx.log(&format!("using the calibration in {}", p.display()));
+        return Ok(cal);
     }
     calibrate(ctx)
+}
+
+/// The constants of a `calibration.csv` (`constant,ns,how` rows; other
+/// rows, such as the micro-measurements, are ignored). Every constant of
+/// [`Calibration::NAMES`] must be there once, finite and positive.
+fn parse_calibration(text: &str) -> Result<Calibration, String> {
+    let mut v = [f64::NAN; 8];
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let mut f = line.split(',');
+        let (Some(name), Some(value)) = (f.next(), f.next()) else {
+            continue;
+        };
+        if let Some(k) = Calibration::NAMES.iter().position(|n| *n == name) {
+            match value.trim().parse::<f64>() {
+                Ok(x) if x.is_finite() && x > 0.0 => v[k] = x,
+                _ => {
+                    return Err(format!(
+                        "line {}: {name} must be a positive number of ns, not `{value}`",
+                        i + 1
+                    ));
+                }
+            }
+        }
+    }
+    let missing: Vec<&str> = Calibration::NAMES
+        .iter()
+        .zip(v)
+        .filter(|(_, x)| x.is_nan())
+        .map(|(n, _)| *n)
+        .collect();
+    if missing.is_empty() {
+        Ok(Calibration::from_values(v))
+    } else {
+        Err(format!("missing {}", missing.join(", ")))
+    }
+}
+
+/// The cost model of a calibration file written by `analyze calibrate`,
+/// for `--calibration`: the polygon or the triangle constants.
+pub fn cost_model(path: &Path, polygons: bool) -> Result<CostModel> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let cal = parse_calibration(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ok(cal.model(if polygons {
+        Prims::Polygons
+    } else {
+        Prims::Triangles
+    }))
 }
 
 /// Least-squares line y = a + b·x; returns (a, b).

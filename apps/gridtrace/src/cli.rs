@@ -53,6 +53,11 @@ pub struct GridArgs {
     /// Memory budget for the grid, in bytes (suffixes K, M, G accepted).
     #[arg(long, default_value = "2G", value_parser = parse_bytes)]
     pub memory_budget: u64,
+    /// Unit costs for `--resolution auto`: the calibration.csv that
+    /// `gridtrace analyze calibrate --out DIR` wrote on this machine
+    /// (default: the constants measured on the project's machine).
+    #[arg(long, value_name = "CSV")]
+    pub calibration: Option<PathBuf>,
 }
 
 impl GridArgs {

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
+use scene::{CostModel, GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
 
 use crate::cli::GridArgs;
 
@@ -41,11 +41,15 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         }
     }
     let start = Instant::now();
+    let model = match &grid.calibration {
+        Some(csv) => crate::analyze::cost_model(csv, polygons)?,
+        None => CostModel::MEASURED,
+    };
     let grid_options = GridOptions {
         resolution: grid.resolution,
         layout: grid.layout(),
         memory_budget: grid.memory_budget,
-        ..GridOptions::default()
+        model,
     };
     let built = MeshGrid::build(&mesh, &name, &grid_options)
         .with_context(|| format!("building the grid for {name}"))?;

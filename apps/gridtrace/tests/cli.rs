@@ -214,6 +214,66 @@ fn bad_input_is_a_one_line_error() {
     );
 }
 
+/// `--calibration` takes `analyze calibrate`'s file: costlier checks make
+/// `auto` choose a finer grid; a broken file is a one-line error naming it
+/// and what is wrong.
+#[test]
+fn calibration_file_steers_auto() {
+    let resolution = |extra: &[&str]| -> Vec<u64> {
+        let mut args = vec!["info", "--json"];
+        args.extend_from_slice(extra);
+        let run = gridtrace(&args);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
+        json["resolution"]
+            .as_array()
+            .expect("resolution")
+            .iter()
+            .map(|v| v.as_u64().expect("integer"))
+            .collect()
+    };
+    let csv = |t_i: &str| {
+        format!(
+            "constant,ns,how\nt_x,10,a\nt_x_polygon,10,b\nt_i_polygon,{t_i},c\nt_i_triangle,{t_i},d\nt_r_polygon,5,e\nt_r_triangle,5,f\nt_s+t_e,80,g\nt_s+t_l,90,h\nmicro t_x,1.2,i\n"
+        )
+    };
+    let cheap = tmp("cheap.csv");
+    let dear = tmp("dear.csv");
+    std::fs::write(&cheap, csv("1")).expect("write");
+    std::fs::write(&dear, csv("1000")).expect("write");
+    let coarse = resolution(&["--calibration", cheap.to_str().unwrap()]);
+    let fine = resolution(&["--calibration", dear.to_str().unwrap()]);
+    assert!(
+        fine.iter().product::<u64>() > 8 * coarse.iter().product::<u64>(),
+        "{coarse:?} vs {fine:?}"
+    );
+    let bad = tmp("bad.csv");
+    std::fs::write(&bad, csv("-3")).expect("write");
+    let err = one_line_error(&gridtrace(&[
+        "info",
+        "--calibration",
+        bad.to_str().unwrap(),
+    ]));
+    assert!(
+        err.contains("bad.csv") && err.contains("line 4") && err.contains("t_i_polygon"),
+        "{err}"
+    );
+    std::fs::write(&bad, "constant,ns,how\nt_x,10,a\n").expect("write");
+    let err = one_line_error(&gridtrace(&[
+        "info",
+        "--calibration",
+        bad.to_str().unwrap(),
+    ]));
+    assert!(
+        err.contains("missing") && err.contains("t_i_triangle"),
+        "{err}"
+    );
+}
+
 /// The README's first command: `render` with no scene writes `render.png`
 /// (the built-in Cornell box) in the current directory.
 #[test]
