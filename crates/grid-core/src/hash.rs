@@ -18,11 +18,12 @@
 //! # Why not a general hash map
 //! The bit table already says whether a voxel is in the table, so every
 //! lookup the walk makes is a hit. A general map (hashbrown, which we used
-//! first) pays for fast *misses* with control bytes and group probes, ~45
-//! instructions per lookup; this table hashes with one multiply
-//! (Fibonacci hashing, so the regular strides of a surface's voxels do not
-//! collide the way the paper's `p mod M` does unless n is odd) and probes
-//! linearly, a handful of instructions for the usual one or two probes. As
+//! first) pays for fast *misses* with control bytes and group probes; this
+//! table hashes with one multiply (Fibonacci hashing, so the regular
+//! strides of a surface's voxels do not collide the way the paper's
+//! `p mod M` does unless n is odd) and probes linearly, a handful of
+//! instructions for the usual one or two probes. On the shared ray sets it
+//! took 3–16% off the time per ray (docs/benchmarks.md, performance log). As
 //! the paper says, each entry carries the voxel's identifier, "necessary
 //! because more than one voxel may hash to the same location".
 
