@@ -1848,7 +1848,7 @@ fn auto(ctx: &Ctx, cal: &Calibration) -> Result<()> {
                 model,
                 ..GridOptions::default()
             };
-            MeshGrid::build(&mesh, name, &options).map_err(|e| anyhow!("{name}: {e}"))
+            Ok(MeshGrid::build(&mesh, name, &options)?)
         };
         // Auto's grid and the sweep's, all built first and then timed in
         // turns (see `measure_interleaved`).

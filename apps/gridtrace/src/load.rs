@@ -51,8 +51,8 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         memory_budget: grid.memory_budget,
         model,
     };
-    let built = MeshGrid::build(&mesh, &name, &grid_options)
-        .with_context(|| format!("building the grid for {name}"))?;
+    // The error names the scene and says the grid could not be built.
+    let built = MeshGrid::build(&mesh, &name, &grid_options)?;
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
     if !quiet {
         for note in &built.notes {

@@ -206,6 +206,8 @@ fn bad_input_is_a_one_line_error() {
     // Missing files and bad options.
     let err = one_line_error(&gridtrace(&["info", "/nonexistent/x.obj"]));
     assert!(err.contains("x.obj"), "{err}");
+    // The reason once: the scene error does not repeat its source.
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
     assert!(!gridtrace(&["info", "--resolution", "0"]).status.success());
     assert!(
         !gridtrace(&["info", "--memory-budget", "lots"])

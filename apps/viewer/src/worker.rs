@@ -323,9 +323,8 @@ pub(crate) fn build(
         resolution,
         ..GridOptions::default()
     };
-    let Some(built) = MeshGrid::build_with_progress(&mesh, &name, &options, observer)
-        .with_context(|| format!("building the grid for {name}"))?
-    else {
+    // The error names the scene and says the grid could not be built.
+    let Some(built) = MeshGrid::build_with_progress(&mesh, &name, &options, observer)? else {
         return Ok(None);
     };
     let build_ms = start.elapsed().as_secs_f64() * 1e3;

@@ -14,8 +14,10 @@ use std::fmt;
 #[non_exhaustive]
 pub enum SceneError {
     /// The OBJ file itself could not be read. (A missing MTL file is only a
-    /// [`LoadWarning`].)
-    #[error("{file}: {source}")]
+    /// [`LoadWarning`].) The operating system's reason is the error's
+    /// `source()`, printed after this message by `{:#}` (anyhow) or any
+    /// chain-walking reporter; Display does not repeat it.
+    #[error("cannot read {file}")]
     Io {
         /// The file as the caller named it.
         file: String,
@@ -45,8 +47,9 @@ pub enum SceneError {
         vertices: usize,
     },
     /// The grid could not be built (for instance it would exceed the memory
-    /// budget even at the coarsest resolution).
-    #[error("{file}: {source}")]
+    /// budget even at the coarsest resolution). grid-core's error is the
+    /// `source()`.
+    #[error("{file}: the grid cannot be built")]
     Grid {
         /// The scene the grid was for.
         file: String,
