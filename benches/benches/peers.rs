@@ -211,7 +211,9 @@ struct RaySets {
     shadow: Vec<Ray>,
 }
 
-fn make_rays(grid: &MeshGrid, tris: &[[Vec3; 3]], view: &View, pixels: u32) -> RaySets {
+fn make_rays(grid: &MeshGrid, view: &View, pixels: u32) -> RaySets {
+    // The grid's own triangles: hits number them in the grid's order.
+    let tris = grid.grid.triangles();
     let primary: Vec<Ray> = (0..pixels * pixels)
         .map(|i| {
             let (x, y) = (i % pixels, i / pixels);
@@ -577,9 +579,10 @@ fn bench_scene(path: &Path, args: &Args, pools: &[rayon::ThreadPool]) -> Result<
     let (grid, grid_ms) = timed_build(pools, args.repeats, || {
         MeshGrid::build(&mesh, &shown, &GridOptions::default())
     });
-    let grid = grid.with_context(|| format!("building the grid for {shown}"))?;
+    // The error names the scene.
+    let grid = grid?;
     let view = view_of(path, grid.grid.spec().bounds())?;
-    let sets = make_rays(&grid, &soup, &view, args.pixels);
+    let sets = make_rays(&grid, &view, args.pixels);
     let rays: [&[Ray]; 3] = [&sets.primary, &sets.bounce, &sets.shadow];
 
     let (fast, fast_ms) = timed_build(pools, args.repeats, || {

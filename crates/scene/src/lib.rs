@@ -38,6 +38,7 @@ mod light;
 mod material;
 mod mesh;
 mod obj;
+mod order;
 mod prepare;
 mod synth;
 

@@ -1280,10 +1280,10 @@ mod tests {
         let path = Path::new("/nonexistent/dir/scene.obj");
         match load_obj(path, &LoadOptions::default()) {
             Err(e @ SceneError::Io { .. }) => {
-                assert!(
-                    e.to_string().starts_with("/nonexistent/dir/scene.obj: "),
-                    "{e}"
-                );
+                assert_eq!(e.to_string(), "cannot read /nonexistent/dir/scene.obj");
+                // The OS's reason is the source, not repeated in Display.
+                let source = std::error::Error::source(&e).map(ToString::to_string);
+                assert!(source.is_some_and(|s| s.contains("os error")), "{e:?}");
             }
             other => panic!("expected Io, got {other:?}"),
         }

@@ -81,6 +81,11 @@ enum Source {
 }
 
 /// A mesh's grid, with what the resolution choice predicted and said.
+///
+/// The grid stores the mesh's triangles in Morton order of their centroids
+/// (for memory locality; docs/benchmarks.md), so a [`Hit::primitive`] is
+/// the grid's number, not the mesh's: [`MeshGrid::mesh_triangle`] and
+/// [`MeshGrid::protocol_triangle`] translate it.
 pub struct MeshGrid {
     /// The grid.
     pub grid: Grid,
@@ -160,6 +165,13 @@ impl MeshGrid {
 
         let stats = mesh.stats();
         let bounds = grid_bounds(&triangles, &polygons).unwrap_or_else(empty_bounds);
+        // Triangles in Morton order (see `order`); `sources` says which
+        // mesh triangle each grid primitive is.
+        let order = crate::order::morton_order(&triangles, bounds.min(), bounds.max());
+        triangles = crate::order::permuted(&triangles, &order);
+        let mut reordered = crate::order::permuted(&sources, &order);
+        reordered.extend_from_slice(&sources[order.len()..]);
+        sources = reordered;
         let geometry = Geometry::new(
             stats.count,
             stats.mean_area,
@@ -286,6 +298,42 @@ mod tests {
         let last = reports.last().unwrap();
         assert_eq!((last.phase, last.done), (BuildPhase::Done, 1.0));
         assert_eq!(reports.iter().filter(|r| r.done >= 1.0).count(), 1);
+    }
+
+    /// The grid stores the triangles in its own (Morton) order; every grid
+    /// primitive maps back to the mesh triangle it is, each exactly once,
+    /// and hits translate to the triangle the ray really met.
+    #[test]
+    fn grid_primitives_map_to_mesh_triangles() {
+        for primitives in [LoadOptions::TRIANGLES, LoadOptions::POLYGONS] {
+            let mesh = crate::default_scene(&primitives).unwrap();
+            let built = MeshGrid::build(&mesh, "test", &GridOptions::default()).unwrap();
+            let grid = &built.grid;
+            let mut seen = vec![false; mesh.triangle_count()];
+            for (i, t) in grid.triangles().iter().enumerate() {
+                let m = built.mesh_triangle(i as u32).unwrap() as usize;
+                assert_eq!(*t, mesh.triangle_positions(m), "primitive {i}");
+                assert!(
+                    !std::mem::replace(&mut seen[m], true),
+                    "mesh triangle {m} twice"
+                );
+            }
+            let first_polygon = grid.triangles().len() as u32;
+            for k in 0..grid.polygons().len() as u32 {
+                assert!(built.mesh_triangle(first_polygon + k).is_none());
+                assert!(built.mesh_face(first_polygon + k).is_some());
+            }
+            if primitives == LoadOptions::TRIANGLES {
+                assert!(
+                    seen.iter().all(|&s| s),
+                    "every mesh triangle is in the grid"
+                );
+                // The order is not the file's (the test would prove little).
+                let identity =
+                    (0..grid.triangles().len() as u32).all(|i| built.mesh_triangle(i) == Some(i));
+                assert!(!identity);
+            }
+        }
     }
 
     #[test]
