@@ -881,32 +881,6 @@ struct Occluded<'a, L, const COUNT: bool> {
     hit: bool,
 }
 
-impl<L: Lists, const COUNT: bool> Occluded<'_, L, COUNT> {
-    /// Whether any of the fresh triangles `ids` is hit, one at a time.
-    #[inline]
-    fn any_of(&self, ids: &[u32], tmax: f32) -> bool {
-        ids.iter().any(|&id| self.q.triangle(id, tmax).is_some())
-    }
-
-    /// Whether any of four fresh triangles is hit: the SIMD prefilter,
-    /// then the full test of its candidates.
-    #[inline]
-    fn any_of_four(&self, ids: [u32; 4], tmax: f32) -> bool {
-        let mut lanes = self.q.candidates(ids);
-        while lanes != 0 {
-            if self
-                .q
-                .triangle(ids[lanes.trailing_zeros() as usize], tmax)
-                .is_some()
-            {
-                return true;
-            }
-            lanes &= lanes - 1;
-        }
-        false
-    }
-}
-
 impl<L: Lists, const COUNT: bool> Visit for Occluded<'_, L, COUNT> {
     const ALL_VOXELS: bool = false;
     const COUNT: bool = COUNT;
@@ -917,35 +891,54 @@ impl<L: Lists, const COUNT: bool> Visit for Occluded<'_, L, COUNT> {
         count!(COUNT, c.hash_lookups += 1);
         let grid = self.q.grid;
         let tmax = self.q.ray.tmax();
-        // As in `Nearest`: fresh triangles four at a time, the rest (and
-        // any gathered before a polygon) one at a time.
+        // As in `Nearest`: four fresh triangles at a time. The shape of
+        // this loop is measured, not just tidy: the same loop with the
+        // batch tests moved into helper methods executed the same
+        // instructions (callgrind) but traced shadow rays 18–43% slower on
+        // the project machine (docs/benchmarks.md, performance log).
         let mut batch = [0u32; 4];
         let mut len = 0;
         for &r in &grid.refs[self.q.lists.list(p)] {
-            let hit = if r & POLYGON_REF != 0 {
-                let gathered = core::mem::take(&mut len);
-                self.any_of(&batch[..gathered], tmax)
-                    || self
-                        .q
-                        .polygon::<COUNT>(r & !POLYGON_REF, next, tmax)
-                        .is_some()
-            } else if self.q.fresh::<COUNT>(r) {
+            let hit = if r & POLYGON_REF == 0 {
+                if !self.q.fresh::<COUNT>(r) {
+                    continue;
+                }
                 batch[len] = r;
                 len += 1;
                 if len < 4 {
                     continue;
                 }
                 len = 0;
-                self.any_of_four(batch, tmax)
+                let mut lanes = self.q.candidates(batch);
+                let mut hit = false;
+                while lanes != 0 && !hit {
+                    hit = self
+                        .q
+                        .triangle(batch[lanes.trailing_zeros() as usize], tmax)
+                        .is_some();
+                    lanes &= lanes - 1;
+                }
+                hit
             } else {
-                continue;
+                batch[..len]
+                    .iter()
+                    .any(|&id| self.q.triangle(id, tmax).is_some())
+                    || {
+                        len = 0;
+                        self.q
+                            .polygon::<COUNT>(r & !POLYGON_REF, next, tmax)
+                            .is_some()
+                    }
             };
             if hit {
                 self.hit = true;
                 return ControlFlow::Break(());
             }
         }
-        if self.any_of(&batch[..len], tmax) {
+        if batch[..len]
+            .iter()
+            .any(|&id| self.q.triangle(id, tmax).is_some())
+        {
             self.hit = true;
             return ControlFlow::Break(());
         }
