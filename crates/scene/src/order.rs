@@ -3,7 +3,8 @@
 //! voxels lie near each other in memory, and so do their ray signatures
 //! (the mailbox is indexed by triangle). A voxel's list is then a few
 //! cache lines rather than one line per triangle wherever the file happened
-//! to put it. Measured in docs/benchmarks.md ("Triangles in Morton order").
+//! to put it. Measured in docs/benchmarks.md (performance log, "Triangles
+//! stored in Morton order").
 //!
 //! Not in the paper, which leaves the order of the objects open.
 
