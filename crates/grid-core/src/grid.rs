@@ -1127,8 +1127,10 @@ mod tests {
             .enumerate()
             .filter_map(|(i, v)| Polygon::new(i, v).ok())
             .collect();
+        // The box must hold every primitive (a grid covers only its box):
+        // triangles lie in [0, 1]³, polygons within 0.4 of a centre there.
         let spec =
-            GridSpec::new(Aabb::new(Vec3::splat(-0.3), Vec3::splat(1.3)).unwrap(), res).unwrap();
+            GridSpec::new(Aabb::new(Vec3::splat(-0.5), Vec3::splat(1.5)).unwrap(), res).unwrap();
         let lists = brute_lists(&spec, &tris, &polys);
         let grid = Grid::new(spec, tris.clone(), polys.clone(), lists, layout).unwrap();
         (grid, tris, polys)
