@@ -852,8 +852,15 @@ impl ViewerApp {
                 ));
                 match picked.hit {
                     Some((t, primitive, p)) => ui.label(format!(
-                        "hit primitive {primitive} at t = {t:.4}, ({:.3}, {:.3}, {:.3})",
-                        p.x, p.y, p.z
+                        "hit {} at t = {t:.4}, ({:.3}, {:.3}, {:.3})",
+                        self.current
+                            .as_ref()
+                            .map_or(format!("primitive {primitive}"), |c| hit_name(
+                                &c.scene, primitive
+                            )),
+                        p.x,
+                        p.y,
+                        p.z
                     )),
                     None => ui.label("misses the scene"),
                 };
@@ -1240,6 +1247,21 @@ impl eframe::App for ViewerApp {
     }
 }
 
+/// What a hit's grid primitive is in the file: the grid stores triangles
+/// in its own (Morton) order, so its number is not the mesh's.
+fn hit_name(scene: &Scene, primitive: u32) -> String {
+    let triangles = scene.grid().triangles().len();
+    let p = primitive as usize;
+    match (scene.triangle_sources().get(p), p.checked_sub(triangles)) {
+        (Some(t), _) => format!("mesh triangle {t} (grid primitive {primitive})"),
+        (None, Some(k)) => match scene.polygon_faces().get(k) {
+            Some(f) => format!("face {f} (grid primitive {primitive})"),
+            None => format!("primitive {primitive}"),
+        },
+        (None, None) => format!("primitive {primitive}"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1247,6 +1269,25 @@ mod tests {
     use egui_kittest::kittest::Queryable;
     use scene::BuildPhase;
     use std::time::Duration;
+
+    /// The picked-ray panel names the file's triangle, not the grid's
+    /// (Morton-ordered) primitive number.
+    #[test]
+    fn hit_names_are_the_mesh_numbers() {
+        let mesh = scene::default_scene(&scene::LoadOptions::TRIANGLES).unwrap();
+        let built =
+            scene::MeshGrid::build(&mesh, "cornell", &scene::GridOptions::default()).unwrap();
+        let first = built.mesh_triangle(0).unwrap();
+        let scene = Scene::from_mesh_grid(built, mesh).unwrap();
+        assert_eq!(
+            hit_name(&scene, 0),
+            format!("mesh triangle {first} (grid primitive 0)")
+        );
+        assert_eq!(
+            hit_name(&scene, u32::MAX),
+            format!("primitive {}", u32::MAX)
+        );
+    }
 
     /// Long enough for a load and a render on a loaded machine; only
     /// reached if the app is broken.

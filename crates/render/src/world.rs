@@ -413,6 +413,13 @@ impl Scene {
         self.grid.spec().bounds()
     }
 
+    /// The mesh triangle of each grid triangle: a hit's `primitive` below
+    /// `grid().triangles().len()` is mesh triangle `triangle_sources()[primitive]`
+    /// (the grid stores them in its own order).
+    pub fn triangle_sources(&self) -> &[u32] {
+        &self.triangle_sources
+    }
+
     /// The mesh face of each grid polygon.
     pub fn polygon_faces(&self) -> &[u32] {
         &self.polygon_faces
