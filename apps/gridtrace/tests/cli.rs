@@ -101,6 +101,20 @@ fn trace_writes_protocol_hits_and_json() {
         })
         .count();
     assert!(agree as f64 >= 0.9999 * ours.len() as f64, "{agree} agree");
+    // The hit file numbers triangles as the OBJ does (the grid stores them
+    // in its own order): the same triangle as Embree's, but for rays
+    // through an edge shared by two.
+    let hits: Vec<_> = ours
+        .iter()
+        .zip(&embree)
+        .filter(|(a, _)| a.0 != u32::MAX)
+        .collect();
+    let same = hits.iter().filter(|(a, b)| a.0 == b.0).count();
+    assert!(
+        same as f64 >= 0.999 * hits.len() as f64,
+        "{same} of {} the same triangle",
+        hits.len()
+    );
 }
 
 #[test]

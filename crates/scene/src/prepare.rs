@@ -301,8 +301,9 @@ mod tests {
     }
 
     /// The grid stores the triangles in its own (Morton) order; every grid
-    /// primitive maps back to the mesh triangle it is, each exactly once,
-    /// and hits translate to the triangle the ray really met.
+    /// primitive maps back to the mesh triangle it is (same vertices), each
+    /// mesh triangle exactly once. (That `gridtrace trace` writes the OBJ's
+    /// numbers is checked against Embree's hit file by the CLI test.)
     #[test]
     fn grid_primitives_map_to_mesh_triangles() {
         for primitives in [LoadOptions::TRIANGLES, LoadOptions::POLYGONS] {
