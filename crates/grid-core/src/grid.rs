@@ -894,7 +894,7 @@ impl<L: Lists, const COUNT: bool> Visit for Occluded<'_, L, COUNT> {
         // As in `Nearest`: four fresh triangles at a time. The shape of
         // this loop is measured, not just tidy: the same loop with the
         // batch tests moved into helper methods executed the same
-        // instructions (callgrind) but traced shadow rays 18–43% slower on
+        // instructions (callgrind) but traced shadow rays 16–43% slower on
         // the project machine (docs/benchmarks.md, performance log).
         let mut batch = [0u32; 4];
         let mut len = 0;
