@@ -1303,6 +1303,57 @@ mod tests {
         );
     }
 
+    /// The two grids of issue 19's fuzz finds (`shared/fuzz-finds/`),
+    /// built without bytes: one triangle strictly inside a 3×2×1 box whose
+    /// z extent is huge next to its upper face (−5877.5 to 1.5e-16, and
+    /// −3.9e8 to 6.1e-10). A ray from just below the upper face through
+    /// the vertex (0, 0, 0) was clipped away in grid space, where its
+    /// origin rounded onto that face; the triangle test alone hits it.
+    #[test]
+    fn fuzz_finds_tiny_face_beside_a_huge_extent() {
+        let f = f32::from_bits;
+        let tri = [
+            Vec3::ZERO,
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, f(0x3f80_0040), 0.0),
+        ];
+        for (z_min, z_max) in [(0xc5b7_ac27, 0x2527_c5ac), (0xcdb7_ac27, 0x3027_c5ac)] {
+            let min = Vec3::new(f(0xb727_c5ac), f(0xb727_c5ac), f(z_min));
+            let max = Vec3::new(f(0x3f80_0054), f(0x3f80_2c54), f(z_max));
+            let spec = GridSpec::new(Aabb::new(min, max).unwrap(), [3, 2, 1]).unwrap();
+            let lists = brute_lists(&spec, &[tri], &[]);
+            assert_eq!(
+                lists.cells.len(),
+                5,
+                "the triangle overlaps five of the six voxels"
+            );
+            let grid = Grid::new(spec, vec![tri], vec![], lists, Layout::Hashed).unwrap();
+            grid.validate().unwrap();
+            let mut s = Scratch::new();
+            // The fuzz target's rays: between the box's corners, its centre
+            // and the triangle's vertices, each starting one length back.
+            let mut points = vec![min, max, (min + max) * 0.5];
+            points.extend(tri);
+            let mut compared = 0;
+            for &o in &points {
+                for &p in &points {
+                    let Ok(ray) = Ray::from_origin(o - (p - o), p - o) else {
+                        continue;
+                    };
+                    let want = crate::intersect_triangle(&ray, &tri).map(|h| h.t);
+                    assert_eq!(grid.closest_hit(&ray, &mut s).map(|h| h.t), want, "{ray:?}");
+                    assert_eq!(grid.any_hit(&ray, &mut s), want.is_some(), "{ray:?}");
+                    compared += 1;
+                }
+            }
+            assert!(compared >= 30);
+            // The failing ray itself: from the vertex (0, 0, 0) towards the
+            // box's maximum corner, starting one length back (t = 1 there).
+            let ray = Ray::from_origin(-max, max).unwrap();
+            assert_eq!(grid.closest_hit(&ray, &mut s).map(|h| h.t), Some(1.0));
+        }
+    }
+
     #[test]
     fn empty_grid_and_mailbox_wrap() {
         let (grid, tris, _) = scene(vec![], vec![], [1, 1, 1], Layout::Hashed);

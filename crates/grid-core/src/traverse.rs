@@ -75,8 +75,12 @@ pub(crate) trait Visit {
 pub(crate) struct Frame {
     /// The grid box's minimum corner.
     min: DVec3,
+    /// The grid box's maximum corner.
+    max: DVec3,
     /// Voxels per unit length on each axis.
     inv_cell: DVec3,
+    /// The size of a voxel on each axis.
+    cell: DVec3,
     /// The resolution (nx, ny, nz) as f64.
     n: DVec3,
     /// Linear index strides.
@@ -88,7 +92,9 @@ impl Frame {
     pub(crate) fn new(spec: &GridSpec) -> Frame {
         Frame {
             min: spec.bounds().min().as_dvec3(),
+            max: spec.bounds().max().as_dvec3(),
             inv_cell: DVec3::ONE / spec.cell_size(),
+            cell: spec.cell_size(),
             n: DVec3::from_array(spec.resolution().map(f64::from)),
             strides: spec.strides(),
         }
@@ -126,22 +132,35 @@ impl Walk {
         // far-from-origin scenes exact: (origin - min) of two f32 is exact.
         // Plain arrays, not `DVec3`, whose `Index` is a `match` per access.
         let n = frame.n.to_array();
-        let o = ((ray.origin().as_dvec3() - frame.min) * frame.inv_cell).to_array();
-        let c = (ray.direction().as_dvec3() * frame.inv_cell).to_array();
-        // 1/c once per axis: every later per-axis quotient is a product.
-        let inv_c = c.map(|c| 1.0 / c);
+        let (org, dir) = (ray.origin().as_dvec3(), ray.direction().as_dvec3());
+        let o = ((org - frame.min) * frame.inv_cell).to_array();
+        let c = (dir * frame.inv_cell).to_array();
+        let (lo, hi) = (frame.min.to_array(), frame.max.to_array());
+        let (org, dir, cell) = (org.to_array(), dir.to_array(), frame.cell.to_array());
+        // 1/d once per axis: every later per-axis quotient is a product
+        // (1/c, in grid space, is cell/d).
+        let inv_d = dir.map(|d| 1.0 / d);
+        let inv_c: [f64; 3] = core::array::from_fn(|a| inv_d[a] * cell[a]);
 
+        // The ray is clipped to the box in world space, not in grid space:
+        // `o` is rounded to the grid's scale, so a ray starting a hair
+        // inside a face that is tiny next to the box (a box from −3.9e8 to
+        // 6.1e-10 on z) would sit on that face in grid space and leave the
+        // box at once, missing a triangle strictly inside it (issue 19,
+        // found by fuzzing `Grid::from_bytes`). `face − origin` of two f32
+        // values is exact or within an ulp of the larger in f64, so the
+        // span is right to f64 precision at every scale.
         let mut t0 = f64::from(ray.tmin());
         let mut t1 = f64::from(ray.tmax());
         for a in 0..3 {
             // A zero component is rare and well predicted: a branch.
-            if c[a] == 0.0 {
-                if !(o[a] >= 0.0 && o[a] <= n[a]) {
+            if dir[a] == 0.0 {
+                if !(org[a] >= lo[a] && org[a] <= hi[a]) {
                     return None;
                 }
             } else {
-                let ta = -o[a] * inv_c[a];
-                let tb = (n[a] - o[a]) * inv_c[a];
+                let ta = (lo[a] - org[a]) * inv_d[a];
+                let tb = (hi[a] - org[a]) * inv_d[a];
                 t0 = max(t0, min(ta, tb));
                 t1 = min(t1, max(ta, tb));
             }
@@ -179,7 +198,7 @@ impl Walk {
             let i0 = min(max(0.0, entry) as u32 as f64, last);
             let i1 = min(max(0.0, exit) as u32 as f64, last);
             walk.p += i0 as u32 as usize * frame.strides[a];
-            if c[a] == 0.0 {
+            if dir[a] == 0.0 {
                 continue;
             }
             // The paper's dx = (⌊x⌋ + 1 − x)·∂x heading right, (x − ⌊x⌋)·∂x
