@@ -11,11 +11,11 @@ use std::ops::ControlFlow;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
+use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{
     Aabb, Grid, GridSpec, Layout, Mailbox, Polygon, Ray, Scratch, VoxelLists, intersect_triangle,
 };
 use gridtrace_benches::{Lcg, random_squares};
-use scene::{BuildOptions, build_grid, grid_bounds};
 
 /// Rays from outside the unit cube towards random points inside it.
 fn rays(n: usize, seed: u64) -> Vec<Ray> {

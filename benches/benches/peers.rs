@@ -48,8 +48,9 @@ use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::RayHit;
 use obvhs::triangle::Triangle;
+use protocol::SplitMix64;
 use rayon::prelude::*;
-use scene::{Camera, GridOptions, LoadOptions, MeshGrid, SplitMix64, default_light, load_obj};
+use scene::{Camera, GridOptions, LoadOptions, MeshGrid, default_light, load_obj};
 
 /// The shared scenes, by file stem, in the order they are reported.
 const SHARED_SCENES: [&str; 8] = [

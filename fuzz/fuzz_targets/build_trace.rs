@@ -1,5 +1,5 @@
-//! Fuzzes building a grid from arbitrary triangles (`scene::build_grid` over
-//! `scene::grid_bounds`) and tracing arbitrary rays through it, comparing
+//! Fuzzes building a grid from arbitrary triangles (`grid_build::build_grid` over
+//! `grid_build::grid_bounds`) and tracing arbitrary rays through it, comparing
 //! every answer with brute force: `grid_core::intersect_triangle` against
 //! every triangle.
 //!
@@ -28,7 +28,7 @@
 use glam::Vec3;
 use grid_core::{GridSpec, Layout, Ray, Scratch, intersect_triangle};
 use libfuzzer_sys::fuzz_target;
-use scene::{BuildOptions, build_grid, empty_bounds, grid_bounds};
+use grid_build::{BuildOptions, build_grid, empty_bounds, grid_bounds};
 
 /// Most triangles per input: brute force stays cheap.
 const MAX_TRIANGLES: u8 = 48;

@@ -5,21 +5,19 @@
 //! closed models.
 
 use glam::Vec3;
+use grid_build::{BuildOptions, build_grid, empty_bounds, grid_bounds};
 use grid_core::{Grid, GridSpec, Layout, Ray, Scratch, intersect_triangle};
 use gridtrace_tests::shared;
 use rayon::prelude::*;
-use scene::{
-    BuildOptions, GridOptions, LoadOptions, Mesh, MeshGrid, SceneError, build_grid, empty_bounds,
-    grid_bounds, load_obj, load_obj_bytes,
-};
+use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, SceneError, load_obj, load_obj_bytes};
 
-/// `scene::SplitMix64` with the helpers these tests draw from: the tests
+/// `protocol::SplitMix64` with the helpers these tests draw from: the tests
 /// need no `rand`.
-struct Rng(scene::SplitMix64);
+struct Rng(protocol::SplitMix64);
 
 impl Rng {
     fn new(seed: u64) -> Rng {
-        Rng(scene::SplitMix64::new(seed))
+        Rng(protocol::SplitMix64::new(seed))
     }
 
     fn next(&mut self) -> u64 {

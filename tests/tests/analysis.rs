@@ -8,8 +8,9 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::Vec3;
+use grid_build::{BuildOptions, build_grid};
 use grid_core::{GridSpec, Ray, Scratch};
-use scene::{BEAM_DIRECTION, BuildOptions, SynthScene, build_grid, parallel_rays, random_rays};
+use scene::{BEAM_DIRECTION, SynthScene, parallel_rays, random_rays};
 
 /// Per-ray means of one ray set through one grid.
 struct Counts {

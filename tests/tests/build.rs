@@ -6,9 +6,10 @@
 use std::path::PathBuf;
 
 use glam::Vec3;
+use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{GridError, GridSpec, Layout, Polygon, Ray, Scratch};
 use proptest::prelude::*;
-use scene::{BuildOptions, LoadOptions, build_grid, grid_bounds, load_obj};
+use scene::{LoadOptions, load_obj};
 
 fn shared(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -74,7 +75,7 @@ fn over_budget_is_refused_before_allocating() {
 #[test]
 fn empty_and_flat_scenes() {
     assert!(grid_bounds(&[], &[]).is_none());
-    let spec = GridSpec::uniform(scene::empty_bounds(), 1).expect("spec");
+    let spec = GridSpec::uniform(grid_build::empty_bounds(), 1).expect("spec");
     let grid = build_grid(vec![], vec![], spec, &BuildOptions::default()).expect("builds");
     let ray = Ray::from_origin(Vec3::splat(-2.0), Vec3::ONE).expect("ray");
     assert!(grid.closest_hit(&ray, &mut Scratch::new()).is_none());

@@ -8,11 +8,12 @@
 //! - do not skip a parallel surface 1e-4 of the scene size away.
 
 use glam::Vec3;
+use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{Grid, GridSpec, Hit, Ray, Scratch};
 use gridtrace_tests::shared;
 use rayon::prelude::*;
 use render::offset_ray_origin;
-use scene::{BuildOptions, LoadOptions, build_grid, grid_bounds, load_obj};
+use scene::{LoadOptions, load_obj};
 
 /// The renderer's shadow-ray end (shade.rs `SHADOW_RAY_END`).
 const SHADOW_RAY_END: f32 = 1.0 - 1.0 / 8192.0;
@@ -21,13 +22,13 @@ const SECONDARY_TMIN: f32 = f32::MIN_POSITIVE;
 /// Secondary rays per scale.
 const SECONDARY_PER_SCALE: usize = 1_000_000;
 
-/// `scene::SplitMix64` with the helpers these tests draw from: the tests
+/// `protocol::SplitMix64` with the helpers these tests draw from: the tests
 /// need no `rand`.
-struct Rng(scene::SplitMix64);
+struct Rng(protocol::SplitMix64);
 
 impl Rng {
     fn new(seed: u64) -> Rng {
-        Rng(scene::SplitMix64::new(seed))
+        Rng(protocol::SplitMix64::new(seed))
     }
 
     fn next(&mut self) -> u64 {

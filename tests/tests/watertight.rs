@@ -6,8 +6,8 @@
 use std::collections::HashSet;
 
 use glam::Vec3;
+use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{GridSpec, Layout, Ray, Scratch};
-use scene::{BuildOptions, build_grid, grid_bounds};
 use wasm_check::icosphere;
 
 /// Every vertex and every edge midpoint (computed in f32 as a ray target).

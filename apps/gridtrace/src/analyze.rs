@@ -20,13 +20,14 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
 use glam::Vec3;
+use grid_build::{BuildOptions, CostModel, Resolution, build_grid};
 use grid_core::{Aabb, Grid, GridSpec, Hit, Layout, Polygon, Ray, Scratch};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use scene::{
-    BEAM_DIRECTION, BuildOptions, CostModel, GridOptions, LoadOptions, MeshGrid, Resolution,
-    SQUARES_MATCH_N, SynthScene, build_grid, load_obj, parallel_rays, random_rays, unit_cube,
+    BEAM_DIRECTION, GridOptions, LoadOptions, MeshGrid, SQUARES_MATCH_N, SynthScene, load_obj,
+    parallel_rays, random_rays, unit_cube,
 };
 
 use crate::cli::{AnalyzeArgs, Experiment, Global};
@@ -537,7 +538,7 @@ fn speck() -> [Vec3; 4] {
 /// Rays along +x (tilted a little in y so they are not axis-parallel) in
 /// the voxel layer k = floor(z·n) at height `z`, starting outside.
 fn layer_rays(count: usize, z: f32) -> Vec<Ray> {
-    let mut rng = scene::SplitMix64::new(RAY_SEED);
+    let mut rng = protocol::SplitMix64::new(RAY_SEED);
     (0..count)
         .filter_map(|_| {
             let y = rng.range(0.1, 0.8) as f32;
@@ -548,7 +549,7 @@ fn layer_rays(count: usize, z: f32) -> Vec<Ray> {
 
 /// Rays along +z at uniform (x, y) in [0.02, 0.98]², starting below the cube.
 fn up_rays(count: usize) -> Vec<Ray> {
-    let mut rng = scene::SplitMix64::new(RAY_SEED);
+    let mut rng = protocol::SplitMix64::new(RAY_SEED);
     (0..count)
         .filter_map(|_| {
             let (x, y) = (rng.range(0.02, 0.98) as f32, rng.range(0.02, 0.98) as f32);

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use grid_build::Resolution;
 use grid_core::Layout;
-use scene::Resolution;
 
 /// Ray tracing on a uniform grid (Cleary & Wyvill 1988).
 #[derive(Parser, Debug)]
@@ -270,7 +270,7 @@ mod tests {
 
     #[test]
     fn byte_counts() {
-        assert_eq!(parse_bytes("2G"), Ok(scene::DEFAULT_MEMORY_BUDGET));
+        assert_eq!(parse_bytes("2G"), Ok(grid_build::DEFAULT_MEMORY_BUDGET));
         assert_eq!(parse_bytes("512MiB"), Ok(512 << 20));
         assert_eq!(parse_bytes("1000"), Ok(1000));
         for bad in ["", "0", "x", "1Q", "99999999999T"] {

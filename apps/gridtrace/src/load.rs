@@ -4,7 +4,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use scene::{CostModel, GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
+use grid_build::CostModel;
+use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
 
 use crate::cli::GridArgs;
 

@@ -26,8 +26,9 @@ use eframe::egui::{
     Vec2,
 };
 use glam::Vec3;
+use grid_build::{BuildProgress, Resolution};
 use render::{Aov, MAX_DEPTH_LIMIT, RenderSettings, Scene, Totals, heat_colour};
-use scene::{BuildProgress, Camera, Mesh, Resolution, SceneStats};
+use scene::{Camera, Mesh, SceneStats};
 use serde::{Deserialize, Serialize};
 
 use crate::controls::{self, ViewSize, ZOOM_PER_POINT};
@@ -1267,7 +1268,7 @@ mod tests {
     use super::*;
     use egui_kittest::Harness;
     use egui_kittest::kittest::Queryable;
-    use scene::BuildPhase;
+    use grid_build::BuildPhase;
     use std::time::Duration;
 
     /// The picked-ray panel names the file's triangle, not the grid's

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 
 use clap::Parser;
+use grid_build::Resolution;
 use render::Aov;
-use scene::Resolution;
 
 /// Default window size in points: room for the side panel and a 640 × 480
 /// image.

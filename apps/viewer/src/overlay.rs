@@ -574,8 +574,8 @@ pub(crate) const LEGEND: [(Color32, &str); 5] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+    use grid_build::{BuildOptions, build_grid};
     use grid_core::{Aabb, Layout};
-    use scene::{BuildOptions, build_grid};
 
     fn camera() -> Camera {
         Camera::new(

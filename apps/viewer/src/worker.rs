@@ -20,11 +20,9 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
+use grid_build::{BuildProgress, Resolution, ResolutionChoice};
 use render::Scene;
-use scene::{
-    BuildProgress, GridOptions, LoadOptions, Mesh, MeshGrid, Resolution, ResolutionChoice,
-    SceneStats, default_scene, load_obj,
-};
+use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, SceneStats, default_scene, load_obj};
 
 use crate::overlay::occupied_voxels;
 use crate::scheduler::{PassResult, RenderJob, Scheduler};
@@ -299,7 +297,7 @@ impl Drop for BuildWorker {
 /// `Ok(None)` if the observer stopped the build.
 pub(crate) fn build(
     request: BuildRequest,
-    observer: scene::BuildObserver<'_>,
+    observer: grid_build::BuildObserver<'_>,
 ) -> Result<Option<Built>> {
     let (source, resolution, mesh, load_ms, rebuild) = match request {
         BuildRequest::Load { source, resolution } => {
@@ -479,7 +477,7 @@ mod tests {
         assert_eq!(answered.last(), Some(&second));
         assert_eq!(built.grid.choice.spec.resolution(), [12, 12, 12]);
         let last = worker.progress(second).unwrap();
-        assert_eq!((last.phase, last.done), (scene::BuildPhase::Done, 1.0));
+        assert_eq!((last.phase, last.done), (grid_build::BuildPhase::Done, 1.0));
         assert!(worker.progress(first).is_none());
     }
 }

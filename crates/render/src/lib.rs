@@ -22,7 +22,8 @@
 //! use glam::Vec3;
 //! use grid_core::GridSpec;
 //! use render::{RenderSettings, Scene, render, to_srgb8};
-//! use scene::{BuildOptions, Camera, Mesh, build_grid, grid_bounds};
+//! use grid_build::{BuildOptions, build_grid, grid_bounds};
+//! use scene::{Camera, Mesh};
 //!
 //! // A floor and a wall, lit by the default light.
 //! let positions = vec![

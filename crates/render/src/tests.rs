@@ -5,11 +5,9 @@ use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
 
 use glam::{DVec3, Vec3};
+use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{Grid, GridSpec, Polygon};
-use scene::{
-    BuildOptions, Camera, LoadOptions, Mesh, PointLight, build_grid, grid_bounds, load_obj,
-    load_obj_bytes,
-};
+use scene::{Camera, LoadOptions, Mesh, PointLight, load_obj, load_obj_bytes};
 
 use crate::{Aov, Frame, RenderSettings, Scene, SceneMismatch, render, to_srgb8};
 

@@ -22,13 +22,13 @@ use std::sync::PoisonError;
 use glam::Vec3;
 use grid_core::{Grid, GridError, GridSpec, Hit, Layout, Polygon};
 
-use crate::build::{
+use crate::error::SceneError;
+use crate::mesh::{Mesh, Primitives};
+use grid_build::{
     BuildObserver, BuildOptions, BuildProgress, DEFAULT_MEMORY_BUDGET, build_grid_with_progress,
     empty_bounds, grid_bounds,
 };
-use crate::cost::{CostModel, Geometry, Resolution, ResolutionChoice, choose_resolution};
-use crate::error::SceneError;
-use crate::mesh::{Mesh, Primitives};
+use grid_build::{CostModel, Geometry, Resolution, ResolutionChoice, choose_resolution};
 
 /// How to turn a mesh into a grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -167,9 +167,9 @@ impl MeshGrid {
         let bounds = grid_bounds(&triangles, &polygons).unwrap_or_else(empty_bounds);
         // Triangles in Morton order (see `order`); `sources` says which
         // mesh triangle each grid primitive is.
-        let order = crate::order::morton_order(&triangles, bounds.min(), bounds.max());
-        triangles = crate::order::permuted(&triangles, &order);
-        let mut reordered = crate::order::permuted(&sources, &order);
+        let order = grid_build::morton_order(&triangles, bounds.min(), bounds.max());
+        triangles = grid_build::permuted(&triangles, &order);
+        let mut reordered = grid_build::permuted(&sources, &order);
         reordered.extend_from_slice(&sources[order.len()..]);
         sources = reordered;
         let geometry = Geometry::new(
@@ -274,8 +274,8 @@ impl MeshGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::build::BuildPhase;
     use crate::obj::LoadOptions;
+    use grid_build::BuildPhase;
 
     /// Builds with an observer that records every report.
     fn observed(

@@ -10,8 +10,8 @@
 use std::sync::OnceLock;
 
 use glam::Vec3;
+use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{GridSpec, Layout, Polygon, Ray, Scratch};
-use scene::{BuildOptions, build_grid, grid_bounds};
 
 /// Rays traced per layout.
 pub const RAYS: u32 = 4096;

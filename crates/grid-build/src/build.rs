@@ -115,10 +115,9 @@ pub struct BuildProgress {
     /// the report before, and 1 exactly in the final, [`BuildPhase::Done`]
     /// report.
     pub done: f32,
-    /// 1 for the first build; [`MeshGrid::build_with_progress`] counts up
-    /// when it retries a coarser grid after a memory budget refusal.
-    ///
-    /// [`MeshGrid::build_with_progress`]: crate::MeshGrid::build_with_progress
+    /// 1 for the first build; a caller that retries a coarser grid after a
+    /// memory budget refusal (the `scene` crate's
+    /// `MeshGrid::build_with_progress`) counts up.
     pub attempt: u32,
 }
 
@@ -578,8 +577,8 @@ fn check_budget(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::SplitMix64;
     use proptest::prelude::*;
+    use protocol::SplitMix64;
 
     /// `count` small random triangles in the unit cube, some of them
     /// degenerate (a repeated corner), so every code path of the passes runs.

@@ -25,7 +25,7 @@
 //! The unit costs t_x, t_i, t_r are [`CostModel::MEASURED`]: calibrated on
 //! this project's machine by `gridtrace analyze calibrate` (docs/analysis.md),
 //! once, and kept here; rerun it on another machine and pass the result as
-//! [`crate::GridOptions::model`].
+//! the `scene` crate's `GridOptions::model`.
 
 use std::fmt;
 use std::str::FromStr;

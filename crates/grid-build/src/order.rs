@@ -45,7 +45,7 @@ fn morton(p: Vec3, lo: Vec3, scale: Vec3) -> u64 {
 /// centroids in the box `[lo, hi]` (the grid's, which holds them all):
 /// `order[i]` is the index, in `triangles`, of the i-th triangle in the new
 /// order. Deterministic (ties keep their original order).
-pub(crate) fn morton_order(triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3) -> Vec<u32> {
+pub fn morton_order(triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3) -> Vec<u32> {
     // Three times the centroid, against a box scaled by three: no division.
     let centroid = |t: &[Vec3; 3]| t[0] + t[1] + t[2];
     let (lo, hi) = (lo * 3.0, hi * 3.0);
@@ -80,7 +80,7 @@ pub(crate) fn morton_order(triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3) -> Vec<u
 }
 
 /// `items` in `order` (a permutation from [`morton_order`]).
-pub(crate) fn permuted<T: Copy + Send + Sync>(items: &[T], order: &[u32]) -> Vec<T> {
+pub fn permuted<T: Copy + Send + Sync>(items: &[T], order: &[u32]) -> Vec<T> {
     #[cfg(not(target_arch = "wasm32"))]
     return order.par_iter().map(|&i| items[i as usize]).collect();
     #[cfg(target_arch = "wasm32")]

@@ -1,0 +1,40 @@
+//! # grid-build
+//!
+//! Building the grids `grid-core` traces, kept apart from the traversal as
+//! Embree keeps its builders apart from its kernels: the core stays
+//! `no_std` and small, and the builder may use threads (rayon) and the
+//! standard library.
+//!
+//! | module | what |
+//! |---|---|
+//! | `build` | [`build_grid`]: the paper's "each voxel has a list of the objects which intersect with it", by exact overlap tests in two parallel passes, within a memory budget, with progress and cancellation |
+//! | `order` | [`morton_order`]: the order triangles are stored in (locality) |
+//! | `cost` | [`choose_resolution`] by the paper's cost model, equations (10) and (13) of §III |
+//!
+//! ```
+//! use glam::Vec3;
+//! use grid_core::{GridSpec, Ray, Scratch};
+//! use grid_build::{BuildOptions, build_grid, grid_bounds};
+//!
+//! let triangles = vec![[Vec3::ZERO, Vec3::X, Vec3::Y], [Vec3::Z, Vec3::X + Vec3::Z, Vec3::Y + Vec3::Z]];
+//! let bounds = grid_bounds(&triangles, &[]).expect("non-empty scene");
+//! let spec = GridSpec::cubic(bounds, 64)?;
+//! let grid = build_grid(triangles, vec![], spec, &BuildOptions::default())?;
+//! grid.validate()?;
+//! let hit = grid.closest_hit(&Ray::from_origin(Vec3::new(0.2, 0.2, 2.0), -Vec3::Z)?, &mut Scratch::new());
+//! assert_eq!(hit.map(|h| h.primitive), Some(1));
+//! # Ok::<(), grid_core::GridError>(())
+//! ```
+
+#![cfg_attr(test, allow(clippy::unwrap_used))]
+
+mod build;
+mod cost;
+mod order;
+
+pub use build::{
+    BOUNDS_PADDING, BuildObserver, BuildOptions, BuildPhase, BuildProgress, DEFAULT_MEMORY_BUDGET,
+    build_grid, build_grid_with_progress, empty_bounds, grid_bounds,
+};
+pub use cost::{CostModel, Geometry, Resolution, ResolutionChoice, build_bytes, choose_resolution};
+pub use order::{morton_order, permuted};
