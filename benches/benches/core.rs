@@ -13,7 +13,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{
-    Aabb, Grid, GridSpec, Layout, Mailbox, Polygon, Ray, Scratch, VoxelLists, intersect_triangle,
+    Aabb, Grid, GridSpec, Layout, Polygon, Ray, Scratch, VoxelLists, intersect_triangle,
 };
 use gridtrace_benches::{Lcg, random_squares};
 
@@ -33,12 +33,7 @@ fn rays(n: usize, seed: u64) -> Vec<Ray> {
 fn next_cell(c: &mut Criterion) {
     let spec =
         GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::ONE).expect("box"), 128).expect("spec");
-    let empty = VoxelLists {
-        cells: vec![],
-        offsets: vec![0],
-        refs: vec![],
-    };
-    let grid = Grid::new(spec, vec![], vec![], empty, Layout::Hashed).expect("grid");
+    let grid = Grid::new(spec, vec![], vec![], VoxelLists::empty(), Layout::Hashed).expect("grid");
     let rays = rays(1024, 1);
     let mut steps = 0u64;
     for r in &rays {
@@ -98,29 +93,40 @@ fn intersection(c: &mut Criterion) {
     g.finish();
 }
 
-/// t_r: a repeated check answered by the ray signature.
+/// t_r: a repeated check answered by the ray signature. A square wall of
+/// two triangles, seen edge-on, lies in every voxel of a row of a 128³
+/// grid; a ray along the row tests each triangle once and answers the
+/// other 2·127 checks by its signature. The figure is per voxel of that
+/// walk, so it includes the step and the list lookup: two t_r are this
+/// minus t_x and the lookup.
 fn signature(c: &mut Criterion) {
-    let objects = 100_000;
-    let mut mailbox: Mailbox<()> = Mailbox::new();
-    let mut rng = Lcg(4);
-    let ids: Vec<usize> = (0..4096)
-        .map(|_| (rng.next_f32() * objects as f32) as usize % objects)
-        .collect();
-    let mut g = c.benchmark_group("t_r");
-    g.throughput(Throughput::Elements(ids.len() as u64));
-    g.bench_function("repeated check", |b| {
-        mailbox.begin_ray(objects);
-        for &i in &ids {
-            mailbox.check(i, || ());
-        }
-        b.iter(|| {
-            let mut repeated = 0u32;
-            for &i in &ids {
-                repeated += u32::from(mailbox.check(black_box(i), || ()).1);
-            }
-            repeated
+    let n = 128;
+    let spec = GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::ONE).expect("box"), n).expect("spec");
+    let corner = |x: f32, z: f32| Vec3::new(x, 0.55, z);
+    let wall = vec![
+        [corner(0.0, 0.0), corner(1.0, 0.0), corner(1.0, 1.0)],
+        [corner(0.0, 0.0), corner(1.0, 1.0), corner(0.0, 1.0)],
+    ];
+    let grid = build_grid(wall, vec![], spec, &BuildOptions::default()).expect("grid");
+    let rays: Vec<Ray> = (0..64)
+        .map(|k| {
+            let z = (k as f32 + 0.5) / 64.0 * 0.45;
+            Ray::from_origin(Vec3::new(-1.0, 0.5501, z), Vec3::X).expect("ray")
         })
-    });
+        .collect();
+    let mut scratch = Scratch::new();
+    let mut g = c.benchmark_group("t_r");
+    g.throughput(Throughput::Elements(rays.len() as u64 * u64::from(n)));
+    g.bench_function(
+        "voxel with a repeated check (edge-on wall, 128 voxels)",
+        |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter(|r| grid.closest_hit(black_box(r), &mut scratch).is_some())
+                    .count()
+            })
+        },
+    );
     g.finish();
 }
 

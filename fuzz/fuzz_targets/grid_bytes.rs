@@ -7,8 +7,7 @@
 //! fuzzer reaches the checks behind the checksum instead of being stopped by
 //! it at every mutation. The properties: no panic or hang; a grid that loads
 //! serialises back to exactly the same bytes; and if it also passes
-//! `validate` and its triangles lie inside its box, every ray agrees with
-//! brute force over its triangles.
+//! `validate`, every ray agrees with brute force over its triangles.
 
 #![no_main]
 
@@ -47,17 +46,11 @@ fuzz_target!(|data: &[u8]| {
         bytes,
         "a loaded grid must serialise back to its bytes"
     );
-    // Brute force is the reference only for a valid grid whose triangles lie
-    // strictly inside its box: a grid traces nothing outside its box (the
-    // builder pads the box for this), and bytes can describe triangles
-    // reaching beyond it.
+    // Brute force over the grid's own triangles is the reference for every
+    // valid grid: loading refuses primitives outside the (closed) box, so
+    // the grid must find every hit its triangle test finds (issue 19).
     let b = grid.spec().bounds();
-    let inside = grid
-        .triangles()
-        .iter()
-        .flatten()
-        .all(|v| v.cmpgt(b.min()).all() && v.cmplt(b.max()).all());
-    let compare = inside && grid.polygons().is_empty() && grid.validate().is_ok();
+    let compare = grid.polygons().is_empty() && grid.validate().is_ok();
 
     // Rays between the box's corners, its centre and the triangles' vertices.
     let mut points = vec![b.min(), b.max(), (b.min() + b.max()) * 0.5];

@@ -60,8 +60,10 @@ impl Rng {
 /// What the renderer knows at a hit (render's `Scene::surface`): the point,
 /// the geometric normal facing the incoming direction `d`, and the
 /// per-axis magnitude of the triangle's vertices.
-fn surface(grid: &Grid, d: Vec3, hit: &Hit) -> (Vec3, Vec3, Vec3) {
-    let [a, b, c] = grid.triangles()[hit.primitive as usize];
+/// The surface at `hit` of a grid built from `tris` (whose numbers the hit
+/// reports).
+fn surface(tris: &[[Vec3; 3]], d: Vec3, hit: &Hit) -> (Vec3, Vec3, Vec3) {
+    let [a, b, c] = tris[hit.primitive as usize];
     let (u, v) = (hit.u, hit.v);
     let point = a * (1.0 - u - v) + b * u + c * v;
     let raw = (b - a).cross(c - a).normalize_or(-d);
@@ -111,8 +113,13 @@ fn bunny_on_a_floor() -> Vec<[Vec3; 3]> {
 /// Counts, over secondary rays from `primary` primary rays, those whose
 /// nearest hit is the triangle they start on. Returns (secondary rays,
 /// self-hits).
-fn self_hits(grid: &Grid, scale: f32, shift: Vec3, primary: usize) -> (usize, usize) {
-    let tris = grid.triangles();
+fn self_hits(
+    grid: &Grid,
+    tris: &[[Vec3; 3]],
+    scale: f32,
+    shift: Vec3,
+    primary: usize,
+) -> (usize, usize) {
     let lights = [Vec3::new(2.0, 3.0, 1.5), Vec3::new(-2.5, -0.2, -2.0)].map(|l| l * scale + shift);
     (0..primary)
         .into_par_iter()
@@ -131,7 +138,7 @@ fn self_hits(grid: &Grid, scale: f32, shift: Vec3, primary: usize) -> (usize, us
                     continue;
                 };
                 let d = ray.direction().normalize();
-                let (p, n, m) = surface(grid, d, &hit);
+                let (p, n, m) = surface(tris, d, &hit);
                 let outside = offset_ray_origin(p, n, m);
                 let inside = offset_ray_origin(p, -n, m);
                 let mut secondary = |ray: Result<Ray, _>| {
@@ -177,9 +184,9 @@ fn secondary_rays_never_hit_their_own_triangle() {
         (1e3, Vec3::new(1e5, -1e5, 1e5)),
     ] {
         let tris: Vec<[Vec3; 3]> = base.iter().map(|t| t.map(|v| v * scale + shift)).collect();
-        let grid = grid_of(tris);
+        let grid = grid_of(tris.clone());
         // Two or three secondary rays per primary hit.
-        let (rays, hits) = self_hits(&grid, scale, shift, SECONDARY_PER_SCALE * 2 / 5);
+        let (rays, hits) = self_hits(&grid, &tris, scale, shift, SECONDARY_PER_SCALE * 2 / 5);
         assert!(
             rays >= SECONDARY_PER_SCALE,
             "scale {scale} shift {shift}: only {rays} rays"
@@ -231,7 +238,7 @@ fn skipped(c: Vec3, n: Vec3, size: f32, rays: usize) -> (usize, usize) {
             continue;
         };
         let d = ray.direction().normalize();
-        let (p, normal, m) = surface(&a_only, d, &hit);
+        let (p, normal, m) = surface(&planes[..2], d, &hit);
         let secondary = if side > 0.0 {
             let from = offset_ray_origin(p, normal, m);
             let light = p + (n + lateral * 0.1) * size;

@@ -960,7 +960,7 @@ impl Sizes {
         let objects = (g.triangles().len() + g.polygons().len()).max(1) as f64;
         Sizes {
             s_b: m.bit_table as f64 / g.spec().voxel_count() as f64,
-            s_h: m.hash as f64 / refs,
+            s_h: m.voxel_table as f64 / refs,
             s_r: m.references as f64 / refs,
             s_o: m.objects as f64 / objects,
         }
@@ -1033,7 +1033,7 @@ fn fig10(ctx: &Ctx, cal: &Calibration) -> Result<()> {
             set.rho(),
             per(mem.total()),
             per(mem.bit_table),
-            per(mem.hash),
+            per(mem.voxel_table),
             per(mem.references),
             per(mem.objects),
             pred_s,
@@ -1760,7 +1760,7 @@ fn polygons(ctx: &Ctx, cal: &Calibration) -> Result<()> {
                 me.lookups,
                 mem.total(),
                 mem.bit_table,
-                mem.hash,
+                mem.voxel_table,
                 mem.references,
                 mem.objects
             );

@@ -11,9 +11,10 @@ use crate::load::Loaded;
 #[derive(Serialize, Debug, Clone, Copy)]
 pub struct Memory {
     pub bit_table: usize,
-    pub hash: usize,
+    pub voxel_table: usize,
     pub references: usize,
     pub objects: usize,
+    pub ids: usize,
     pub total: usize,
 }
 
@@ -21,7 +22,8 @@ impl From<MemoryBytes> for Memory {
     fn from(m: MemoryBytes) -> Memory {
         Memory {
             bit_table: m.bit_table,
-            hash: m.hash,
+            voxel_table: m.voxel_table,
+            ids: m.ids,
             references: m.references,
             objects: m.objects,
             total: m.total(),
@@ -95,8 +97,14 @@ impl GridSummary {
                 self.references, self.predicted_references
             ),
             format!(
-                "memory       {} bytes = bit table {} + hash {} + references {} + objects {} ({:.1} bytes/triangle)",
-                m.total, m.bit_table, m.hash, m.references, m.objects, self.bytes_per_triangle
+                "memory       {} bytes = bit table {} + voxel table {} + references {} + objects {} + numbers {} ({:.1} bytes/triangle)",
+                m.total,
+                m.bit_table,
+                m.voxel_table,
+                m.references,
+                m.objects,
+                m.ids,
+                self.bytes_per_triangle
             ),
         ]
     }

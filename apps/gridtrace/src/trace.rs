@@ -95,7 +95,7 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
                         (u32::MAX, f32::INFINITY)
                     }
                 } else {
-                    // The grid's primitive number; the protocol's after the clock.
+                    // The grid reports the mesh's numbers: the protocol's.
                     grid.closest_hit(ray, scratch)
                         .map_or((u32::MAX, f32::INFINITY), |h| (h.primitive, h.t))
                 };
@@ -104,15 +104,10 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
     let trace_ms = start.elapsed().as_secs_f64() * 1e3;
 
     let mut out = Vec::with_capacity(hits.len() * 8);
+    // The grid reports the mesh's numbers, which in triangle mode are the
+    // protocol's; an occlusion hit is written as triangle 0.
     for &(primitive, t) in &hits {
-        // Triangle mode (no polygons): every grid primitive is a mesh
-        // triangle, whose number is the protocol's. An occlusion hit's 0 stays 0.
-        let id = match primitive {
-            u32::MAX => u32::MAX,
-            _ if args.any_hit => 0,
-            p => loaded.grid.mesh_triangle(p).unwrap_or(u32::MAX),
-        };
-        out.extend_from_slice(&id.to_le_bytes());
+        out.extend_from_slice(&primitive.to_le_bytes());
         out.extend_from_slice(&t.to_le_bytes());
     }
     std::fs::write(&args.output, out)

@@ -1082,7 +1082,7 @@ fn grid_section(ui: &mut egui::Ui, current: &Current) {
                 "memory {}: bit table {}, hash {}, references {}, objects {}",
                 bytes(m.total()),
                 bytes(m.bit_table),
-                bytes(m.hash),
+                bytes(m.voxel_table),
                 bytes(m.references),
                 bytes(m.objects)
             ));
@@ -1248,18 +1248,14 @@ impl eframe::App for ViewerApp {
     }
 }
 
-/// What a hit's grid primitive is in the file: the grid stores triangles
-/// in its own (Morton) order, so its number is not the mesh's.
+/// What a hit's primitive is in the file: a triangle by its protocol
+/// number, or a face traced whole as a polygon (the grid reports the mesh's
+/// numbers, [`scene::Mesh::primitive`]).
 fn hit_name(scene: &Scene, primitive: u32) -> String {
-    let triangles = scene.grid().triangles().len();
-    let p = primitive as usize;
-    match (scene.triangle_sources().get(p), p.checked_sub(triangles)) {
-        (Some(t), _) => format!("mesh triangle {t} (grid primitive {primitive})"),
-        (None, Some(k)) => match scene.polygon_faces().get(k) {
-            Some(f) => format!("face {f} (grid primitive {primitive})"),
-            None => format!("primitive {primitive}"),
-        },
-        (None, None) => format!("primitive {primitive}"),
+    match scene.mesh().primitive(primitive) {
+        Some(scene::MeshPrimitive::Triangle(t)) => format!("triangle {t}"),
+        Some(scene::MeshPrimitive::Face(f)) => format!("face {f}"),
+        None => format!("primitive {primitive}"),
     }
 }
 
@@ -1271,19 +1267,16 @@ mod tests {
     use grid_build::BuildPhase;
     use std::time::Duration;
 
-    /// The picked-ray panel names the file's triangle, not the grid's
-    /// (Morton-ordered) primitive number.
+    /// The picked-ray panel names the file's triangle or face.
     #[test]
     fn hit_names_are_the_mesh_numbers() {
-        let mesh = scene::default_scene(&scene::LoadOptions::TRIANGLES).unwrap();
+        let mesh = scene::default_scene(&scene::LoadOptions::POLYGONS).unwrap();
+        let triangles = mesh.triangle_count() as u32;
         let built =
             scene::MeshGrid::build(&mesh, "cornell", &scene::GridOptions::default()).unwrap();
-        let first = built.mesh_triangle(0).unwrap();
         let scene = Scene::from_mesh_grid(built, mesh).unwrap();
-        assert_eq!(
-            hit_name(&scene, 0),
-            format!("mesh triangle {first} (grid primitive 0)")
-        );
+        assert_eq!(hit_name(&scene, 5), "triangle 5");
+        assert_eq!(hit_name(&scene, triangles + 2), "face 2");
         assert_eq!(
             hit_name(&scene, u32::MAX),
             format!("primitive {}", u32::MAX)

@@ -611,8 +611,8 @@ mod tests {
         assert!(p.segment(c.eye() - c.forward(), behind).is_none());
     }
 
-    /// Two triangles in a 4×4×4 grid over the unit cube: one in voxel
-    /// (0, 0, 0), one filling the plane z = 0.6 (voxel layer k = 2).
+    /// Three triangles in a 4×4×4 grid over the unit cube: one in voxel
+    /// (0, 0, 0), two filling the plane z = 0.6 (voxel layer k = 2).
     fn grid() -> Grid {
         let triangles = vec![
             [
@@ -621,9 +621,14 @@ mod tests {
                 Vec3::new(0.05, 0.2, 0.1),
             ],
             [
-                Vec3::new(-1.0, -1.0, 0.6),
-                Vec3::new(3.0, -1.0, 0.6),
-                Vec3::new(-1.0, 3.0, 0.6),
+                Vec3::new(0.0, 0.0, 0.6),
+                Vec3::new(1.0, 0.0, 0.6),
+                Vec3::new(1.0, 1.0, 0.6),
+            ],
+            [
+                Vec3::new(0.0, 0.0, 0.6),
+                Vec3::new(1.0, 1.0, 0.6),
+                Vec3::new(0.0, 1.0, 0.6),
             ],
         ];
         let spec = GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap(), 4).unwrap();
@@ -642,14 +647,15 @@ mod tests {
     #[test]
     fn path_stops_at_the_hit_voxel_and_tells_empty_from_full() {
         let g = grid();
-        // Down the z axis through the column of voxels (2, 1, k).
-        let ray = Ray::from_origin(Vec3::new(0.6, 0.3, -1.0), Vec3::Z).unwrap();
+        // Down the z axis through the column of voxels (3, 1, k), which
+        // only the triangle below the plane's diagonal reaches.
+        let ray = Ray::from_origin(Vec3::new(0.85, 0.3, -1.0), Vec3::Z).unwrap();
         let picked = PickedRay::trace(&g, ray, [0.0, 0.0]);
         let (t, primitive, point) = picked.hit.unwrap();
         assert_eq!(primitive, 1);
         assert!((t - 1.6).abs() < 1e-5 && (point.z - 0.6).abs() < 1e-5);
         let voxels: Vec<[u32; 3]> = picked.path.iter().map(|v| v.voxel).collect();
-        assert_eq!(voxels, vec![[2, 1, 0], [2, 1, 1], [2, 1, 2]]);
+        assert_eq!(voxels, vec![[3, 1, 0], [3, 1, 1], [3, 1, 2]]);
         let objects: Vec<u32> = picked.path.iter().map(|v| v.objects).collect();
         assert_eq!(objects, vec![0, 0, 1]);
         assert_eq!(picked.full_voxels(), 1);

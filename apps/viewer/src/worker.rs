@@ -322,8 +322,10 @@ pub(crate) fn build(
         ..GridOptions::default()
     };
     // The error names the scene and says the grid could not be built.
-    let Some(built) = MeshGrid::build_with_progress(&mesh, &name, &options, observer)? else {
-        return Ok(None);
+    let built = match MeshGrid::build_with_progress(&mesh, &name, &options, observer) {
+        Ok(built) => built,
+        Err(scene::SceneError::Cancelled { .. }) => return Ok(None),
+        Err(e) => return Err(e.into()),
     };
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
     let choice = built.choice;

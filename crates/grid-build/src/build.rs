@@ -24,6 +24,7 @@
 //!   enumerations costs nothing measurable), the fraction never decreases,
 //!   and the observer may stop the build at its next report.
 
+use std::convert::Infallible;
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::sync::PoisonError;
@@ -126,23 +127,48 @@ pub struct BuildProgress {
 /// `ControlFlow::Break` stops the build at its next check.
 pub type BuildObserver<'a> = &'a (dyn Fn(BuildProgress) -> ControlFlow<()> + Sync);
 
+/// Why a build did not finish: the observer stopped it
+/// ([`build_grid_with_progress`]), or the grid could not be made.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    /// The observer returned `ControlFlow::Break` (a build superseded by a
+    /// newer one, or cancelled by the user).
+    #[error("the build was cancelled")]
+    Cancelled,
+    /// The grid could not be made: over the memory budget, non-finite
+    /// vertices, more than 2^31 primitives or references.
+    #[error(transparent)]
+    Grid(#[from] GridError),
+}
+
 /// Turns per-chunk events of a build into ordered [`BuildProgress`]
-/// reports and remembers a request to stop.
-struct Reporter<'a> {
-    observer: BuildObserver<'a>,
+/// reports and remembers a request to stop, with the observer's reason
+/// `S` (`Infallible` for [`build_grid`], whose observer never stops).
+struct Reporter<'a, S> {
+    observer: &'a (dyn Fn(BuildProgress) -> ControlFlow<S> + Sync),
     /// The largest `done` reported so far; held while the observer runs so
     /// reports from different threads arrive in order.
     last: Mutex<f32>,
     stop: AtomicBool,
+    reason: Mutex<Option<S>>,
 }
 
-impl<'a> Reporter<'a> {
-    fn new(observer: BuildObserver<'a>) -> Reporter<'a> {
+impl<'a, S> Reporter<'a, S> {
+    fn new(observer: &'a (dyn Fn(BuildProgress) -> ControlFlow<S> + Sync)) -> Reporter<'a, S> {
         Reporter {
             observer,
             last: Mutex::new(0.0),
             stop: AtomicBool::new(false),
+            reason: Mutex::new(None),
         }
+    }
+
+    /// The observer's reason for stopping, once the build has stopped.
+    fn take_reason(&self) -> Option<S> {
+        self.reason
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
     }
 
     /// Reports `phase` as `fraction` done (clamped to 0..=1).
@@ -163,7 +189,11 @@ impl<'a> Reporter<'a> {
             done,
             attempt: 1,
         };
-        if (self.observer)(progress).is_break() {
+        if let ControlFlow::Break(reason) = (self.observer)(progress) {
+            self.reason
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .get_or_insert(reason);
             self.stop.store(true, Ordering::Relaxed);
         }
     }
@@ -309,26 +339,30 @@ fn overlapped(
     }
 }
 
-/// Builds a grid over `triangles` (ids `0..T`) and `polygons` (ids
-/// `T..T+P`) with the given box and resolution.
+/// Builds a grid over `triangles` (numbered `0..T` in the order given) and
+/// `polygons` (numbered `T..T+P`) with the given box and resolution.
+///
+/// The grid stores the triangles in Morton order of their centroids
+/// ([`crate::morton_order`], for locality) and reports every hit by the
+/// number given here ([`grid_core::Hit::primitive`]).
 ///
 /// # Errors
 /// [`GridError::OverBudget`] if the grid would need more than
 /// `options.memory_budget` bytes; when the counting pass stopped early,
 /// `needed` is what the references counted by then would need, a lower
 /// bound. Otherwise whatever [`Grid::new`] refuses (non-finite vertices,
-/// more than 2^31 primitives or references).
+/// primitives outside the box, more than 2^31 primitives or references).
 pub fn build_grid(
     triangles: Vec<[Vec3; 3]>,
     polygons: Vec<Polygon>,
     spec: GridSpec,
     options: &BuildOptions,
 ) -> Result<Grid, GridError> {
-    let grid = build_grid_with_progress(triangles, polygons, spec, options, &|_| {
-        ControlFlow::Continue(())
-    })?;
-    // An observer that never stops the build: it always ends with a grid.
-    Ok(grid.unwrap_or_else(|| unreachable!("a build that is never stopped finishes")))
+    let never_stops = |_| ControlFlow::<Infallible>::Continue(());
+    match build(triangles, polygons, spec, options, &never_stops)? {
+        Ok(grid) => Ok(grid),
+        Err(never) => match never {},
+    }
 }
 
 /// [`build_grid`], telling `observer` how far it has got: after every
@@ -336,20 +370,44 @@ pub fn build_grid(
 /// the sort, during the list grouping, and once with [`BuildPhase::Done`]
 /// and `done` = 1 at the end. The grid is the one [`build_grid`] builds.
 ///
-/// Returns `Ok(None)` if the observer returned `ControlFlow::Break`: the
-/// build then stops at its next report (within a chunk per thread in the
-/// overlap passes; a sort in progress finishes first).
-///
 /// # Errors
-/// As [`build_grid`].
+/// [`BuildError::Cancelled`] if the observer returned
+/// `ControlFlow::Break`: the build then stops at its next report (within a
+/// chunk per thread in the overlap passes; a sort in progress finishes
+/// first). Otherwise as [`build_grid`], in [`BuildError::Grid`].
 pub fn build_grid_with_progress(
     triangles: Vec<[Vec3; 3]>,
     polygons: Vec<Polygon>,
     spec: GridSpec,
     options: &BuildOptions,
     observer: BuildObserver<'_>,
-) -> Result<Option<Grid>, GridError> {
+) -> Result<Grid, BuildError> {
+    match build(triangles, polygons, spec, options, observer)? {
+        Ok(grid) => Ok(grid),
+        Err(()) => Err(BuildError::Cancelled),
+    }
+}
+
+/// The build itself: the grid, or the reason the observer gave for
+/// stopping it.
+fn build<S: Send>(
+    triangles: Vec<[Vec3; 3]>,
+    polygons: Vec<Polygon>,
+    spec: GridSpec,
+    options: &BuildOptions,
+    observer: &(dyn Fn(BuildProgress) -> ControlFlow<S> + Sync),
+) -> Result<Result<Grid, S>, GridError> {
     let reporter = Reporter::new(observer);
+    // Triangles in Morton order (see `order`); `order[i]` is the caller's
+    // number of the i-th triangle stored. Polygons keep their order.
+    let bounds = spec.bounds();
+    let order = crate::order::morton_order(&triangles, bounds.min(), bounds.max());
+    let triangles = crate::order::permuted(&triangles, &order);
+    let first_polygon = triangles.len() as u32;
+    let ids: Vec<u32> = order
+        .into_iter()
+        .chain((0..polygons.len() as u32).map(|p| first_polygon + p))
+        .collect();
     let total = triangles.len() + polygons.len();
     let chunks: Vec<std::ops::Range<usize>> = (0..total)
         .step_by(CHUNK)
@@ -369,9 +427,10 @@ pub fn build_grid_with_progress(
     // Each chunk keeps the (voxel, primitive) keys it finds, so the overlap
     // tests run once (they are most of a build's time); the fill pass only
     // copies them into place.
-    let count_chunk = |r: &std::ops::Range<usize>| -> Result<Vec<u64>, Stop> {
+    let count_chunk = |r: &std::ops::Range<usize>| -> Result<Vec<u64>, OverBudget> {
+        // A stopped build's keys are thrown away: leave the chunk undone.
         if reporter.stopped() {
-            return Err(Stop::Observer);
+            return Ok(Vec::new());
         }
         let mut keys = Vec::with_capacity(r.len() * 2);
         for id in r.clone() {
@@ -387,7 +446,7 @@ pub fn build_grid_with_progress(
                 }
             });
             if counted.fetch_add(u64::from(n), Ordering::Relaxed) + u64::from(n) > max_references {
-                return Err(Stop::OverBudget);
+                return Err(OverBudget);
             }
         }
         let done = chunks_done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -395,19 +454,18 @@ pub fn build_grid_with_progress(
         Ok(keys)
     };
     #[cfg(not(target_arch = "wasm32"))]
-    let counts: Result<Vec<Vec<u64>>, Stop> = chunks.par_iter().map(count_chunk).collect();
+    let counts: Result<Vec<Vec<u64>>, OverBudget> = chunks.par_iter().map(count_chunk).collect();
     #[cfg(target_arch = "wasm32")]
-    let counts: Result<Vec<Vec<u64>>, Stop> = chunks.iter().map(count_chunk).collect();
+    let counts: Result<Vec<Vec<u64>>, OverBudget> = chunks.iter().map(count_chunk).collect();
     let counts = match counts {
         Ok(counts) => counts,
         // At least one more reference than fits.
-        Err(Stop::OverBudget) => {
+        Err(OverBudget) => {
             return Err(over_budget(&spec, max_references + 1, total, options));
         }
-        Err(Stop::Observer) => return Ok(None),
     };
-    if reporter.stopped() {
-        return Ok(None);
+    if let Some(reason) = reporter.take_reason() {
+        return Ok(Err(reason));
     }
 
     // Prefix sum: where each chunk's pairs start.
@@ -449,14 +507,14 @@ pub fn build_grid_with_progress(
     #[cfg(target_arch = "wasm32")]
     counts.iter().zip(slices.iter_mut()).for_each(fill_chunk);
     drop(counts);
-    if reporter.stopped() {
-        return Ok(None);
+    if let Some(reason) = reporter.take_reason() {
+        return Ok(Err(reason));
     }
 
     // Sorting by (voxel, primitive) groups each voxel's list, in id order.
     reporter.report(BuildPhase::Sorting, 0.0);
-    if reporter.stopped() {
-        return Ok(None);
+    if let Some(reason) = reporter.take_reason() {
+        return Ok(Err(reason));
     }
     #[cfg(not(target_arch = "wasm32"))]
     keys.par_sort_unstable();
@@ -464,15 +522,11 @@ pub fn build_grid_with_progress(
     keys.sort_unstable();
     reporter.report(BuildPhase::Sorting, 1.0);
 
-    let mut lists = VoxelLists {
-        cells: Vec::new(),
-        offsets: vec![0],
-        refs: Vec::with_capacity(keys.len()),
-    };
+    let (mut cells, mut offsets, mut refs) = (Vec::new(), vec![0], Vec::with_capacity(keys.len()));
     let key_count = keys.len().max(1) as f64;
     for (block, block_keys) in keys.chunks(LIST_REPORT_KEYS).enumerate() {
-        if reporter.stopped() {
-            return Ok(None);
+        if let Some(reason) = reporter.take_reason() {
+            return Ok(Err(reason));
         }
         reporter.report(
             BuildPhase::Lists,
@@ -480,39 +534,36 @@ pub fn build_grid_with_progress(
         );
         for &key in block_keys {
             let cell = (key >> 32) as u32;
-            if lists.cells.last() != Some(&cell) {
-                if !lists.cells.is_empty() {
-                    lists.offsets.push(lists.refs.len() as u32);
+            if cells.last() != Some(&cell) {
+                if !cells.is_empty() {
+                    offsets.push(refs.len() as u32);
                 }
-                lists.cells.push(cell);
+                cells.push(cell);
             }
-            lists.refs.push(key as u32);
+            refs.push(key as u32);
         }
     }
-    if !lists.cells.is_empty() {
-        lists.offsets.push(lists.refs.len() as u32);
+    if !cells.is_empty() {
+        offsets.push(refs.len() as u32);
     }
     drop(keys);
-    if reporter.stopped() {
-        return Ok(None);
+    if let Some(reason) = reporter.take_reason() {
+        return Ok(Err(reason));
     }
     reporter.report(BuildPhase::Tables, 0.0);
-    if reporter.stopped() {
-        return Ok(None);
+    if let Some(reason) = reporter.take_reason() {
+        return Ok(Err(reason));
     }
-    let grid = Grid::new(spec, triangles, polygons, lists, options.layout)?;
+    let lists = VoxelLists::new(cells, offsets, refs)?;
+    let grid = Grid::new(spec, triangles, polygons, lists, options.layout)?.with_ids(ids)?;
     reporter.report(BuildPhase::Done, 1.0);
-    Ok(Some(grid))
+    Ok(Ok(grid))
 }
 
-/// Why a parallel pass stopped early.
+/// Why the counting pass stopped early: the references counted exceed the
+/// budget.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Stop {
-    /// The references counted exceed the budget.
-    OverBudget,
-    /// The observer asked to stop.
-    Observer,
-}
+struct OverBudget;
 
 /// Bytes a build with `references` references needs at its peak.
 fn needed_bytes(
@@ -528,10 +579,10 @@ fn needed_bytes(
     };
     // The key buffer (8 B per reference) and the lists (4 B per reference
     // plus up to 4 + 16 B of offsets and hash per occupied voxel) coexist
-    // briefly; objects take 36 B per triangle.
+    // briefly; objects take 36 B per triangle and 4 B for its number.
     (voxels / 8 + table)
         .saturating_add(references.saturating_mul(32))
-        .saturating_add(36 * primitives as u64)
+        .saturating_add(40 * primitives as u64)
 }
 
 /// The error for a build needing at least `references` references.
@@ -614,7 +665,7 @@ mod tests {
         tris: Vec<[Vec3; 3]>,
         spec: GridSpec,
         options: &BuildOptions,
-    ) -> (Result<Option<Grid>, GridError>, Vec<BuildProgress>) {
+    ) -> (Result<Grid, BuildError>, Vec<BuildProgress>) {
         let seen = Mutex::new(Vec::new());
         let result = build_grid_with_progress(tris, vec![], spec, options, &|p| {
             seen.lock().unwrap().push(p);
@@ -655,7 +706,7 @@ mod tests {
                 ..BuildOptions::default()
             };
             let (grid, reports) = observed(tris.clone(), spec, &options);
-            let grid = grid.unwrap().unwrap();
+            let grid = grid.unwrap();
             check_reports(&reports);
             // A report per chunk in each overlap pass, plus their starts.
             for phase in [BuildPhase::Counting, BuildPhase::Filling] {
@@ -697,7 +748,7 @@ mod tests {
                     }
                 },
             );
-            assert!(result.unwrap().is_none(), "{stop_at:?}");
+            assert!(matches!(result, Err(BuildError::Cancelled)), "{stop_at:?}");
             let seen = seen.into_inner().unwrap();
             // Nothing after the phase it was stopped in (a chunk each thread
             // had started may still report).
@@ -710,7 +761,7 @@ mod tests {
     fn an_empty_scene_and_an_over_budget_one_report_sensibly() {
         let spec = GridSpec::cubic(empty_bounds(), 8).unwrap();
         let (grid, reports) = observed(vec![], spec, &BuildOptions::default());
-        assert_eq!(grid.unwrap().unwrap().references(), 0);
+        assert_eq!(grid.unwrap().references(), 0);
         check_reports(&reports);
         // Refused during counting: an error, and no Done report.
         let tris = triangles(4 * CHUNK, 5);
@@ -719,13 +770,67 @@ mod tests {
             ..BuildOptions::default()
         };
         let (result, reports) = observed(tris.clone(), spec_for(&tris, 4096), &options);
-        assert!(matches!(result, Err(GridError::OverBudget { .. })));
+        assert!(matches!(
+            result,
+            Err(BuildError::Grid(GridError::OverBudget { .. }))
+        ));
         assert!(!reports.is_empty());
         assert!(
             reports
                 .iter()
                 .all(|r| r.phase == BuildPhase::Counting && r.done < 1.0)
         );
+    }
+
+    /// The grid stores the triangles in Morton order, not the caller's,
+    /// and every hit names the caller's triangle: a ray down onto the
+    /// centroid of each triangle of a scattered set hits that triangle.
+    #[test]
+    fn hits_name_the_callers_triangles() {
+        use grid_core::{Ray, Scratch};
+        let tris: Vec<[Vec3; 3]> = (0..500)
+            .map(|i| {
+                // A scattered order along a 100 × 5 layout of small flat
+                // triangles, so the Morton order differs from the file's.
+                let (x, y) = ((i * 37 % 100) as f32 * 0.01, (i / 100) as f32 * 0.2);
+                let c = Vec3::new(x, y, 0.5);
+                [
+                    c,
+                    c + Vec3::new(0.008, 0.0, 0.0),
+                    c + Vec3::new(0.0, 0.15, 0.0),
+                ]
+            })
+            .collect();
+        let grid = build_grid(
+            tris.clone(),
+            vec![],
+            spec_for(&tris, 4096),
+            &BuildOptions::default(),
+        )
+        .unwrap();
+        grid.validate().unwrap();
+        let stored: Vec<u32> = (0..tris.len() as u32)
+            .map(|i| grid.primitive_id(i))
+            .collect();
+        assert_ne!(
+            stored,
+            (0..tris.len() as u32).collect::<Vec<_>>(),
+            "not the identity"
+        );
+        let mut sorted = stored.clone();
+        sorted.sort_unstable();
+        assert_eq!(
+            sorted,
+            (0..tris.len() as u32).collect::<Vec<_>>(),
+            "a permutation"
+        );
+        let mut scratch = Scratch::new();
+        for (i, t) in tris.iter().enumerate() {
+            let centroid = (t[0] + t[1] + t[2]) / 3.0;
+            let ray = Ray::from_origin(centroid + Vec3::Z, -Vec3::Z).unwrap();
+            let hit = grid.closest_hit(&ray, &mut scratch).unwrap();
+            assert_eq!(hit.primitive, i as u32);
+        }
     }
 
     proptest! {
@@ -746,7 +851,7 @@ mod tests {
             let (grid, reports) = observed(tris.clone(), spec, &options);
             check_reports(&reports);
             let plain = build_grid(tris, vec![], spec, &options).unwrap();
-            prop_assert_eq!(grid.unwrap().unwrap().to_bytes(), plain.to_bytes());
+            prop_assert_eq!(grid.unwrap().to_bytes(), plain.to_bytes());
         }
     }
 }

@@ -49,7 +49,8 @@ pub struct CostModel {
     pub s_h_over_lambda: f64,
     /// s_r: bytes per reference (the id, plus its share of list offsets).
     pub s_r: f64,
-    /// s_o: bytes per object (a triangle's three vertices).
+    /// s_o: bytes per object (a triangle's three vertices and the caller's
+    /// number of it).
     pub s_o: f64,
 }
 
@@ -67,7 +68,8 @@ impl CostModel {
     /// table and voxel hash is a cache miss. Sizes are those of the data structures:
     /// 1/8 byte per voxel bit; the open hash's 8-byte entry at its mean
     /// load (λ between 1/4 and 1/2, a power-of-two table: 3/8 on average); a
-    /// 4-byte id plus a 4-byte offset; 36 bytes per triangle.
+    /// 4-byte id plus a 4-byte offset; 36 bytes per triangle and 4 for its
+    /// number (the grid stores triangles in its own order).
     pub const MEASURED: CostModel = CostModel {
         t_x: T_X_NS,
         t_i: T_I_NS,
@@ -75,7 +77,7 @@ impl CostModel {
         s_b: 1.0 / 8.0,
         s_h_over_lambda: 8.0 / 0.375,
         s_r: 8.0,
-        s_o: 36.0,
+        s_o: 40.0,
     };
 
     /// Equation (10) without the constant t₀ (which does not depend on n):
@@ -232,7 +234,7 @@ pub fn build_bytes(voxels: u64, references: f64, objects: f64, layout: Layout) -
         Layout::Hashed => 0.0,
         Layout::Dense => 4.0 * voxels as f64,
     };
-    voxels as f64 / 8.0 + table + 32.0 * references + 36.0 * objects
+    voxels as f64 / 8.0 + table + 32.0 * references + 40.0 * objects
 }
 
 /// Chooses the grid for a scene of `geometry` over `bounds`.

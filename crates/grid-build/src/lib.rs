@@ -33,8 +33,8 @@ mod cost;
 mod order;
 
 pub use build::{
-    BOUNDS_PADDING, BuildObserver, BuildOptions, BuildPhase, BuildProgress, DEFAULT_MEMORY_BUDGET,
-    build_grid, build_grid_with_progress, empty_bounds, grid_bounds,
+    BOUNDS_PADDING, BuildError, BuildObserver, BuildOptions, BuildPhase, BuildProgress,
+    DEFAULT_MEMORY_BUDGET, build_grid, build_grid_with_progress, empty_bounds, grid_bounds,
 };
 pub use cost::{CostModel, Geometry, Resolution, ResolutionChoice, build_bytes, choose_resolution};
-pub use order::{morton_order, permuted};
+pub use order::morton_order;

@@ -80,7 +80,7 @@ pub fn morton_order(triangles: &[[Vec3; 3]], lo: Vec3, hi: Vec3) -> Vec<u32> {
 }
 
 /// `items` in `order` (a permutation from [`morton_order`]).
-pub fn permuted<T: Copy + Send + Sync>(items: &[T], order: &[u32]) -> Vec<T> {
+pub(crate) fn permuted<T: Copy + Send + Sync>(items: &[T], order: &[u32]) -> Vec<T> {
     #[cfg(not(target_arch = "wasm32"))]
     return order.par_iter().map(|&i| items[i as usize]).collect();
     #[cfg(target_arch = "wasm32")]

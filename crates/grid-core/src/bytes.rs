@@ -1,15 +1,23 @@
 //! Serialising a built grid to bytes and back, so a grid baked on a host
 //! can ship to a device that links only grid-core.
 //!
-//! Format (little-endian, version 1):
+//! Format (little-endian, version 2):
 //! ```text
 //! magic "GRIDTRC\0" | version u32 | layout u32 (0 hashed, 1 dense)
 //! bounds min f32×3, max f32×3 | resolution u32×3
-//! counts u32: triangles T, polygons P, polygon vertices V, cells C, references R
+//! counts u32: triangles T, polygons P, polygon vertices V, cells C,
+//!             references R, primitive numbers I (0, or T + P)
 //! triangles f32×9·T | polygon vertex counts u32×P | polygon vertices f32×3·V
+//! primitive numbers u32×I (the caller's number of each stored primitive;
+//!             none when they are stored in the caller's order)
 //! cells u32×C | offsets u32×(C+1) | references u32×R  (the VoxelLists form)
 //! checksum u64 (FNV-1a of every byte before it)
 //! ```
+//! Version 1 had no primitive numbers: its grids name triangles in the
+//! order the grid stored them, which since the Morton order is not the
+//! order of the model file, so a device would report numbers that name no
+//! triangle of the user's file. Version 1 bytes are therefore refused with
+//! an error that says so ("bake the grid again"), not loaded.
 //! Reading checks the length against the counts before allocating anything,
 //! the checksum, and then rebuilds the grid through the same checked
 //! constructors a builder uses, so no byte string can make it panic, and the
@@ -20,14 +28,15 @@ use alloc::vec::Vec;
 use glam::Vec3;
 
 use crate::error::GridError;
-use crate::grid::{Grid, Layout, VoxelLists};
+use crate::grid::Grid;
+use crate::lists::{Layout, VoxelLists};
 use crate::polygon::Polygon;
 use crate::spec::{Aabb, GridSpec};
 
 const MAGIC: &[u8; 8] = b"GRIDTRC\0";
-const VERSION: u32 = 1;
-/// Fixed-size part: magic, version, layout, bounds, resolution, five counts.
-const HEADER_BYTES: usize = 8 + 4 + 4 + 24 + 12 + 20;
+const VERSION: u32 = 2;
+/// Fixed-size part: magic, version, layout, bounds, resolution, six counts.
+const HEADER_BYTES: usize = 8 + 4 + 4 + 24 + 12 + 24;
 
 /// Default limit on what [`Grid::from_bytes`] may allocate: 2 GiB, the same
 /// default memory budget the builder uses.
@@ -76,8 +85,9 @@ pub(crate) fn write(grid: &Grid) -> Vec<u8> {
             grid.triangles().len(),
             grid.polygons().len(),
             polygon_vertices,
-            lists.cells.len(),
-            lists.refs.len(),
+            lists.cells().len(),
+            lists.refs().len(),
+            grid.ids().map_or(0, <[u32]>::len),
         ]
         .into_iter()
         .map(|n| n as u32),
@@ -100,9 +110,13 @@ pub(crate) fn write(grid: &Grid) -> Vec<u8> {
             .iter()
             .flat_map(|p| p.vertices().iter().flat_map(|v| v.to_array())),
     );
-    u32s(&mut out, &mut lists.cells.iter().copied());
-    u32s(&mut out, &mut lists.offsets.iter().copied());
-    u32s(&mut out, &mut lists.refs.iter().copied());
+    u32s(
+        &mut out,
+        &mut grid.ids().unwrap_or_default().iter().copied(),
+    );
+    u32s(&mut out, &mut lists.cells().iter().copied());
+    u32s(&mut out, &mut lists.offsets().iter().copied());
+    u32s(&mut out, &mut lists.refs().iter().copied());
     let sum = fnv1a(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
@@ -146,8 +160,15 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         return Err(bad("not a gridtrace grid (bad magic or too short)", 0));
     }
     let mut r = Reader { bytes, at: 8 };
-    if r.u32()? != VERSION {
-        return Err(bad("unsupported version", 8));
+    match r.u32()? {
+        VERSION => {}
+        1 => {
+            return Err(bad(
+                "version 1 grids carry no primitive numbers of the model file (triangles are named in the grid's storage order); bake the grid again",
+                8,
+            ));
+        }
+        _ => return Err(bad("unsupported version", 8)),
     }
     let layout = match r.u32()? {
         0 => Layout::Hashed,
@@ -156,16 +177,23 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
     };
     let (min, max) = (r.vec3()?, r.vec3()?);
     let resolution = [r.u32()?, r.u32()?, r.u32()?];
-    let counts: [u64; 5] = [
+    let counts: [u64; 6] = [
+        r.u32()?.into(),
         r.u32()?.into(),
         r.u32()?.into(),
         r.u32()?.into(),
         r.u32()?.into(),
         r.u32()?.into(),
     ];
-    let [t, p, v, c, refs] = counts;
+    let [t, p, v, c, refs, ids] = counts;
+    if ids != 0 && ids != t + p {
+        return Err(bad(
+            "the number of primitive numbers is neither 0 nor one per primitive",
+            HEADER_BYTES - 4,
+        ));
+    }
     // 4-byte words after the header, then the checksum.
-    let words = 9 * t + p + 3 * v + c + (c + 1) + refs;
+    let words = 9 * t + p + 3 * v + ids + c + (c + 1) + refs;
     let expected = HEADER_BYTES as u64 + 4 * words + 8;
     if bytes.len() as u64 != expected {
         return Err(bad(
@@ -205,10 +233,16 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         let vertices = (0..k).map(|_| r.vec3()).collect::<Result<Vec<_>, _>>()?;
         polygons.push(Polygon::new(i, vertices)?);
     }
-    let lists = VoxelLists {
-        cells: r.u32s(c as usize)?,
-        offsets: r.u32s(c as usize + 1)?,
-        refs: r.u32s(refs as usize)?,
-    };
-    Grid::new(spec, triangles, polygons, lists, layout)
+    let ids = r.u32s(ids as usize)?;
+    let lists = VoxelLists::new(
+        r.u32s(c as usize)?,
+        r.u32s(c as usize + 1)?,
+        r.u32s(refs as usize)?,
+    )?;
+    let grid = Grid::new(spec, triangles, polygons, lists, layout)?;
+    if ids.is_empty() {
+        Ok(grid)
+    } else {
+        grid.with_ids(ids)
+    }
 }

@@ -94,6 +94,21 @@ pub enum GridError {
         /// Byte offset at which it was found.
         offset: usize,
     },
+    /// A primitive reaches outside the grid's box (a grid traces nothing
+    /// outside its box, so such a primitive would be missed where it pokes out).
+    OutsideBox {
+        /// Stored primitive number (triangles first, then polygons).
+        primitive: usize,
+        /// The vertex outside.
+        vertex: [f32; 3],
+    },
+    /// The caller's primitive numbers are not one per primitive.
+    BadIds {
+        /// Primitives in the grid.
+        expected: usize,
+        /// Numbers given.
+        got: usize,
+    },
     /// Building or loading would need more memory than allowed.
     OverBudget {
         /// Bytes needed.
@@ -163,6 +178,13 @@ impl fmt::Display for GridError {
             }
             Self::BadBytes { reason, offset } => {
                 write!(f, "serialised grid is malformed at byte {offset}: {reason}")
+            }
+            Self::OutsideBox { primitive, vertex } => write!(
+                f,
+                "primitive {primitive} has a vertex {vertex:?} outside the grid's box"
+            ),
+            Self::BadIds { expected, got } => {
+                write!(f, "{got} primitive numbers given for {expected} primitives")
             }
             Self::OverBudget { needed, limit } => write!(
                 f,

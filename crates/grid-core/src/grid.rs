@@ -1,179 +1,89 @@
-//! The grid: voxel lists over a [`GridSpec`], and the two queries
-//! `closest_hit` and `any_hit` (paper §II, all of it).
+//! The grid: the primitives, the numbers their caller gave them, and a
+//! structure of voxel lists over them, with the two queries `closest_hit`
+//! and `any_hit` (paper §II, all of it).
 //!
 //! Invariants (checked by [`Grid::validate`]):
 //! - bit `p` of the bit table is set exactly when voxel `p` has a list;
 //! - every non-degenerate primitive is listed in every voxel whose overlap
 //!   box ([`GridSpec::overlap_box`]) it touches, and in no other; degenerate
 //!   triangles are listed nowhere (they can never be hit);
-//! - each list is sorted by primitive id, without repeats.
+//! - each list is sorted by stored primitive number, without repeats;
+//! - every primitive lies inside the grid's box.
 //!
-//! Primitive ids: triangles are `0..T` in the order given, polygons follow
-//! as `T..T+P`.
+//! Primitive numbers: the grid stores triangles `0..T` in the order given,
+//! then polygons `T..T+P`; the lists use these stored numbers. A builder may
+//! store the primitives in another order than its caller's (grid-build
+//! sorts them along a Morton curve) and gives the grid the caller's number
+//! of each ([`Grid::with_ids`]); a [`Hit`] reports that number, looked up
+//! once per query, as Embree reports its caller's primitive ids.
 
 use alloc::vec::Vec;
-use core::ops::{ControlFlow, Range};
 
 use glam::Vec3;
 
-use crate::bits::BitTable;
 use crate::error::GridError;
-use crate::fixed::Fixed;
-use crate::hash::{DenseIndex, VoxelHash};
-use crate::mailbox::Mailbox;
-use crate::overlap::triangle_box_overlap;
-use crate::polygon::{PlaneHit, Polygon};
+use crate::lists::{Layout, VoxelLists};
+use crate::polygon::Polygon;
+use crate::query::{Collect, Hit, Nearest, Occluded, Query, Records};
 use crate::ray::Ray;
 use crate::scratch::Scratch;
 use crate::spec::GridSpec;
 use crate::stats::{Stats, count};
-use crate::traverse::{Frame, Visit, Walk};
-use crate::triangle::{self, ShearedRay};
-
-/// Marks a reference to a polygon cell record rather than to a triangle.
-/// Ids and record numbers are therefore limited to 2^31.
-const POLYGON_REF: u32 = 1 << 31;
-
-/// How a non-empty voxel's index finds its list.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Layout {
-    /// Bit table plus a hash table of the non-empty voxels (the paper's
-    /// scheme): space only for non-empty voxels.
-    #[default]
-    Hashed,
-    /// Bit table plus an offset for every voxel: no hash probe, 4 bytes per
-    /// voxel.
-    Dense,
-}
-
-/// Voxel lists in CSR form, as a builder produces them: list `k` belongs to
-/// voxel `cells[k]` (linear index, strictly increasing) and holds the
-/// primitive ids `refs[offsets[k]..offsets[k + 1]]` (strictly increasing,
-/// never empty). `offsets` has `cells.len() + 1` entries, starting at 0 and
-/// ending at `refs.len()`.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct VoxelLists {
-    /// Linear indices of the non-empty voxels.
-    pub cells: Vec<u32>,
-    /// Start of each list in `refs`, plus the end.
-    pub offsets: Vec<u32>,
-    /// Primitive ids.
-    pub refs: Vec<u32>,
-}
-
-/// A ray's closest intersection.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hit {
-    /// Ray parameter: the hit point is `origin + t * direction`.
-    pub t: f32,
-    /// Primitive id (triangles first, then polygons).
-    pub primitive: u32,
-    /// Barycentric weight of the triangle's second vertex (0 for polygons).
-    pub u: f32,
-    /// Barycentric weight of the triangle's third vertex (0 for polygons).
-    pub v: f32,
-}
+use crate::uniform::Uniform;
 
 /// Memory by component, mapping onto equation (13)'s terms.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct MemoryBytes {
     /// The bit table, one bit per voxel (s_b n³).
     pub bit_table: usize,
-    /// The voxel table: the hash table, or the dense per-voxel offsets (s_h R/λ).
-    pub hash: usize,
-    /// Object references and list offsets, with polygon cell records and
-    /// their edge subsets (s_r R).
+    /// The voxel table that finds a non-empty voxel's list: the hash table
+    /// and the list offsets, or the dense per-voxel offsets (s_h R/λ).
+    pub voxel_table: usize,
+    /// Object references, with polygon cell records and their edge subsets
+    /// (s_r R).
     pub references: usize,
     /// The primitives themselves (s_o N).
     pub objects: usize,
+    /// The caller's number of each primitive (none when none were given:
+    /// the stored order is the caller's).
+    pub ids: usize,
 }
 
 impl MemoryBytes {
     /// Sum of all components.
     pub fn total(&self) -> usize {
-        self.bit_table + self.hash + self.references + self.objects
+        self.bit_table + self.voxel_table + self.references + self.objects + self.ids
     }
 }
 
-/// What a voxel of the walk looked like (see [`Grid::walk`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct VoxelVisit {
-    /// The voxel (i, j, k).
-    pub voxel: [u32; 3],
-    /// Ray parameter where the ray enters the voxel.
-    pub t_enter: f32,
-    /// Ray parameter where it leaves.
-    pub t_exit: f32,
-    /// Length of the voxel's object list (0 for an empty voxel).
-    pub objects: u32,
-}
-
-/// One (polygon, voxel) record: a reference point of the plane inside the
-/// voxel, whether it is inside the polygon, and the edges touching the voxel.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct PolygonCell {
-    pub(crate) polygon: u32,
-    pub(crate) reference: [f32; 2],
-    pub(crate) reference_inside: bool,
-    pub(crate) edges: (u32, u32),
-}
-
+/// The structure of voxel lists a grid traces.
 #[derive(Clone, Debug)]
-enum Index {
-    Hashed { hash: VoxelHash, offsets: Vec<u32> },
-    Dense(DenseIndex),
+pub(crate) enum Structure {
+    /// The paper's uniform grid.
+    Uniform(Uniform),
 }
 
-/// A uniform grid over triangles and polygons, ready to trace. Immutable:
-/// trace it from any number of threads, each with its own [`Scratch`].
+/// A grid over triangles and polygons, ready to trace. Immutable: trace it
+/// from any number of threads, each with its own [`Scratch`].
 #[derive(Clone, Debug)]
 pub struct Grid {
-    spec: GridSpec,
-    frame: Frame,
-    layout: Layout,
-    bits: BitTable,
-    index: Index,
-    refs: Vec<u32>,
     triangles: Vec<[Vec3; 3]>,
     polygons: Vec<Polygon>,
-    polygon_cells: Vec<PolygonCell>,
-    polygon_edges: Vec<u32>,
-}
-
-/// Finding a voxel's list, monomorphised per layout.
-trait Lists: Copy {
-    fn list(self, p: usize) -> Range<usize>;
-}
-
-#[derive(Clone, Copy)]
-struct HashedLists<'a> {
-    hash: &'a VoxelHash,
-    offsets: &'a [u32],
-}
-
-impl Lists for HashedLists<'_> {
-    #[inline]
-    fn list(self, p: usize) -> Range<usize> {
-        match self.hash.get(p as u32) {
-            Some(k) => self.offsets[k as usize] as usize..self.offsets[k as usize + 1] as usize,
-            None => 0..0,
-        }
-    }
-}
-
-impl Lists for &DenseIndex {
-    #[inline]
-    fn list(self, p: usize) -> Range<usize> {
-        self.range(p)
-    }
+    /// The caller's number of stored primitive `i`; empty when none were
+    /// given (it is `i`).
+    ids: Vec<u32>,
+    structure: Structure,
 }
 
 impl Grid {
-    /// Makes a grid from already computed voxel lists (see [`VoxelLists`]).
-    /// Checks the lists' structure and that every id and voxel is in range,
-    /// and computes the per-voxel edge subsets of the polygons; a polygon
-    /// listed in a voxel it does not overlap is an error. Whether triangles
-    /// are listed in exactly the right voxels is checked by
+    /// Makes a uniform grid from already computed voxel lists (see
+    /// [`VoxelLists`]), numbering the primitives in the order given
+    /// (triangles first, then polygons; see [`Grid::with_ids`] for other
+    /// numbers). Checks that every voxel and primitive number of the lists
+    /// is in range and every vertex finite, and computes the per-voxel edge
+    /// subsets of the polygons; a polygon listed in a voxel it does not
+    /// overlap is an error. Whether triangles are listed in exactly the
+    /// right voxels, and lie inside the box, is checked by
     /// [`Grid::validate`], which costs an overlap test per reference.
     pub fn new(
         spec: GridSpec,
@@ -183,16 +93,10 @@ impl Grid {
         layout: Layout,
     ) -> Result<Grid, GridError> {
         let primitives = triangles.len() as u64 + polygons.len() as u64;
-        if primitives >= u64::from(POLYGON_REF) {
+        if primitives >= u64::from(crate::refs::POLYGON_REF) {
             return Err(GridError::TooLarge {
                 what: "primitives",
                 count: primitives,
-            });
-        }
-        if lists.refs.len() as u64 >= u64::from(POLYGON_REF) {
-            return Err(GridError::TooLarge {
-                what: "references",
-                count: lists.refs.len() as u64,
             });
         }
         // One branch-free pass (millions of vertices); the search for the
@@ -210,129 +114,119 @@ impl Grid {
                 }
             }
         }
-        check_lists(&lists, spec.voxel_count(), primitives)?;
-
-        let VoxelLists {
-            cells,
-            offsets,
-            mut refs,
-        } = lists;
-        let mut bits = BitTable::new(spec.voxel_count());
-        for &c in &cells {
-            bits.set(c as usize);
-        }
-
-        // Polygon references become cell records with their edge subsets.
-        let first_polygon = triangles.len() as u32;
-        let mut polygon_cells = Vec::new();
-        let mut polygon_edges = Vec::new();
-        for (k, &cell) in cells.iter().enumerate() {
-            if polygons.is_empty() {
-                break;
-            }
-            let voxel = spec.voxel_of(cell as usize);
-            let (lo, hi) = spec.overlap_box(voxel);
-            for r in &mut refs[offsets[k] as usize..offsets[k + 1] as usize] {
-                if *r < first_polygon {
-                    continue;
-                }
-                let polygon = *r - first_polygon;
-                let record = polygons[polygon as usize].cell_record(lo, hi).ok_or(
-                    GridError::ListMismatch {
-                        primitive: *r,
-                        voxel,
-                        listed: true,
-                    },
-                )?;
-                let start = polygon_edges.len() as u32;
-                polygon_edges.extend_from_slice(&record.edges);
-                if polygon_cells.len() as u64 >= u64::from(POLYGON_REF) {
-                    return Err(GridError::TooLarge {
-                        what: "polygon cell records",
-                        count: polygon_cells.len() as u64,
-                    });
-                }
-                *r = POLYGON_REF | polygon_cells.len() as u32;
-                polygon_cells.push(PolygonCell {
-                    polygon,
-                    reference: record.reference,
-                    reference_inside: record.reference_inside,
-                    edges: (start, polygon_edges.len() as u32),
-                });
-            }
-        }
-
-        let index = match layout {
-            Layout::Hashed => Index::Hashed {
-                hash: VoxelHash::new(&cells),
-                offsets,
-            },
-            Layout::Dense => Index::Dense(DenseIndex::new(spec.voxel_count(), &cells, &offsets)),
-        };
+        check_inside(&spec, &triangles, &polygons)?;
+        let uniform = Uniform::new(spec, lists, layout, triangles.len(), &polygons)?;
         Ok(Grid {
-            spec,
-            frame: Frame::new(&spec),
-            layout,
-            bits,
-            index,
-            refs,
             triangles,
             polygons,
-            polygon_cells,
-            polygon_edges,
+            ids: Vec::new(),
+            structure: Structure::Uniform(uniform),
         })
+    }
+
+    /// The grid with the caller's number of each stored primitive:
+    /// `ids[i]` is what a [`Hit`] on stored primitive `i` reports
+    /// (triangles first, then polygons). Any numbers are allowed; there
+    /// must be one per primitive.
+    pub fn with_ids(mut self, ids: Vec<u32>) -> Result<Grid, GridError> {
+        let primitives = self.primitive_count();
+        if ids.len() != primitives {
+            return Err(GridError::BadIds {
+                expected: primitives,
+                got: ids.len(),
+            });
+        }
+        self.ids = ids;
+        Ok(self)
+    }
+
+    /// The grid with every primitive number `id` replaced by `f(id)`: for
+    /// a caller that built the grid from a list of its own and numbers
+    /// that list's entries otherwise (a mesh whose faces are polygons).
+    pub fn renumbered(mut self, mut f: impl FnMut(u32) -> u32) -> Grid {
+        self.ids = (0..self.primitive_count() as u32)
+            .map(|i| f(self.primitive_id(i)))
+            .collect();
+        self
+    }
+
+    /// The caller's number of stored primitive `stored` (see
+    /// [`Grid::with_ids`]).
+    #[inline]
+    pub fn primitive_id(&self, stored: u32) -> u32 {
+        self.ids.get(stored as usize).copied().unwrap_or(stored)
+    }
+
+    /// The caller's numbers, or `None` when none were given (they are the
+    /// stored order).
+    pub(crate) fn ids(&self) -> Option<&[u32]> {
+        (!self.ids.is_empty()).then_some(&self.ids[..])
+    }
+
+    /// The structure traced.
+    pub(crate) fn structure(&self) -> &Structure {
+        &self.structure
+    }
+
+    /// The uniform grid (the only structure so far).
+    pub(crate) fn uniform(&self) -> &Uniform {
+        match &self.structure {
+            Structure::Uniform(u) => u,
+        }
     }
 
     /// The grid's box and resolution.
     pub fn spec(&self) -> &GridSpec {
-        &self.spec
+        self.uniform().spec()
     }
 
     /// The voxel-table layout chosen when the grid was built.
     pub fn layout(&self) -> Layout {
-        self.layout
+        self.uniform().layout()
     }
 
-    /// The triangles, by id.
+    /// The triangles in the order the grid stores them (stored number `i`
+    /// has the caller's number [`Grid::primitive_id`]`(i)`).
     pub fn triangles(&self) -> &[[Vec3; 3]] {
         &self.triangles
     }
 
-    /// The polygons; polygon `i` has primitive id `triangles().len() + i`.
+    /// The polygons in stored order; polygon `i` has stored number
+    /// `triangles().len() + i`.
     pub fn polygons(&self) -> &[Polygon] {
         &self.polygons
     }
 
+    /// Number of primitives, triangles and polygons.
+    pub fn primitive_count(&self) -> usize {
+        self.triangles.len() + self.polygons.len()
+    }
+
     /// Number of non-empty voxels.
     pub fn occupied_voxels(&self) -> usize {
-        self.bits.count_ones()
+        self.uniform().occupied_voxels()
     }
 
     /// Total number of object references over all voxel lists (the paper's R).
     pub fn references(&self) -> usize {
-        self.refs.len()
+        self.uniform().refs().refs.len()
     }
 
     /// Memory by component (see [`MemoryBytes`]).
     pub fn memory_bytes(&self) -> MemoryBytes {
-        let u32s = core::mem::size_of::<u32>();
-        let (hash, offsets) = match &self.index {
-            Index::Hashed { hash, offsets } => (hash.memory_bytes(), offsets.len() * u32s),
-            Index::Dense(d) => (d.memory_bytes(), 0),
-        };
+        let u = self.uniform();
+        let (bit_table, voxel_table) = u.table_bytes();
         MemoryBytes {
-            bit_table: self.bits.memory_bytes(),
-            hash,
-            references: self.refs.len() * u32s
-                + offsets
-                + self.polygon_cells.len() * core::mem::size_of::<PolygonCell>()
-                + self.polygon_edges.len() * u32s,
+            bit_table,
+            voxel_table,
+            references: u.refs().memory_bytes(),
             objects: self.triangles.len() * core::mem::size_of::<[Vec3; 3]>()
                 + self
                     .polygons
                     .iter()
                     .map(Polygon::memory_bytes)
                     .sum::<usize>(),
+            ids: self.ids.len() * core::mem::size_of::<u32>(),
         }
     }
 
@@ -362,224 +256,58 @@ impl Grid {
     }
 
     fn closest<const COUNT: bool>(&self, ray: &Ray, scratch: &mut Scratch) -> Option<Hit> {
-        scratch.begin_ray(self.triangles.len(), self.polygons.len());
-        let c = &mut scratch.stats;
-        count!(COUNT, c.rays += 1);
-        let walk = Walk::new(&self.frame, ray)?;
-        match &self.index {
-            Index::Hashed { hash, offsets } => {
-                self.nearest::<_, COUNT>(HashedLists { hash, offsets }, walk, ray, scratch)
-            }
-            Index::Dense(dense) => self.nearest::<_, COUNT>(dense, walk, ray, scratch),
-        }
+        let best = self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT>::new, |n| n.best)?;
+        best.map(|h| Hit {
+            primitive: self.primitive_id(h.primitive),
+            ..h
+        })
     }
 
     fn any<const COUNT: bool>(&self, ray: &Ray, scratch: &mut Scratch) -> bool {
+        self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT>::new, |o| o.hit)
+            .unwrap_or(false)
+    }
+
+    /// One query: a new signature for the ray, the walk through the
+    /// structure with the collector `make` gives, and `finish`'s reading of
+    /// it; `None` when the ray misses the grid's box.
+    #[inline]
+    fn query<'s, C: Collect, R, const COUNT: bool>(
+        &'s self,
+        ray: &'s Ray,
+        scratch: &'s mut Scratch,
+        make: impl FnOnce(Query<'s>) -> C,
+        finish: impl FnOnce(C) -> R,
+    ) -> Option<R> {
         scratch.begin_ray(self.triangles.len(), self.polygons.len());
         let c = &mut scratch.stats;
         count!(COUNT, c.rays += 1);
-        let Some(walk) = Walk::new(&self.frame, ray) else {
-            return false;
-        };
-        match &self.index {
-            Index::Hashed { hash, offsets } => {
-                self.occluded::<_, COUNT>(HashedLists { hash, offsets }, walk, ray, scratch)
-            }
-            Index::Dense(dense) => self.occluded::<_, COUNT>(dense, walk, ray, scratch),
-        }
-    }
-
-    /// Walks the voxels `ray` passes through, in order, empty ones
-    /// included, calling `f` for each until it returns `Break` (the paper's
-    /// Figure 1: for diagnostics and visualisation, not for speed).
-    pub fn walk(&self, ray: &Ray, f: impl FnMut(&VoxelVisit) -> ControlFlow<()>) {
-        let Some(walk) = Walk::new(&self.frame, ray) else {
-            return;
-        };
-        let mut v = Diagnostic {
-            grid: self,
-            walk,
-            f,
-        };
-        walk.run(&self.bits, &mut v, &mut Stats::default());
-    }
-
-    fn list(&self, p: usize) -> Range<usize> {
-        match &self.index {
-            Index::Hashed { hash, offsets } => HashedLists { hash, offsets }.list(p),
-            Index::Dense(dense) => dense.list(p),
-        }
-    }
-
-    fn nearest<L: Lists, const COUNT: bool>(
-        &self,
-        lists: L,
-        walk: Walk,
-        ray: &Ray,
-        s: &mut Scratch,
-    ) -> Option<Hit> {
-        let mut v = Nearest::<L, COUNT> {
-            q: Query::new(
-                self,
-                lists,
-                walk,
-                ray,
-                &mut s.triangles,
-                &mut s.polygons,
-                &mut s.stats,
-            ),
-            best: None,
-            tmax: ray.tmax(),
-            best_fixed: Fixed::NEVER,
-        };
         let mut walked = Stats::default();
-        walk.run(&self.bits, &mut v, &mut walked);
-        let best = v.best;
-        if COUNT {
-            s.stats += walked;
-        }
-        best
-    }
-
-    fn occluded<L: Lists, const COUNT: bool>(
-        &self,
-        lists: L,
-        walk: Walk,
-        ray: &Ray,
-        s: &mut Scratch,
-    ) -> bool {
-        let mut v = Occluded::<L, COUNT> {
-            q: Query::new(
-                self,
-                lists,
-                walk,
-                ray,
-                &mut s.triangles,
-                &mut s.polygons,
-                &mut s.stats,
-            ),
-            hit: false,
-        };
-        let mut walked = Stats::default();
-        walk.run(&self.bits, &mut v, &mut walked);
-        let hit = v.hit;
-        if COUNT {
-            s.stats += walked;
-        }
-        hit
-    }
-
-    /// Checks every invariant listed in the module docs. Costs an overlap
-    /// test for each primitive and each voxel near it.
-    pub fn validate(&self) -> Result<(), GridError> {
-        // The bit table agrees with the voxel table.
-        let occupied = self.bits.count_ones();
-        let lists = match &self.index {
-            Index::Hashed { hash, offsets } => {
-                if hash.len() != occupied || offsets.len() != occupied + 1 {
-                    return Err(GridError::BadVoxelLists {
-                        reason: "bit table and hash table disagree on the number of voxels",
-                        at: occupied as u64,
-                    });
-                }
-                occupied
-            }
-            Index::Dense(_) => self.spec.voxel_count(),
-        };
-        let _ = lists;
-        for p in 0..self.spec.voxel_count() {
-            let listed = !self.list(p).is_empty();
-            if listed != self.bits.contains(p) {
-                return Err(GridError::BadVoxelLists {
-                    reason: "bit table and voxel table disagree about a voxel",
-                    at: p as u64,
-                });
-            }
-        }
-
-        // Every primitive is listed exactly where it overlaps: compare the
-        // (primitive, voxel) pairs listed with those the overlap tests give.
-        let mut listed: Vec<(u32, u32)> = Vec::with_capacity(self.refs.len());
-        for p in self.bits.iter_ones() {
-            for &r in &self.refs[self.list(p)] {
-                listed.push((self.primitive_of(r), p as u32));
-            }
-        }
-        listed.sort_unstable();
-        let mut next = 0usize;
-        let total = self.triangles.len() + self.polygons.len();
-        let mut expected = Vec::new();
-        for id in 0..total as u32 {
-            expected.clear();
-            self.overlapped_voxels(id, &mut expected);
-            let start = next;
-            while next < listed.len() && listed[next].0 == id {
-                next += 1;
-            }
-            let have = &listed[start..next];
-            if let Some(i) = (0..have.len().max(expected.len()))
-                .find(|&i| have.get(i).map(|e| e.1) != expected.get(i).copied())
-            {
-                // The first difference: whichever list has the smaller voxel there.
-                let (voxel, is_listed) = match (have.get(i), expected.get(i)) {
-                    (Some(h), Some(&e)) if h.1 < e => (h.1, true),
-                    (Some(_), Some(&e)) => (e, false),
-                    (Some(h), None) => (h.1, true),
-                    (None, Some(&e)) => (e, false),
-                    (None, None) => (0, false),
+        let result = match &self.structure {
+            Structure::Uniform(u) => {
+                let walk = u.walk(ray)?;
+                let records = Records {
+                    triangles: &mut scratch.triangles,
+                    polygons: &mut scratch.polygons,
+                    stats: &mut scratch.stats,
                 };
-                return Err(GridError::ListMismatch {
-                    primitive: id,
-                    voxel: self.spec.voxel_of(voxel as usize),
-                    listed: is_listed,
-                });
-            }
-        }
-        Ok(())
-    }
-
-    /// The primitive id a reference stands for.
-    fn primitive_of(&self, r: u32) -> u32 {
-        if r & POLYGON_REF == 0 {
-            r
-        } else {
-            self.triangles.len() as u32 + self.polygon_cells[(r & !POLYGON_REF) as usize].polygon
-        }
-    }
-
-    /// Linear indices of the voxels primitive `id` should be listed in, ascending.
-    fn overlapped_voxels(&self, id: u32, out: &mut Vec<u32>) {
-        let t = self.triangles.len();
-        let (lo, hi) = if (id as usize) < t {
-            let tri = &self.triangles[id as usize];
-            if triangle::is_degenerate(tri) {
-                return;
-            }
-            (
-                tri[0].min(tri[1]).min(tri[2]),
-                tri[0].max(tri[1]).max(tri[2]),
-            )
-        } else {
-            self.polygons[id as usize - t].bounds()
-        };
-        let [ri, rj, rk] = self.spec.voxel_range(lo, hi);
-        for k in rk {
-            for j in rj.clone() {
-                for i in ri.clone() {
-                    let (blo, bhi) = self.spec.overlap_box([i, j, k]);
-                    let hit = if (id as usize) < t {
-                        triangle_box_overlap(&self.triangles[id as usize], blo, bhi)
-                    } else {
-                        self.polygons[id as usize - t]
-                            .cell_record(blo, bhi)
-                            .is_some()
-                    };
-                    if hit {
-                        out.push(self.spec.linear_index([i, j, k]) as u32);
-                    }
+                let query = Query::new(
+                    &self.triangles,
+                    &self.polygons,
+                    u.refs(),
+                    ray,
+                    walk.span(),
+                    records,
+                );
+                let mut collect = make(query);
+                u.trace(walk, &mut collect, &mut walked);
+                if COUNT {
+                    *collect.stats() += walked;
                 }
+                finish(collect)
             }
-        }
+        };
+        Some(result)
     }
 
     /// Serialises the grid (see [`Grid::from_bytes`]).
@@ -600,412 +328,76 @@ impl Grid {
         crate::bytes::read(bytes, limit)
     }
 
-    /// The lists in builder form, for serialisation.
+    /// The lists in builder form (stored numbers), for serialisation.
     pub(crate) fn voxel_lists(&self) -> VoxelLists {
-        let mut lists = VoxelLists {
-            cells: Vec::with_capacity(self.bits.count_ones()),
-            offsets: Vec::with_capacity(self.bits.count_ones() + 1),
-            refs: Vec::with_capacity(self.refs.len()),
-        };
-        lists.offsets.push(0);
-        for p in self.bits.iter_ones() {
-            lists.cells.push(p as u32);
-            for &r in &self.refs[self.list(p)] {
-                lists.refs.push(self.primitive_of(r));
-            }
-            lists.offsets.push(lists.refs.len() as u32);
-        }
-        lists
+        self.uniform().voxel_lists(self.triangles.len())
     }
 }
 
-/// Structural checks of builder lists.
-fn check_lists(l: &VoxelLists, voxels: usize, primitives: u64) -> Result<(), GridError> {
-    let bad = |reason, at: usize| {
-        Err(GridError::BadVoxelLists {
-            reason,
-            at: at as u64,
-        })
-    };
-    if l.offsets.len() != l.cells.len() + 1 || l.offsets.first() != Some(&0) {
-        return bad(
-            "offsets must have one entry per cell plus one, starting at 0",
-            0,
-        );
+/// That every vertex lies in the closed box of `spec`: a grid traces
+/// nothing outside its box, so a primitive poking out would be missed there
+/// without a word (issue 19). One branch-free pass; the culprit is searched
+/// for only when there is one.
+fn check_inside(
+    spec: &GridSpec,
+    triangles: &[[Vec3; 3]],
+    polygons: &[Polygon],
+) -> Result<(), GridError> {
+    let (lo, hi) = (spec.bounds().min(), spec.bounds().max());
+    let inside = |v: &Vec3| v.cmpge(lo).all() & v.cmple(hi).all();
+    let all = triangles.iter().fold(true, |ok, t| {
+        ok & inside(&t[0]) & inside(&t[1]) & inside(&t[2])
+    }) && polygons.iter().all(|p| p.vertices().iter().all(inside));
+    if all {
+        return Ok(());
     }
-    if l.offsets.last().map(|&o| o as usize) != Some(l.refs.len()) {
-        return bad(
-            "the last offset must equal the number of references",
-            l.offsets.len() - 1,
-        );
-    }
-    for (k, w) in l.cells.windows(2).enumerate() {
-        if w[0] >= w[1] {
-            return bad("cells must be strictly increasing", k + 1);
-        }
-    }
-    if let Some(&c) = l.cells.last()
-        && c as usize >= voxels
-    {
-        return bad("cell index outside the grid", l.cells.len() - 1);
-    }
-    for k in 0..l.cells.len() {
-        let (a, b) = (l.offsets[k] as usize, l.offsets[k + 1] as usize);
-        if a >= b || b > l.refs.len() {
-            return bad("each list must be non-empty and offsets increasing", k);
-        }
-        for i in a..b {
-            if u64::from(l.refs[i]) >= primitives {
-                return bad("primitive id out of range", i);
-            }
-            if i > a && l.refs[i - 1] >= l.refs[i] {
-                return bad("each list must be strictly increasing", i);
-            }
+    let vertices = triangles
+        .iter()
+        .map(|t| &t[..])
+        .chain(polygons.iter().map(Polygon::vertices));
+    for (primitive, vs) in vertices.enumerate() {
+        if let Some(v) = vs.iter().find(|v| !inside(v)) {
+            return Err(GridError::OutsideBox {
+                primitive,
+                vertex: v.to_array(),
+            });
         }
     }
     Ok(())
 }
 
-/// What both queries share: the grid, the per-ray constants, the
-/// mailboxes and the counters.
-struct Query<'a, L> {
-    grid: &'a Grid,
-    lists: L,
-    walk: Walk,
-    ray: &'a Ray,
-    sheared: ShearedRay,
-    triangle_box: &'a mut Mailbox<()>,
-    polygon_box: &'a mut Mailbox<Option<PlaneHit>>,
-    stats: &'a mut Stats,
-}
-
-impl<'a, L: Lists> Query<'a, L> {
-    fn new(
-        grid: &'a Grid,
-        lists: L,
-        walk: Walk,
-        ray: &'a Ray,
-        triangle_box: &'a mut Mailbox<()>,
-        polygon_box: &'a mut Mailbox<Option<PlaneHit>>,
-        stats: &'a mut Stats,
-    ) -> Self {
-        Query {
-            grid,
-            lists,
-            walk,
-            ray,
-            sheared: ShearedRay::new(ray.origin(), ray.direction()),
-            triangle_box,
-            polygon_box,
-            stats,
-        }
-    }
-
-    /// Whether triangle `id` is new to this ray, recording it if so (paper
-    /// §II, ray signatures): a repeated check is answered here, since its
-    /// result is already in the caller's nearest hit.
-    #[inline]
-    fn fresh<const COUNT: bool>(&mut self, id: u32) -> bool {
-        let c = &mut *self.stats;
-        if self.triangle_box.check(id as usize, || ()).1 {
-            count!(COUNT, c.repeated_checks += 1);
-            false
-        } else {
-            count!(COUNT, c.initial_tests += 1);
-            true
-        }
-    }
-
-    /// The watertight test of triangle `id`.
-    #[inline]
-    fn triangle(&self, id: u32, tmax: f32) -> Option<Hit> {
-        let tri = &self.grid.triangles[id as usize];
-        triangle::intersect(&self.sheared, tri, self.ray.tmin(), tmax).map(|h| Hit {
-            t: h.t,
-            primitive: id,
-            u: h.u,
-            v: h.v,
-        })
-    }
-
-    /// Which of four fresh triangles may be hit (bit i for `ids[i]`): the
-    /// watertight test's edge functions for all four in SIMD lanes, so
-    /// that a long voxel list costs a quarter of the tests
-    /// ([`triangle::candidates4`]); the candidates still get the full test.
-    #[inline]
-    fn candidates(&self, ids: [u32; 4]) -> u32 {
-        let tris = &self.grid.triangles;
-        let [a, b, c, d] = ids;
-        let tri = |id: u32| &tris[id as usize];
-        triangle::candidates4(&self.sheared, [tri(a), tri(b), tri(c), tri(d)])
-    }
-
-    /// A polygon in one voxel (paper §II, "Intersection calculations"):
-    /// the plane is intersected once per ray (cached under the signature);
-    /// only in the voxel the plane point lies in are the edges that cross
-    /// that voxel tested — none at all if the voxel lies wholly inside.
-    #[inline]
-    fn polygon<const COUNT: bool>(
-        &mut self,
-        record: u32,
-        next: [Fixed; 3],
-        tmax: f32,
-    ) -> Option<(Hit, Fixed)> {
-        let grid = self.grid;
-        let cell = &grid.polygon_cells[record as usize];
-        let polygon = &grid.polygons[cell.polygon as usize];
-        let ray = self.ray;
-        let c = &mut *self.stats;
-        let (plane, repeated) = self.polygon_box.check(cell.polygon as usize, || {
-            polygon.plane_hit(ray.origin(), ray.direction(), ray.tmin(), ray.tmax())
-        });
-        if repeated {
-            count!(COUNT, c.repeated_checks += 1);
-        } else {
-            count!(COUNT, c.initial_tests += 1);
-        }
-        let plane = plane?;
-        if plane.t > tmax {
-            return None;
-        }
-        // The cell record's parity test is valid only for a plane point in
-        // this voxel: one before or beyond the grid is no hit of this record.
-        let at = self.walk.fixed_within(plane.t)?;
-        if at < self.walk.enter_of(next) || at > Walk::exit_of(next) {
-            return None;
-        }
-        let edges = &grid.polygon_edges[cell.edges.0 as usize..cell.edges.1 as usize];
-        let (inside, tests) =
-            polygon.contains_in_cell(cell.reference, cell.reference_inside, edges, plane.p);
-        count!(COUNT, c.edge_tests += tests);
-        inside.then_some((
-            Hit {
-                t: plane.t,
-                primitive: grid.triangles.len() as u32 + cell.polygon,
-                u: 0.0,
-                v: 0.0,
-            },
-            at,
-        ))
-    }
-}
-
-/// `closest_hit`'s visitor: keeps the nearest hit found so far.
-///
-/// The paper accepts a hit found in a voxel only when it lies inside that
-/// voxel ("any intersections in later voxels will be further from the ray
-/// source"). We keep the nearest hit found so far and stop at the first
-/// voxel whose far side lies beyond it: the same answer, and a hit found
-/// early (an object reaching into a later voxel) need not be looked up again.
-struct Nearest<'a, L, const COUNT: bool> {
-    q: Query<'a, L>,
-    best: Option<Hit>,
-    /// The nearest hit's t so far, or the ray's tmax: what a new hit must
-    /// not exceed (kept apart from `best` so the loop reads one float).
-    tmax: f32,
-    best_fixed: Fixed,
-}
-
-impl<L: Lists, const COUNT: bool> Nearest<'_, L, COUNT> {
-    /// The full test of triangle `id`, keeping a nearer hit.
-    #[inline]
-    fn consider(&mut self, id: u32) {
-        if let Some(h) = self.q.triangle(id, self.tmax) {
-            self.best = Some(h);
-            self.tmax = h.t;
-            self.best_fixed = self.q.walk.fixed_at(h.t);
-        }
-    }
-
-    /// Tests the fresh triangles gathered so far, in list order.
-    #[inline]
-    fn flush(&mut self, batch: &[u32]) {
-        for &id in batch {
-            self.consider(id);
-        }
-    }
-}
-
-impl<L: Lists, const COUNT: bool> Visit for Nearest<'_, L, COUNT> {
-    const ALL_VOXELS: bool = false;
-    const COUNT: bool = COUNT;
-
-    #[inline]
-    fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
-        let c = &mut *self.q.stats;
-        count!(COUNT, c.hash_lookups += 1);
-        let grid = self.q.grid;
-        let exit = Walk::exit_of(next);
-        // Fresh triangles are tested four at a time; the candidates, and a
-        // remainder of fewer than four, one at a time in list order, so the
-        // hits are exactly those of testing the list one by one.
-        let mut batch = [0u32; 4];
-        let mut len = 0;
-        for &r in &grid.refs[self.q.lists.list(p)] {
-            if r & POLYGON_REF == 0 {
-                if !self.q.fresh::<COUNT>(r) {
-                    continue;
-                }
-                batch[len] = r;
-                len += 1;
-                if len == 4 {
-                    len = 0;
-                    let mut lanes = self.q.candidates(batch);
-                    while lanes != 0 {
-                        self.consider(batch[lanes.trailing_zeros() as usize]);
-                        lanes &= lanes - 1;
-                    }
-                }
-            } else {
-                self.flush(&batch[..len]);
-                len = 0;
-                if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, next, self.tmax) {
-                    self.best = Some(h);
-                    self.tmax = h.t;
-                    self.best_fixed = at;
-                }
-            }
-        }
-        self.flush(&batch[..len]);
-        if self.best_fixed <= exit {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    }
-}
-
-/// `any_hit`'s visitor: stops at the first hit.
-struct Occluded<'a, L, const COUNT: bool> {
-    q: Query<'a, L>,
-    hit: bool,
-}
-
-impl<L: Lists, const COUNT: bool> Visit for Occluded<'_, L, COUNT> {
-    const ALL_VOXELS: bool = false;
-    const COUNT: bool = COUNT;
-
-    #[inline]
-    fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
-        let c = &mut *self.q.stats;
-        count!(COUNT, c.hash_lookups += 1);
-        let grid = self.q.grid;
-        let tmax = self.q.ray.tmax();
-        // As in `Nearest`: four fresh triangles at a time. The shape of
-        // this loop is measured, not just tidy: the same loop with the
-        // batch tests moved into helper methods executed the same
-        // instructions (callgrind) but traced shadow rays 16–43% slower on
-        // the project machine (docs/benchmarks.md, performance log).
-        let mut batch = [0u32; 4];
-        let mut len = 0;
-        for &r in &grid.refs[self.q.lists.list(p)] {
-            let hit = if r & POLYGON_REF == 0 {
-                if !self.q.fresh::<COUNT>(r) {
-                    continue;
-                }
-                batch[len] = r;
-                len += 1;
-                if len < 4 {
-                    continue;
-                }
-                len = 0;
-                let mut lanes = self.q.candidates(batch);
-                let mut hit = false;
-                while lanes != 0 && !hit {
-                    hit = self
-                        .q
-                        .triangle(batch[lanes.trailing_zeros() as usize], tmax)
-                        .is_some();
-                    lanes &= lanes - 1;
-                }
-                hit
-            } else {
-                batch[..len]
-                    .iter()
-                    .any(|&id| self.q.triangle(id, tmax).is_some())
-                    || {
-                        len = 0;
-                        self.q
-                            .polygon::<COUNT>(r & !POLYGON_REF, next, tmax)
-                            .is_some()
-                    }
-            };
-            if hit {
-                self.hit = true;
-                return ControlFlow::Break(());
-            }
-        }
-        if batch[..len]
-            .iter()
-            .any(|&id| self.q.triangle(id, tmax).is_some())
-        {
-            self.hit = true;
-            return ControlFlow::Break(());
-        }
-        ControlFlow::Continue(())
-    }
-}
-
-/// [`Grid::walk`]'s visitor.
-struct Diagnostic<'a, F> {
-    grid: &'a Grid,
-    walk: Walk,
-    f: F,
-}
-
-impl<F: FnMut(&VoxelVisit) -> ControlFlow<()>> Visit for Diagnostic<'_, F> {
-    const ALL_VOXELS: bool = true;
-    const COUNT: bool = false;
-
-    fn voxel(&mut self, p: usize, occupied: bool, next: [Fixed; 3]) -> ControlFlow<()> {
-        let objects = if occupied {
-            self.grid.list(p).len() as u32
-        } else {
-            0
-        };
-        (self.f)(&VoxelVisit {
-            voxel: self.grid.spec.voxel_of(p),
-            t_enter: self.walk.t_at(self.walk.enter_of(next)) as f32,
-            t_exit: self.walk.t_at(Walk::exit_of(next)) as f32,
-            objects,
-        })
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::overlap::triangle_box_overlap;
     use crate::spec::Aabb;
+    use crate::triangle::{self, ShearedRay};
     use alloc::vec;
     use glam::Vec3;
     use proptest::prelude::*;
 
     /// The slowest correct builder: every primitive against every voxel.
     fn brute_lists(spec: &GridSpec, tris: &[[Vec3; 3]], polys: &[Polygon]) -> VoxelLists {
-        let mut lists = VoxelLists {
-            cells: vec![],
-            offsets: vec![0],
-            refs: vec![],
-        };
+        let (mut cells, mut offsets, mut refs) = (vec![], vec![0], vec![]);
         for p in 0..spec.voxel_count() {
             let (lo, hi) = spec.overlap_box(spec.voxel_of(p));
-            let before = lists.refs.len();
+            let before = refs.len();
             for (i, t) in tris.iter().enumerate() {
                 if !triangle::is_degenerate(t) && triangle_box_overlap(t, lo, hi) {
-                    lists.refs.push(i as u32);
+                    refs.push(i as u32);
                 }
             }
             for (i, q) in polys.iter().enumerate() {
                 if q.cell_record(lo, hi).is_some() {
-                    lists.refs.push((tris.len() + i) as u32);
+                    refs.push((tris.len() + i) as u32);
                 }
             }
-            if lists.refs.len() > before {
-                lists.cells.push(p as u32);
-                lists.offsets.push(lists.refs.len() as u32);
+            if refs.len() > before {
+                cells.push(p as u32);
+                offsets.push(refs.len() as u32);
             }
         }
-        lists
+        VoxelLists::new(cells, offsets, refs).unwrap()
     }
 
     /// Closest hit by testing every primitive.
@@ -1222,11 +614,7 @@ mod tests {
             .validate()
             .unwrap();
         // Listed in a far voxel too.
-        let extra = VoxelLists {
-            cells: vec![good.cells[0], 63],
-            offsets: vec![0, 1, 2],
-            refs: vec![0, 0],
-        };
+        let extra = VoxelLists::new(vec![good.cells()[0], 63], vec![0, 1, 2], vec![0, 0]).unwrap();
         let err = Grid::new(spec, vec![tri], vec![], extra, Layout::Hashed)
             .unwrap()
             .validate();
@@ -1235,123 +623,41 @@ mod tests {
             "{err:?}"
         );
         // Missing entirely.
-        let none = VoxelLists {
-            cells: vec![],
-            offsets: vec![0],
-            refs: vec![],
-        };
-        let err = Grid::new(spec, vec![tri], vec![], none, Layout::Dense)
+        let err = Grid::new(spec, vec![tri], vec![], VoxelLists::empty(), Layout::Dense)
             .unwrap()
             .validate();
         assert!(
             matches!(err, Err(GridError::ListMismatch { listed: false, .. })),
             "{err:?}"
         );
-        // Structural errors are caught at construction.
-        let bad = [
-            VoxelLists {
-                cells: vec![64],
-                offsets: vec![0, 1],
-                refs: vec![0],
-            },
-            VoxelLists {
-                cells: vec![0],
-                offsets: vec![0, 1],
-                refs: vec![1],
-            },
-            VoxelLists {
-                cells: vec![1, 0],
-                offsets: vec![0, 1, 2],
-                refs: vec![0, 0],
-            },
-            VoxelLists {
-                cells: vec![0],
-                offsets: vec![0, 0],
-                refs: vec![],
-            },
-            VoxelLists {
-                cells: vec![0],
-                offsets: vec![0, 2],
-                refs: vec![0, 0],
-            },
-            VoxelLists {
-                cells: vec![0],
-                offsets: vec![1],
-                refs: vec![0],
-            },
-        ];
-        for l in bad {
+        // Voxels and primitives out of range are caught at construction
+        // (the lists' own structure is checked by `VoxelLists::new`).
+        for (cells, refs) in [(vec![64], vec![0]), (vec![0], vec![1])] {
+            let lists = VoxelLists::new(cells, vec![0, 1], refs).unwrap();
             assert!(
-                Grid::new(spec, vec![tri], vec![], l.clone(), Layout::Hashed).is_err(),
-                "{l:?}"
+                matches!(
+                    Grid::new(spec, vec![tri], vec![], lists.clone(), Layout::Hashed),
+                    Err(GridError::BadVoxelLists { .. })
+                ),
+                "{lists:?}"
             );
         }
         let nan = [Vec3::NAN, Vec3::X, Vec3::Y];
-        assert!(
-            Grid::new(
-                spec,
-                vec![nan],
-                vec![],
-                VoxelLists {
-                    cells: vec![],
-                    offsets: vec![0],
-                    refs: vec![]
-                },
-                Layout::Hashed
-            )
-            .is_err()
-        );
-    }
-
-    /// The two grids of issue 19's fuzz finds (`shared/fuzz-finds/`),
-    /// built without bytes: one triangle strictly inside a 3×2×1 box whose
-    /// z extent is huge next to its upper face (−5877.5 to 1.5e-16, and
-    /// −3.9e8 to 6.1e-10). A ray from just below the upper face through
-    /// the vertex (0, 0, 0) was clipped away in grid space, where its
-    /// origin rounded onto that face; the triangle test alone hits it.
-    #[test]
-    fn fuzz_finds_tiny_face_beside_a_huge_extent() {
-        let f = f32::from_bits;
-        let tri = [
-            Vec3::ZERO,
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(0.0, f(0x3f80_0040), 0.0),
+        assert!(matches!(
+            Grid::new(spec, vec![nan], vec![], VoxelLists::empty(), Layout::Hashed),
+            Err(GridError::NonFiniteVertex { .. })
+        ));
+        // A triangle poking out of the box is refused: the grid would miss
+        // it where it lies outside (issue 19).
+        let outside = [
+            Vec3::new(0.5, 0.5, 0.5),
+            Vec3::new(1.5, 0.5, 0.5),
+            Vec3::new(0.5, 0.6, 0.5),
         ];
-        for (z_min, z_max) in [(0xc5b7_ac27, 0x2527_c5ac), (0xcdb7_ac27, 0x3027_c5ac)] {
-            let min = Vec3::new(f(0xb727_c5ac), f(0xb727_c5ac), f(z_min));
-            let max = Vec3::new(f(0x3f80_0054), f(0x3f80_2c54), f(z_max));
-            let spec = GridSpec::new(Aabb::new(min, max).unwrap(), [3, 2, 1]).unwrap();
-            let lists = brute_lists(&spec, &[tri], &[]);
-            assert_eq!(
-                lists.cells.len(),
-                5,
-                "the triangle overlaps five of the six voxels"
-            );
-            let grid = Grid::new(spec, vec![tri], vec![], lists, Layout::Hashed).unwrap();
-            grid.validate().unwrap();
-            let mut s = Scratch::new();
-            // The fuzz target's rays: between the box's corners, its centre
-            // and the triangle's vertices, each starting one length back.
-            let mut points = vec![min, max, (min + max) * 0.5];
-            points.extend(tri);
-            let mut compared = 0;
-            for &o in &points {
-                for &p in &points {
-                    let Ok(ray) = Ray::from_origin(o - (p - o), p - o) else {
-                        continue;
-                    };
-                    let want = crate::intersect_triangle(&ray, &tri).map(|h| h.t);
-                    assert_eq!(grid.closest_hit(&ray, &mut s).map(|h| h.t), want, "{ray:?}");
-                    assert_eq!(grid.any_hit(&ray, &mut s), want.is_some(), "{ray:?}");
-                    compared += 1;
-                }
-            }
-            assert!(compared >= 30);
-            // The failing ray itself: from the vertex (0, 0, 0) towards the
-            // box's maximum corner, starting one length back (t = 1 there).
-            let ray = Ray::from_origin(-max, max).unwrap();
-            assert_eq!(grid.closest_hit(&ray, &mut s).map(|h| h.t), Some(1.0));
-        }
+        assert!(matches!(
+            Grid::new(spec, vec![outside], vec![], VoxelLists::empty(), Layout::Hashed),
+            Err(GridError::OutsideBox { primitive: 0, vertex }) if vertex == [1.5, 0.5, 0.5]
+        ));
     }
 
     #[test]
@@ -1397,16 +703,17 @@ mod tests {
         );
 
         // A large triangle in the plane y = 0.55, seen edge-on by a ray
-        // along x at y = 0.56: every voxel of the row lists it, the ray
-        // tests it once and answers the other 7 checks by its signature.
+        // along x at y = 0.56 near its long edge: every voxel of the row
+        // lists it, the ray tests it once and answers the other 7 checks
+        // by its signature.
         let big = [
-            Vec3::new(-1.0, 0.55, -1.0),
-            Vec3::new(3.0, 0.55, -1.0),
-            Vec3::new(-1.0, 0.55, 3.0),
+            Vec3::new(-0.5, 0.55, -0.5),
+            Vec3::new(1.5, 0.55, -0.5),
+            Vec3::new(-0.5, 0.55, 1.5),
         ];
         let (grid, _, _) = scene(vec![big], vec![], [8, 8, 8], Layout::Hashed);
         s.reset_stats();
-        let ray = Ray::from_origin(Vec3::new(-1.0, 0.56, 0.5), Vec3::X).unwrap();
+        let ray = Ray::from_origin(Vec3::new(-1.0, 0.56, -0.4), Vec3::X).unwrap();
         assert_eq!(grid.closest_hit_counted(&ray, &mut s), None);
         let st = s.stats();
         assert_eq!(st.bit_tests, 8);

@@ -11,21 +11,32 @@
 //! | paper, §II | here |
 //! |---|---|
 //! | voxels, n×n×n (here nx×ny×nz) | [`GridSpec`] |
-//! | next-cell calculation: dx, dy, dz, ∂x, ∂y, ∂z, p, px, py, pz | `traverse` (the loop), `fixed` ([`FRACTION_BITS`]) |
+//! | next-cell calculation: dx, dy, dz, ∂x, ∂y, ∂z, p, px, py, pz | `traverse` (`NextCell`, the loop), `fixed` ([`FRACTION_BITS`]) |
 //! | termination by sx, sy, sz; one loop copy per exit axis | `traverse` |
-//! | initialization: ⌊x⌋+1−x, ∂ = q/c | `traverse::Walk::new` |
+//! | initialization: ⌊x⌋+1−x, ∂ = q/c | `traverse` (`NextCell::new`) |
 //! | the bit table | `bits` |
-//! | the hash table (and a dense alternative) | `hash`, [`Layout`] |
-//! | ray signatures | [`Mailbox`], [`Scratch`] |
+//! | the hash table (and a dense alternative) | `hash`, [`Layout`], `uniform` (the structure) |
+//! | each voxel's list of objects | [`VoxelLists`], `refs` (as traced) |
+//! | intersection calculations: the voxel's list, the nearest hit | `query` (`Nearest`, `Occluded`) |
+//! | ray signatures | `mailbox` (the records), [`Scratch`] (one per thread) |
 //! | polygons: plane once per ray, only the edges crossing the voxel | [`Polygon`] |
 //! | the operation counts of §III | `Stats`, `Grid::closest_hit_counted` (feature `stats`) |
 //!
 //! Triangles use the watertight test of Woop, Benthin and Wald (2013), so
 //! rays through shared edges and vertices of a closed mesh never slip through.
 //!
-//! The lists themselves are computed by a builder (the `scene` crate's
-//! `build` module) and handed over as [`VoxelLists`]; [`Grid::to_bytes`] and
+//! The lists themselves are computed by a builder (the `grid-build` crate)
+//! and handed over as [`VoxelLists`], with the caller's number of each
+//! primitive ([`Grid::with_ids`]: a [`Hit`] names the caller's primitive,
+//! whatever order the grid stores them in); [`Grid::to_bytes`] and
 //! [`Grid::from_bytes`] move a built grid to a device.
+//!
+//! Module map beyond the paper's mechanisms: `grid` (the [`Grid`] type and
+//! its queries), `lists` and `refs` (the lists as built and as traced),
+//! `uniform` (the structure: bit table, voxel table, walk), `query` (what a
+//! query does with each voxel), `diagnostic` ([`Grid::walk`]), `validate`
+//! ([`Grid::validate`]), `bytes` (the serialised form), `overlap` (the
+//! exact triangle/box test the builder and `validate` share).
 //!
 //! ```
 //! use core::ops::ControlFlow;
@@ -36,7 +47,7 @@
 //! // cube: it lies in voxel (0, 0, 0) only, whose linear index is 0.
 //! let triangle = [Vec3::new(0.1, 0.1, 0.25), Vec3::new(0.4, 0.1, 0.25), Vec3::new(0.1, 0.4, 0.25)];
 //! let spec = GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::ONE)?, 2)?;
-//! let lists = VoxelLists { cells: vec![0], offsets: vec![0, 1], refs: vec![0] };
+//! let lists = VoxelLists::new(vec![0], vec![0, 1], vec![0])?;
 //! let grid = Grid::new(spec, vec![triangle], vec![], lists, Layout::Hashed)?;
 //! grid.validate()?;
 //!
@@ -59,27 +70,35 @@ extern crate alloc;
 
 mod bits;
 mod bytes;
+mod diagnostic;
 mod error;
 mod fixed;
 mod grid;
 mod hash;
+mod lists;
 mod mailbox;
 mod overlap;
 mod polygon;
+mod query;
 mod ray;
+mod refs;
 mod scratch;
 mod spec;
 mod stats;
 mod traverse;
 mod triangle;
+mod uniform;
+mod validate;
 
 pub use bytes::DEFAULT_LOAD_LIMIT;
+pub use diagnostic::VoxelVisit;
 pub use error::GridError;
 pub use fixed::{FRACTION_BITS, WALK_RESOLUTION};
-pub use grid::{Grid, Hit, Layout, MemoryBytes, VoxelLists, VoxelVisit};
-pub use mailbox::Mailbox;
+pub use grid::{Grid, MemoryBytes};
+pub use lists::{Layout, VoxelLists};
 pub use overlap::triangle_box_overlap;
 pub use polygon::Polygon;
+pub use query::Hit;
 pub use ray::Ray;
 pub use scratch::Scratch;
 pub use spec::{Aabb, GridSpec, MAX_AXIS_RESOLUTION, MAX_VOXELS, OVERLAP_MARGIN};

@@ -21,25 +21,17 @@ use alloc::vec::Vec;
 /// already folded into the ray's nearest-so-far hit when first computed), the
 /// plane intersection for polygons.
 #[derive(Clone, Debug, Default)]
-pub struct Mailbox<R> {
+pub(crate) struct Mailbox<R> {
     records: Vec<(u32, R)>,
     signature: u32,
 }
 
 impl<R: Copy + Default> Mailbox<R> {
-    /// An empty mailbox; it grows to the number of objects on first use.
-    pub fn new() -> Mailbox<R> {
-        Mailbox {
-            records: Vec::new(),
-            signature: 0,
-        }
-    }
-
     /// Starts a new ray over `objects` objects: gives it a fresh signature.
     /// Records are not touched, except once every 2^32 − 1 rays when the
     /// counter wraps.
     #[inline]
-    pub fn begin_ray(&mut self, objects: usize) {
+    pub(crate) fn begin_ray(&mut self, objects: usize) {
         if self.records.len() != objects {
             self.records.clear();
             self.records.resize(objects, (0, R::default()));
@@ -55,7 +47,8 @@ impl<R: Copy + Default> Mailbox<R> {
     }
 
     /// The current ray's signature (1 or more once a ray has begun).
-    pub fn signature(&self) -> u32 {
+    #[cfg(test)]
+    pub(crate) fn signature(&self) -> u32 {
         self.signature
     }
 
@@ -67,7 +60,7 @@ impl<R: Copy + Default> Mailbox<R> {
     /// # Panics
     /// If `id` is not below the object count given to [`Mailbox::begin_ray`].
     #[inline]
-    pub fn check(&mut self, id: usize, compute: impl FnOnce() -> R) -> (R, bool) {
+    pub(crate) fn check(&mut self, id: usize, compute: impl FnOnce() -> R) -> (R, bool) {
         let record = &mut self.records[id];
         if record.0 == self.signature {
             (record.1, true)
@@ -91,7 +84,7 @@ mod tests {
 
     #[test]
     fn repeated_checks_are_answered() {
-        let mut m: Mailbox<u8> = Mailbox::new();
+        let mut m: Mailbox<u8> = Mailbox::default();
         m.begin_ray(3);
         let mut calls = 0;
         assert_eq!(
@@ -115,7 +108,7 @@ mod tests {
 
     #[test]
     fn wrap_around_clears_records() {
-        let mut m: Mailbox<u8> = Mailbox::new();
+        let mut m: Mailbox<u8> = Mailbox::default();
         m.begin_ray(2);
         m.check(0, || 1);
         // Record 0 now carries signature 1. Jump to the end of the counter,

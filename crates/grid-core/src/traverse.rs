@@ -1,7 +1,7 @@
 //! The next-cell traversal of paper §II: "The complete algorithm, including
 //! hashing and using sx, sy and sz for termination".
 //!
-//! Per ray, [`Walk::new`] does the paper's "Initialization": the ray is
+//! Per ray, [`NextCell::new`] does the paper's "Initialization": the ray is
 //! clipped to the grid box and to `[tmin, tmax]`, and for each axis it sets
 //! the increment `∂ = q/|c|` (the distance between two crossings of that
 //! axis's walls), the distance `d` to the first crossing (`(⌊x⌋+1−x)·∂` or
@@ -21,11 +21,11 @@
 //! axis, so an axis can never be stepped more than `k` times.
 //!
 //! Following the paper's optimisation "It is worth keeping three copies of
-//! the code, each with only one termination test", [`Walk::run`] picks the
+//! the code, each with only one termination test", [`NextCell::run`] picks the
 //! axis whose limit comes first and runs a copy of the loop that tests only
 //! that limit. (With the axis order x, y, z breaking ties, an axis other than
 //! the exit axis is only stepped while its `d` is below its own limit — see
-//! the comments in `walk`.) Rounding may leave a crossing on another axis a
+//! the comments in `steps`.) Rounding may leave a crossing on another axis a
 //! hair before the exit axis's limit; `finish` takes those last steps with
 //! all three tests, so the walk always ends in the exit cell.
 
@@ -64,8 +64,8 @@ pub(crate) trait Visit {
     const COUNT: bool;
 
     /// Voxel `p` is visited; `next` holds the distances to the next wall
-    /// crossing on each axis ([`Walk::exit_of`] and [`Walk::enter_of`] turn
-    /// them into the voxel's span). Return `Break` to stop the walk.
+    /// crossing on each axis ([`CellSpan`] turns them into the voxel's
+    /// span). Return `Break` to stop the walk.
     fn voxel(&mut self, p: usize, occupied: bool, next: [Fixed; 3]) -> ControlFlow<()>;
 }
 
@@ -101,9 +101,77 @@ impl Frame {
     }
 }
 
+/// Where a ray's fixed-point distances start and how long they are: the
+/// part of the ray inside the grid box and `[tmin, tmax]`, as ray
+/// parameters. Every distance of a walk (and of a nested walk inside one of
+/// its cells) is in units of this span.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Span {
+    /// Ray parameter where the walk starts (the span's start).
+    t0: f64,
+    /// Length of the span in ray parameter units.
+    length: f64,
+    /// `1 / length`, or a huge finite value for a zero span.
+    inv_length: f64,
+}
+
+impl Span {
+    /// A ray parameter as a fixed-point distance from the span's start.
+    #[inline]
+    pub(crate) fn fixed_at(&self, t: f32) -> Fixed {
+        Fixed::from_spans((f64::from(t) - self.t0) * self.inv_length)
+    }
+
+    /// A ray parameter as a fixed-point distance, or `None` when it lies
+    /// outside the span (before the ray enters the grid or after it
+    /// leaves): [`Span::fixed_at`] would clamp such a t onto the span's
+    /// ends, where it would look as if it lay in the first or last voxel.
+    #[inline]
+    pub(crate) fn fixed_within(&self, t: f32) -> Option<Fixed> {
+        let spans = (f64::from(t) - self.t0) * self.inv_length;
+        (0.0..=1.0)
+            .contains(&spans)
+            .then(|| Fixed::from_spans(spans))
+    }
+
+    /// A fixed-point distance as a ray parameter.
+    pub(crate) fn t_at(&self, f: Fixed) -> f64 {
+        self.t0 + f.to_spans() * self.length
+    }
+}
+
+/// One voxel of a walk, as the distances the loop holds when it visits it:
+/// the next wall crossing on each axis and the distance between crossings.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CellSpan {
+    /// Distances to the next wall crossing on each axis.
+    pub(crate) next: [Fixed; 3],
+    /// Distances between two crossings on each axis (∂x, ∂y, ∂z).
+    pub(crate) delta: [Fixed; 3],
+}
+
+impl CellSpan {
+    /// Where the ray leaves the voxel: the nearest next crossing.
+    #[inline]
+    pub(crate) fn exit(&self) -> Fixed {
+        self.next[0].min(self.next[1]).min(self.next[2])
+    }
+
+    /// Where the ray entered the voxel: the latest crossing so far,
+    /// `next − ∂` on the axis crossed last (0 for the first voxel: on an
+    /// axis not crossed yet the previous wall lies behind the entry point,
+    /// so `next − ∂ ≤ 0` there). Costs nothing in the loop, which keeps no
+    /// "enter" variable; only polygons and diagnostics ask for it.
+    #[inline]
+    pub(crate) fn enter(&self) -> Fixed {
+        let last = |a: usize| Fixed(self.next[a].0.saturating_sub(self.delta[a].0));
+        last(0).max(last(1)).max(last(2))
+    }
+}
+
 /// A ray set up for the next-cell loop.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Walk {
+pub(crate) struct NextCell {
     /// Linear index of the current voxel.
     p: usize,
     /// Distances to the next wall crossing on each axis (dx, dy, dz).
@@ -116,18 +184,14 @@ pub(crate) struct Walk {
     step: [usize; 3],
     /// The axis whose limit comes first.
     exit_axis: usize,
-    /// Ray parameter where the walk starts (the span's start).
-    t0: f64,
-    /// Length of the span in ray parameter units.
-    span: f64,
-    /// `1 / span`, or a huge finite value for a zero span.
-    inv_span: f64,
+    /// The span the distances are measured in.
+    span: Span,
 }
 
-impl Walk {
+impl NextCell {
     /// The paper's per-ray "Initialization", or `None` if the ray misses the
     /// grid box within `[tmin, tmax]`.
-    pub(crate) fn new(frame: &Frame, ray: &Ray) -> Option<Walk> {
+    pub(crate) fn new(frame: &Frame, ray: &Ray) -> Option<NextCell> {
         // Grid space: voxels are unit cubes, as the paper assumes. f64 keeps
         // far-from-origin scenes exact: (origin - min) of two f32 is exact.
         // Plain arrays, not `DVec3`, whose `Index` is a `match` per access.
@@ -176,16 +240,18 @@ impl Walk {
             f64::MAX
         };
 
-        let mut walk = Walk {
+        let mut walk = NextCell {
             p: 0,
             d: [Fixed::NEVER; 3],
             delta: [Fixed::NEVER; 3],
             s: [Fixed::NEVER; 3],
             step: [0; 3],
             exit_axis: X,
-            t0,
-            span,
-            inv_span,
+            span: Span {
+                t0,
+                length: span,
+                inv_length: inv_span,
+            },
         };
         for a in 0..3 {
             let entry = o[a] + c[a] * t0;
@@ -220,45 +286,16 @@ impl Walk {
         Some(walk)
     }
 
-    /// Where the ray leaves the current voxel: the nearest next crossing.
+    /// The span the walk's distances are measured in.
     #[inline]
-    pub(crate) fn exit_of(next: [Fixed; 3]) -> Fixed {
-        next[0].min(next[1]).min(next[2])
+    pub(crate) fn span(&self) -> Span {
+        self.span
     }
 
-    /// Where the ray entered the current voxel: the latest crossing so far,
-    /// `next − ∂` on the axis crossed last (0 for the first voxel: on an axis
-    /// not crossed yet the previous wall lies behind the entry point, so
-    /// `next − ∂ ≤ 0` there). Costs nothing in the loop, which keeps no
-    /// "enter" variable; only polygons ask for it.
+    /// The distances between crossings (∂x, ∂y, ∂z).
     #[inline]
-    pub(crate) fn enter_of(&self, next: [Fixed; 3]) -> Fixed {
-        let last = |a: usize| Fixed(next[a].0.saturating_sub(self.delta[a].0));
-        last(0).max(last(1)).max(last(2))
-    }
-
-    /// A ray parameter as a fixed-point distance from the span's start.
-    #[inline]
-    pub(crate) fn fixed_at(&self, t: f32) -> Fixed {
-        Fixed::from_spans((f64::from(t) - self.t0) * self.inv_span)
-    }
-
-    /// A ray parameter as a fixed-point distance, or `None` when it lies
-    /// outside the span the walk covers (before the ray enters the grid or
-    /// after it leaves): [`Walk::fixed_at`] would clamp such a t onto the
-    /// span's ends, where it would look as if it lay in the first or last
-    /// voxel.
-    #[inline]
-    pub(crate) fn fixed_within(&self, t: f32) -> Option<Fixed> {
-        let spans = (f64::from(t) - self.t0) * self.inv_span;
-        (0.0..=1.0)
-            .contains(&spans)
-            .then(|| Fixed::from_spans(spans))
-    }
-
-    /// A fixed-point distance as a ray parameter.
-    pub(crate) fn t_at(&self, f: Fixed) -> f64 {
-        self.t0 + f.to_spans() * self.span
+    pub(crate) fn delta(&self) -> [Fixed; 3] {
+        self.delta
     }
 
     /// Walks the voxels along the ray, calling `v` for each non-empty one
@@ -267,9 +304,9 @@ impl Walk {
     #[inline]
     pub(crate) fn run<V: Visit>(self, bits: &BitTable, v: &mut V, c: &mut Stats) {
         let _ = match self.exit_axis {
-            X => self.walk::<X, V>(bits, v, c),
-            Y => self.walk::<Y, V>(bits, v, c),
-            _ => self.walk::<Z, V>(bits, v, c),
+            X => self.steps::<X, V>(bits, v, c),
+            Y => self.steps::<Y, V>(bits, v, c),
+            _ => self.steps::<Z, V>(bits, v, c),
         };
     }
 
@@ -283,7 +320,7 @@ impl Walk {
     /// `d[a] < d[EXIT] <= s[EXIT] <= s[a]`. Either way `d[a] < s[a]`: that
     /// axis still has walls left inside the grid.
     #[inline(always)]
-    fn walk<const EXIT: usize, V: Visit>(
+    fn steps<const EXIT: usize, V: Visit>(
         self,
         bits: &BitTable,
         v: &mut V,
@@ -324,7 +361,7 @@ impl Walk {
             }
             count!(V::COUNT, c.voxels_stepped += 1);
         }
-        Walk {
+        NextCell {
             p,
             d: [dx, dy, dz],
             ..self
@@ -368,7 +405,7 @@ mod tests {
 
     /// Records every voxel the walk visits.
     struct Record {
-        walk: Walk,
+        delta: [Fixed; 3],
         cells: Vec<(usize, Fixed, Fixed)>,
     }
 
@@ -376,16 +413,19 @@ mod tests {
         const ALL_VOXELS: bool = true;
         const COUNT: bool = true;
         fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
-            self.cells
-                .push((p, self.walk.enter_of(next), Walk::exit_of(next)));
+            let span = CellSpan {
+                next,
+                delta: self.delta,
+            };
+            self.cells.push((p, span.enter(), span.exit()));
             ControlFlow::Continue(())
         }
     }
 
     fn walk_cells(spec: &GridSpec, ray: &Ray) -> Option<Vec<(usize, Fixed, Fixed)>> {
-        let walk = Walk::new(&Frame::new(spec), ray)?;
+        let walk = NextCell::new(&Frame::new(spec), ray)?;
         let mut r = Record {
-            walk,
+            delta: walk.delta(),
             cells: Vec::new(),
         };
         walk.run(

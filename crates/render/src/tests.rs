@@ -13,6 +13,7 @@ use crate::{Aov, Frame, RenderSettings, Scene, SceneMismatch, render, to_srgb8};
 
 /// A grid over `mesh`'s triangles, or (with `polygons`) its faces.
 fn grid_of(mesh: &Mesh, polygons: bool) -> Grid {
+    let polygons_wanted = polygons;
     let (triangles, polygons): (Vec<[Vec3; 3]>, Vec<Polygon>) = if polygons {
         let polygons = mesh
             .faces()
@@ -36,7 +37,14 @@ fn grid_of(mesh: &Mesh, polygons: bool) -> Grid {
     let bounds = grid_bounds(&triangles, &polygons).unwrap();
     let primitives = (triangles.len() + polygons.len()) as u64;
     let spec = GridSpec::cubic(bounds, 8 * primitives.max(8)).unwrap();
-    build_grid(triangles, polygons, spec, &BuildOptions::default()).unwrap()
+    let grid = build_grid(triangles, polygons, spec, &BuildOptions::default()).unwrap();
+    // The builder numbered the polygons 0..P, one per face in order; the
+    // mesh numbers its faces traced whole after its triangles.
+    if polygons_wanted {
+        grid.renumbered(|i| mesh.polygon_number(i))
+    } else {
+        grid
+    }
 }
 
 /// A mesh from OBJ and MTL text (the OBJ names its library `t.mtl`).
@@ -628,26 +636,31 @@ fn mismatched_grids_are_refused() {
     )
     .unwrap();
     let one = Mesh::from_triangles(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
-    assert_eq!(
-        Scene::new(grid_of(&one, false), mesh.clone()).err(),
-        Some(SceneMismatch::TriangleCount { grid: 1, mesh: 2 })
-    );
+    // A grid of the two-triangle mesh does not belong to the one-triangle
+    // mesh: its triangle number 1 names nothing there.
+    assert!(matches!(
+        Scene::new(grid_of(&mesh, false), one).err(),
+        Some(SceneMismatch::Triangle { number: 1, .. })
+    ));
     let square = load_text(
         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n",
         "",
         &LoadOptions::POLYGONS,
     );
     let polygons = grid_of(&square, true);
+    assert!(Scene::new(polygons.clone(), square.clone()).is_ok());
+    // The square's polygon number (2: after its two fan triangles) is no
+    // face of the triangle mesh.
     assert!(matches!(
         Scene::new(polygons.clone(), mesh).err(),
-        Some(SceneMismatch::PolygonCount { .. })
+        Some(SceneMismatch::Polygon { stored: 0, .. })
     ));
+    // Numbered as a triangle, the polygon names no face.
     assert!(matches!(
-        Scene::with_polygon_faces(polygons.clone(), square.clone(), vec![3]).err(),
-        Some(SceneMismatch::PolygonFace {
-            polygon: 0,
-            face: 3
+        Scene::new(polygons.renumbered(|_| 0), square).err(),
+        Some(SceneMismatch::Polygon {
+            stored: 0,
+            number: 0
         })
     ));
-    assert!(Scene::with_polygon_faces(polygons, square, vec![0]).is_ok());
 }

@@ -2,9 +2,9 @@
 //! was built from (for materials, vertex normals and faces), point lights,
 //! an ambient level and a background colour; and the surface at a hit.
 //!
-//! Not from the paper. Invariants of a [`Scene`]: grid primitive ids map
-//! onto the mesh, triangle `t` of the grid being triangle `t` of the mesh
-//! (PROTOCOL order) and polygon `p` being face `polygon_faces[p]`, with the
+//! Not from the paper. Invariants of a [`Scene`]: every primitive number of
+//! the grid is a number of the mesh ([`scene::Mesh::primitive`]): a
+//! triangle's is its PROTOCOL number, a polygon's names a face with the
 //! same number of corners; every light is finite; every shading material
 //! (MTL values sanitised once) is finite.
 
@@ -13,7 +13,9 @@ use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
 use grid_core::{Aabb, Grid, Hit};
-use scene::{Material, Mesh, MeshGrid, PointLight, default_light, lights_from_emitters};
+use scene::{
+    Material, Mesh, MeshGrid, MeshPrimitive, PointLight, default_light, lights_from_emitters,
+};
 
 use crate::optics::normalize;
 
@@ -30,50 +32,39 @@ pub const DEFAULT_BACKGROUND: Vec3 = Vec3::new(0.02, 0.025, 0.035);
 /// underflows, and MTL files sometimes carry huge `Ns` values for mirrors.
 const MAX_SHININESS: f32 = 1e4;
 
-/// Why a grid and a mesh do not belong together.
+/// Why a grid and a mesh do not belong together: a stored primitive whose
+/// number ([`grid_core::Hit::primitive`]) names nothing of that kind in the
+/// mesh ([`scene::Mesh::primitive`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum SceneMismatch {
-    /// The grid holds triangles, but not as many as the mesh (grid triangle
-    /// `t` must be mesh triangle `t`).
-    TriangleCount {
-        /// Triangles in the grid.
-        grid: usize,
-        /// Triangles in the mesh.
-        mesh: usize,
+    /// A triangle of the grid whose number is no triangle of the mesh.
+    Triangle {
+        /// The triangle's place among the grid's stored triangles.
+        stored: usize,
+        /// Its number.
+        number: u32,
     },
-    /// The grid's polygons are not one per face of the mesh (pass the face
-    /// of each polygon with [`Scene::with_polygon_faces`]).
-    PolygonCount {
-        /// Polygons in the grid.
-        grid: usize,
-        /// Faces in the mesh (or entries in the face list given).
-        faces: usize,
-    },
-    /// Polygon `polygon` names a face that does not exist or has another
-    /// number of corners.
-    PolygonFace {
-        /// The polygon (counted from 0 among the grid's polygons).
-        polygon: usize,
-        /// The face it was given.
-        face: u32,
+    /// A polygon of the grid whose number is no face of the mesh, or a
+    /// face with another number of corners.
+    Polygon {
+        /// The polygon's place among the grid's stored polygons.
+        stored: usize,
+        /// Its number.
+        number: u32,
     },
 }
 
 impl fmt::Display for SceneMismatch {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SceneMismatch::TriangleCount { grid, mesh } => write!(
+            SceneMismatch::Triangle { stored, number } => write!(
                 f,
-                "the grid holds {grid} triangles but the mesh {mesh}: they were not built from each other"
+                "grid triangle {stored} has number {number}, which is no triangle of the mesh: they were not built from each other"
             ),
-            SceneMismatch::PolygonCount { grid, faces } => write!(
+            SceneMismatch::Polygon { stored, number } => write!(
                 f,
-                "the grid holds {grid} polygons but there are {faces} faces to map them to"
-            ),
-            SceneMismatch::PolygonFace { polygon, face } => write!(
-                f,
-                "grid polygon {polygon} is mapped to face {face}, which does not exist or has another number of corners"
+                "grid polygon {stored} has number {number}, which is no face of the mesh with its number of corners"
             ),
         }
     }
@@ -189,8 +180,10 @@ pub struct Scene {
     grid: Arc<Grid>,
     mesh: Arc<Mesh>,
     lights: Vec<PointLight>,
-    /// The mesh triangle of each grid triangle (for normals and materials).
-    triangle_sources: Vec<u32>,
+    /// For each face of the mesh, the grid's stored polygon of that face,
+    /// or `u32::MAX` (a polygon hit names its face; the per-polygon data
+    /// below are in stored order).
+    face_polygons: Vec<u32>,
     /// The mesh face of each grid polygon.
     polygon_faces: Vec<u32>,
     /// The material of each grid polygon.
@@ -223,111 +216,48 @@ impl fmt::Debug for Scene {
 }
 
 impl Scene {
-    /// A scene of `grid`, built from `mesh`: either from its triangles
-    /// (grid triangle `t` = mesh triangle `t`), or from its faces as
-    /// polygons, one per face in order. Lights: one per emissive material
-    /// ([`lights_from_emitters`]), or if there is none, [`default_light`]
-    /// for the grid's box. Ambient level from the lights (see
-    /// [`Scene::with_lights`]), background [`DEFAULT_BACKGROUND`].
+    /// A scene of `grid`, built from `mesh`: every primitive's number is a
+    /// number of the mesh ([`scene::Mesh::primitive`]: its triangles by
+    /// their protocol numbers, faces traced as polygons by
+    /// [`scene::Mesh::polygon_number`]), as [`MeshGrid`] builds it. Lights:
+    /// one per emissive material ([`lights_from_emitters`]), or if there is
+    /// none, [`default_light`] for the grid's box. Ambient level from the
+    /// lights (see [`Scene::with_lights`]), background
+    /// [`DEFAULT_BACKGROUND`].
     ///
     /// # Errors
-    /// [`SceneMismatch`] if the grid's primitives do not match the mesh.
+    /// [`SceneMismatch`] if a primitive's number names nothing of its kind
+    /// in the mesh.
     pub fn new(
         grid: impl Into<Arc<Grid>>,
         mesh: impl Into<Arc<Mesh>>,
     ) -> Result<Scene, SceneMismatch> {
         let (grid, mesh) = (grid.into(), mesh.into());
-        let polygons = grid.polygons().len();
-        if polygons != 0 && polygons != mesh.face_count() {
-            return Err(SceneMismatch::PolygonCount {
-                grid: polygons,
-                faces: mesh.face_count(),
-            });
-        }
-        let faces = (0..polygons as u32).collect();
-        Scene::with_polygon_faces(grid, mesh, faces)
-    }
-
-    /// As [`Scene::new`], with the mesh face of each grid polygon given
-    /// (for a grid that left some faces out, such as degenerate ones).
-    ///
-    /// # Errors
-    /// [`SceneMismatch`] if the grid's triangles are neither none nor the
-    /// mesh's, if `polygon_faces` does not have one entry per grid polygon,
-    /// or if an entry names a missing face or one with another number of
-    /// corners.
-    pub fn with_polygon_faces(
-        grid: impl Into<Arc<Grid>>,
-        mesh: impl Into<Arc<Mesh>>,
-        polygon_faces: Vec<u32>,
-    ) -> Result<Scene, SceneMismatch> {
-        let (grid, mesh) = (grid.into(), mesh.into());
         let triangles = grid.triangles().len();
-        if triangles != 0 && triangles != mesh.triangle_count() {
-            return Err(SceneMismatch::TriangleCount {
-                grid: triangles,
-                mesh: mesh.triangle_count(),
-            });
+        for stored in 0..triangles {
+            let number = grid.primitive_id(stored as u32);
+            if !matches!(mesh.primitive(number), Some(MeshPrimitive::Triangle(_))) {
+                return Err(SceneMismatch::Triangle { stored, number });
+            }
         }
-        let sources = (0..triangles as u32).collect();
-        Scene::from_parts(grid, mesh, sources, polygon_faces)
-    }
-
-    /// The scene of a grid built by [`scene::MeshGrid`], which knows which
-    /// mesh triangle or face each of its primitives is (in polygon mode,
-    /// faces too bent to be polygons keep their fan triangles).
-    ///
-    /// # Errors
-    /// [`SceneMismatch`] if the grid does not belong to `mesh`.
-    pub fn from_mesh_grid(
-        built: MeshGrid,
-        mesh: impl Into<Arc<Mesh>>,
-    ) -> Result<Scene, SceneMismatch> {
-        let t = built.grid.triangles().len() as u32;
-        let p = built.grid.polygons().len() as u32;
-        let sources = (0..t)
-            .map(|i| built.mesh_triangle(i).unwrap_or(u32::MAX))
-            .collect();
-        let faces = (t..t + p)
-            .map(|i| built.mesh_face(i).unwrap_or(u32::MAX))
-            .collect();
-        Scene::from_parts(built.grid, mesh, sources, faces)
-    }
-
-    fn from_parts(
-        grid: impl Into<Arc<Grid>>,
-        mesh: impl Into<Arc<Mesh>>,
-        triangle_sources: Vec<u32>,
-        polygon_faces: Vec<u32>,
-    ) -> Result<Scene, SceneMismatch> {
-        let (grid, mesh) = (grid.into(), mesh.into());
-        if triangle_sources.len() != grid.triangles().len()
-            || triangle_sources
-                .iter()
-                .any(|&t| t as usize >= mesh.triangle_count())
-        {
-            return Err(SceneMismatch::TriangleCount {
-                grid: grid.triangles().len(),
-                mesh: mesh.triangle_count(),
-            });
-        }
-        if polygon_faces.len() != grid.polygons().len() {
-            return Err(SceneMismatch::PolygonCount {
-                grid: grid.polygons().len(),
-                faces: polygon_faces.len(),
-            });
-        }
-        let mut polygon_materials = Vec::with_capacity(polygon_faces.len());
-        let mut polygon_magnitudes = Vec::with_capacity(polygon_faces.len());
-        let mut polygon_centroids = Vec::with_capacity(polygon_faces.len());
-        for (p, (&f, polygon)) in polygon_faces.iter().zip(grid.polygons()).enumerate() {
+        let mut face_polygons = vec![u32::MAX; mesh.face_count()];
+        let polygons = grid.polygons().len();
+        let mut polygon_faces = Vec::with_capacity(polygons);
+        let mut polygon_materials = Vec::with_capacity(polygons);
+        let mut polygon_magnitudes = Vec::with_capacity(polygons);
+        let mut polygon_centroids = Vec::with_capacity(polygons);
+        for (stored, polygon) in grid.polygons().iter().enumerate() {
+            let number = grid.primitive_id((triangles + stored) as u32);
+            let mismatch = SceneMismatch::Polygon { stored, number };
+            let Some(MeshPrimitive::Face(f)) = mesh.primitive(number) else {
+                return Err(mismatch);
+            };
             let face = mesh
                 .face(f as usize)
                 .filter(|face| face.vertices.len() == polygon.vertices().len())
-                .ok_or(SceneMismatch::PolygonFace {
-                    polygon: p,
-                    face: f,
-                })?;
+                .ok_or(mismatch)?;
+            face_polygons[f as usize] = stored as u32;
+            polygon_faces.push(f);
             polygon_materials.push(face.material);
             polygon_magnitudes.push(magnitude(polygon.vertices()));
             polygon_centroids.push(centroid(polygon.vertices()));
@@ -343,7 +273,7 @@ impl Scene {
             grid,
             mesh,
             lights: Vec::new(),
-            triangle_sources,
+            face_polygons,
             polygon_faces,
             polygon_materials,
             polygon_magnitudes,
@@ -353,6 +283,17 @@ impl Scene {
             background: DEFAULT_BACKGROUND,
         };
         Ok(scene.with_lights(lights))
+    }
+
+    /// The scene of a grid built by [`MeshGrid`] from `mesh`.
+    ///
+    /// # Errors
+    /// [`SceneMismatch`] if the grid does not belong to `mesh`.
+    pub fn from_mesh_grid(
+        built: MeshGrid,
+        mesh: impl Into<Arc<Mesh>>,
+    ) -> Result<Scene, SceneMismatch> {
+        Scene::new(built.grid, mesh)
     }
 
     /// Replaces the lights (lights with a non-finite position or intensity
@@ -413,18 +354,6 @@ impl Scene {
         self.grid.spec().bounds()
     }
 
-    /// The mesh triangle of each grid triangle: a hit's `primitive` below
-    /// `grid().triangles().len()` is mesh triangle `triangle_sources()[primitive]`
-    /// (the grid stores them in its own order).
-    pub fn triangle_sources(&self) -> &[u32] {
-        &self.triangle_sources
-    }
-
-    /// The mesh face of each grid polygon.
-    pub fn polygon_faces(&self) -> &[u32] {
-        &self.polygon_faces
-    }
-
     /// The shading material with index `m` (the default one if out of
     /// range).
     #[inline]
@@ -435,27 +364,29 @@ impl Scene {
 
     /// The surface at `hit` of a ray with unit direction `d`.
     pub(crate) fn surface(&self, d: Vec3, origin: Vec3, hit: &Hit) -> Surface {
-        let triangles = self.grid.triangles();
-        let id = hit.primitive as usize;
-        let (point, magnitude, raw_normal, shading, material) = match triangles.get(id) {
-            Some(&[a, b, c]) => {
-                // The mesh's number for this triangle (the same unless a
-                // polygon grid kept some faces as fans).
-                let mt = self.triangle_sources[id] as usize;
+        let polygon = match self.mesh.primitive(hit.primitive) {
+            Some(MeshPrimitive::Face(f)) => self.face_polygons.get(f as usize).copied(),
+            _ => None,
+        };
+        let (point, magnitude, raw_normal, shading, material) = match polygon {
+            None => {
+                // A triangle: its number is the mesh's (checked by `new`).
+                let t = hit.primitive as usize;
+                let [a, b, c] = self.mesh.triangle_positions(t);
                 let (u, v) = (hit.u, hit.v);
                 let w = 1.0 - u - v;
                 let point = a * w + b * u + c * v;
                 let normal = (b - a).cross(c - a);
-                let shading = self.mesh.triangle_normals(mt).and_then(|n| {
+                let shading = self.mesh.triangle_normals(t).and_then(|n| {
                     let normals = self.mesh.normals();
                     let [n0, n1, n2] = n.map(|i| normals[i as usize]);
                     normalize(n0 * w + n1 * u + n2 * v)
                 });
-                let material = self.mesh.triangle_materials()[mt];
+                let material = self.mesh.triangle_materials()[t];
                 (point, magnitude(&[a, b, c]), normal, shading, material)
             }
-            None => {
-                let p = id - triangles.len();
+            Some(p) => {
+                let p = p as usize;
                 let polygon = &self.grid.polygons()[p];
                 let normal = polygon.normal();
                 let point =

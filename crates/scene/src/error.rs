@@ -56,6 +56,13 @@ pub enum SceneError {
         /// What grid-core said.
         source: grid_core::GridError,
     },
+    /// The build was cancelled by its observer
+    /// ([`crate::MeshGrid::build_with_progress`]).
+    #[error("{file}: the grid build was cancelled")]
+    Cancelled {
+        /// The scene the grid was for.
+        file: String,
+    },
     /// A mesh given as arrays (not read from a file) is inconsistent.
     #[error("invalid mesh: {message}")]
     InvalidMesh {

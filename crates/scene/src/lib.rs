@@ -24,7 +24,7 @@
 //! let built = MeshGrid::build(&mesh, "two.obj", &GridOptions::default())?;
 //! let ray = Ray::from_origin(Vec3::new(0.2, 0.2, 2.0), -Vec3::Z)?;
 //! let hit = built.grid.closest_hit(&ray, &mut Scratch::new());
-//! assert_eq!(hit.and_then(|h| built.mesh_triangle(h.primitive)), Some(1));
+//! assert_eq!(hit.map(|h| h.primitive), Some(1));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -45,7 +45,7 @@ pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
 pub use error::{IndexKind, LoadWarning, ParseErrorKind, SceneError};
 pub use light::{PointLight, default_light, lights_from_emitters};
 pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
-pub use mesh::{Face, Mesh, Primitives, SceneStats};
+pub use mesh::{Face, Mesh, MeshPrimitive, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
 pub use prepare::{GridOptions, MeshGrid};
 pub use synth::{

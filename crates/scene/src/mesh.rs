@@ -146,6 +146,16 @@ pub struct SceneStats {
     pub bounds: Option<Aabb>,
 }
 
+/// What a primitive number of a mesh's grid names ([`Mesh::primitive`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshPrimitive {
+    /// Triangle number `t` of the benchmark protocol (faces split as fans,
+    /// in file order).
+    Triangle(u32),
+    /// Face number `f`, traced whole as one polygon.
+    Face(u32),
+}
+
 /// A triangle mesh (and, when loaded for [`Primitives::Polygons`], its
 /// faces) with materials and normals, as loaded from an OBJ file.
 #[derive(Clone)]
@@ -342,6 +352,41 @@ impl Mesh {
     pub fn faces(&self) -> impl ExactSizeIterator<Item = Face<'_>> + '_ {
         let table = self.faces.as_ref().unwrap_or(&NO_FACES);
         (0..self.face_count()).map(move |f| face_in(table, f))
+    }
+
+    /// The primitive number of face `f` traced whole, as one polygon (in
+    /// [`Primitives::Polygons`] mode): the triangle count plus `f`, so
+    /// that triangles keep the protocol's numbers `0..T` and every number
+    /// names one thing (see [`Mesh::primitive`]).
+    pub fn polygon_number(&self, f: u32) -> u32 {
+        self.triangle_count() as u32 + f
+    }
+
+    /// What a primitive number of this mesh's grid names: below the
+    /// triangle count, that protocol triangle; above it, the face
+    /// [`Mesh::polygon_number`] gave it. `None` for a number beyond both.
+    pub fn primitive(&self, number: u32) -> Option<MeshPrimitive> {
+        let triangles = self.triangle_count() as u32;
+        if number < triangles {
+            Some(MeshPrimitive::Triangle(number))
+        } else {
+            let f = number - triangles;
+            ((f as usize) < self.face_count()).then_some(MeshPrimitive::Face(f))
+        }
+    }
+
+    /// The protocol triangle number of a hit on primitive `number` at
+    /// `point`: the triangle itself, or for a polygon the fan triangle of
+    /// its face holding the point ([`Mesh::fan_triangle_at`]); `u32::MAX`
+    /// (a miss in a hit file) for a number that names nothing.
+    pub fn protocol_triangle(&self, number: u32, point: Vec3) -> u32 {
+        match self.primitive(number) {
+            Some(MeshPrimitive::Triangle(t)) => t,
+            Some(MeshPrimitive::Face(f)) => {
+                self.fan_triangle_at(f as usize, point).unwrap_or(u32::MAX)
+            }
+            None => u32::MAX,
+        }
     }
 
     /// The face that triangle `t` belongs to, when loaded for

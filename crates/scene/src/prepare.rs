@@ -1,12 +1,16 @@
 //! From a loaded [`Mesh`] to a traceable grid: which primitives go in, at
 //! what resolution, within what memory — the step both apps share.
 //!
-//! - Triangle mode: grid primitive `i` is triangle number `i` of the
-//!   benchmark protocol, degenerate ones included (never listed, never hit).
+//! - Triangle mode: a hit's primitive number is the triangle's number in
+//!   the benchmark protocol, degenerate ones included (never listed, never
+//!   hit). The grid stores the triangles in its own order and reports the
+//!   caller's numbers (grid-core's `Grid::with_ids`), so nothing here
+//!   translates.
 //! - Polygon mode (the paper's polygon path): every face with more than
-//!   three corners becomes a [`Polygon`]; a face that is not planar enough
-//!   for that keeps its fan triangles instead, and the fallback is reported.
-//!   [`MeshGrid::protocol_triangle`] maps a hit back to a protocol number.
+//!   three corners becomes a [`Polygon`], numbered [`Mesh::polygon_number`];
+//!   a face that is not planar enough for that keeps its fan triangles
+//!   instead, with their protocol numbers, and the fallback is reported.
+//!   [`Mesh::protocol_triangle`] names the fan triangle a polygon hit lies on.
 //! - The resolution comes from [`choose_resolution`]; if the build then
 //!   finds more references than predicted and would exceed the budget, it
 //!   is retried with half the voxels until it fits, so an adversarial scene
@@ -20,13 +24,13 @@ use std::sync::Mutex;
 use std::sync::PoisonError;
 
 use glam::Vec3;
-use grid_core::{Grid, GridError, GridSpec, Hit, Layout, Polygon};
+use grid_core::{Grid, GridError, GridSpec, Layout, Polygon};
 
 use crate::error::SceneError;
 use crate::mesh::{Mesh, Primitives};
 use grid_build::{
-    BuildObserver, BuildOptions, BuildProgress, DEFAULT_MEMORY_BUDGET, build_grid_with_progress,
-    empty_bounds, grid_bounds,
+    BuildError, BuildObserver, BuildOptions, BuildProgress, DEFAULT_MEMORY_BUDGET,
+    build_grid_with_progress, empty_bounds, grid_bounds,
 };
 use grid_build::{CostModel, Geometry, Resolution, ResolutionChoice, choose_resolution};
 
@@ -71,21 +75,9 @@ fn coarser(spec: &GridSpec) -> Result<GridSpec, GridError> {
     GridSpec::new(spec.bounds(), resolution)
 }
 
-/// What grid primitive `i` stands for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Source {
-    /// A protocol triangle number.
-    Triangle(u32),
-    /// A face of the mesh (polygon mode).
-    Face(u32),
-}
-
-/// A mesh's grid, with what the resolution choice predicted and said.
-///
-/// The grid stores the mesh's triangles in Morton order of their centroids
-/// (for memory locality; docs/benchmarks.md), so a [`Hit::primitive`] is
-/// the grid's number, not the mesh's: [`MeshGrid::mesh_triangle`] and
-/// [`MeshGrid::protocol_triangle`] translate it.
+/// A mesh's grid, with what the resolution choice predicted and said. A
+/// hit's [`grid_core::Hit::primitive`] is a number of the mesh
+/// ([`Mesh::primitive`] says what it names).
 pub struct MeshGrid {
     /// The grid.
     pub grid: Grid,
@@ -93,44 +85,45 @@ pub struct MeshGrid {
     pub choice: ResolutionChoice,
     /// What the user should know: reduced resolutions, polygon fallbacks.
     pub notes: Vec<String>,
-    sources: Vec<Source>,
 }
 
 impl MeshGrid {
     /// Builds the grid for `mesh` (triangles or polygons, as it was loaded).
     /// `name` is the scene's file name, for errors.
+    ///
+    /// # Errors
+    /// [`SceneError::Grid`] when no grid fits the memory budget (or
+    /// grid-core refuses the primitives).
     pub fn build(mesh: &Mesh, name: &str, options: &GridOptions) -> Result<MeshGrid, SceneError> {
-        let built =
-            MeshGrid::build_with_progress(mesh, name, options, &|_| ControlFlow::Continue(()))?;
-        // An observer that never stops the build: it always ends with a grid.
-        Ok(built.unwrap_or_else(|| unreachable!("a build that is never stopped finishes")))
+        MeshGrid::build_with_progress(mesh, name, options, &|_| ControlFlow::Continue(()))
     }
 
     /// [`MeshGrid::build`], telling `observer` how far it has got (see
-    /// [`build_grid_with_progress`](crate::build_grid_with_progress)). A
+    /// [`build_grid_with_progress`]). A
     /// retry at a coarser resolution after a budget refusal continues the
     /// bar from where the refused attempt left it, with `attempt` counting
     /// up; `done` never decreases and is 1 exactly once, at the end. The
     /// grid is the one [`MeshGrid::build`] builds.
     ///
-    /// Returns `Ok(None)` if the observer returned `ControlFlow::Break`
-    /// (for a build that has been superseded).
-    ///
     /// # Errors
-    /// As [`MeshGrid::build`].
+    /// [`SceneError::Cancelled`] if the observer returned
+    /// `ControlFlow::Break` (for a build that has been superseded);
+    /// otherwise as [`MeshGrid::build`].
     pub fn build_with_progress(
         mesh: &Mesh,
         name: &str,
         options: &GridOptions,
         observer: BuildObserver<'_>,
-    ) -> Result<Option<MeshGrid>, SceneError> {
+    ) -> Result<MeshGrid, SceneError> {
         let grid_error = |source: GridError| SceneError::Grid {
             file: name.to_string(),
             source,
         };
         let mut notes = Vec::new();
         let mut triangles: Vec<[Vec3; 3]> = Vec::new();
-        let mut sources = Vec::new();
+        // The mesh's number of each triangle and polygon given to the
+        // builder, in that order (polygon mode only).
+        let mut numbers = Vec::new();
         let mut polygons = Vec::new();
         let mut polygon_faces = Vec::new();
         if mesh.primitives() == Primitives::Polygons {
@@ -149,7 +142,7 @@ impl MeshGrid {
                 }
                 for t in face.triangles() {
                     triangles.push(mesh.triangle_positions(t as usize));
-                    sources.push(Source::Triangle(t));
+                    numbers.push(t);
                 }
             }
             if fallbacks > 0 {
@@ -157,21 +150,14 @@ impl MeshGrid {
                     "{fallbacks} face(s) are not planar enough to be polygons; their fan triangles are used"
                 ));
             }
+            numbers.extend(polygon_faces.iter().map(|&f| mesh.polygon_number(f)));
         } else {
+            // The builder numbers triangles as given: the protocol's numbers.
             triangles = mesh.triangle_soup();
-            sources = (0..triangles.len() as u32).map(Source::Triangle).collect();
         }
-        sources.extend(polygon_faces.iter().map(|&f| Source::Face(f)));
 
         let stats = mesh.stats();
         let bounds = grid_bounds(&triangles, &polygons).unwrap_or_else(empty_bounds);
-        // Triangles in Morton order (see `order`); `sources` says which
-        // mesh triangle each grid primitive is.
-        let order = grid_build::morton_order(&triangles, bounds.min(), bounds.max());
-        triangles = grid_build::permuted(&triangles, &order);
-        let mut reordered = grid_build::permuted(&sources, &order);
-        reordered.extend_from_slice(&sources[order.len()..]);
-        sources = reordered;
         let geometry = Geometry::new(
             stats.count,
             stats.mean_area,
@@ -219,9 +205,15 @@ impl MeshGrid {
                 &build,
                 &remapped,
             ) {
-                Ok(Some(grid)) => break grid,
-                Ok(None) => return Ok(None),
-                Err(GridError::OverBudget { needed, limit }) if choice.spec.voxel_count() > 1 => {
+                Ok(grid) => break grid,
+                Err(BuildError::Cancelled) => {
+                    return Err(SceneError::Cancelled {
+                        file: name.to_string(),
+                    });
+                }
+                Err(BuildError::Grid(GridError::OverBudget { needed, limit }))
+                    if choice.spec.voxel_count() > 1 =>
+                {
                     attempt += 1;
                     let spec = coarser(&choice.spec).map_err(grid_error)?;
                     notes.push(format!(
@@ -232,48 +224,28 @@ impl MeshGrid {
                     choice.spec = spec;
                     choice.n = (spec.voxel_count() as f64).cbrt();
                 }
-                Err(e) => return Err(grid_error(e)),
+                Err(BuildError::Grid(e)) => return Err(grid_error(e)),
             }
         };
-        Ok(Some(MeshGrid {
+        // In polygon mode the builder numbered its own list; the mesh's
+        // numbers replace them.
+        let grid = if numbers.is_empty() {
+            grid
+        } else {
+            grid.renumbered(|i| numbers[i as usize])
+        };
+        Ok(MeshGrid {
             grid,
             choice,
             notes,
-            sources,
-        }))
-    }
-
-    /// The protocol triangle number of a hit (for polygon hits, the fan
-    /// triangle of the face holding the hit point).
-    pub fn protocol_triangle(&self, mesh: &Mesh, hit: &Hit, point: Vec3) -> u32 {
-        match self.sources.get(hit.primitive as usize) {
-            Some(Source::Triangle(t)) => *t,
-            Some(Source::Face(f)) => mesh.fan_triangle_at(*f as usize, point).unwrap_or(u32::MAX),
-            None => u32::MAX,
-        }
-    }
-
-    /// The mesh triangle a grid primitive is, when it is one (for materials
-    /// and normals); `None` for a polygon.
-    pub fn mesh_triangle(&self, primitive: u32) -> Option<u32> {
-        match self.sources.get(primitive as usize)? {
-            Source::Triangle(t) => Some(*t),
-            Source::Face(_) => None,
-        }
-    }
-
-    /// The mesh face a grid polygon is; `None` for a triangle.
-    pub fn mesh_face(&self, primitive: u32) -> Option<u32> {
-        match self.sources.get(primitive as usize)? {
-            Source::Face(f) => Some(*f),
-            Source::Triangle(_) => None,
-        }
+        })
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::MeshPrimitive;
     use crate::obj::LoadOptions;
     use grid_build::BuildPhase;
 
@@ -281,7 +253,7 @@ mod tests {
     fn observed(
         mesh: &Mesh,
         options: &GridOptions,
-    ) -> (Result<Option<MeshGrid>, SceneError>, Vec<BuildProgress>) {
+    ) -> (Result<MeshGrid, SceneError>, Vec<BuildProgress>) {
         let seen = Mutex::new(Vec::new());
         let result = MeshGrid::build_with_progress(mesh, "test", options, &|p| {
             seen.lock().unwrap().push(p);
@@ -300,39 +272,42 @@ mod tests {
         assert_eq!(reports.iter().filter(|r| r.done >= 1.0).count(), 1);
     }
 
-    /// The grid stores the triangles in its own (Morton) order; every grid
-    /// primitive maps back to the mesh triangle it is (same vertices), each
-    /// mesh triangle exactly once. (That `gridtrace trace` writes the OBJ's
-    /// numbers is checked against Embree's hit file by the CLI test.)
+    /// The grid stores the triangles in its own (Morton) order, but every
+    /// stored primitive's number names the mesh triangle (same vertices)
+    /// or polygon face it is, each exactly once.
     #[test]
-    fn grid_primitives_map_to_mesh_triangles() {
+    fn grid_primitives_carry_the_mesh_numbers() {
         for primitives in [LoadOptions::TRIANGLES, LoadOptions::POLYGONS] {
             let mesh = crate::default_scene(&primitives).unwrap();
             let built = MeshGrid::build(&mesh, "test", &GridOptions::default()).unwrap();
             let grid = &built.grid;
-            let mut seen = vec![false; mesh.triangle_count()];
+            let mut seen = vec![false; mesh.triangle_count() + mesh.face_count()];
+            let mut stored_in_order = true;
             for (i, t) in grid.triangles().iter().enumerate() {
-                let m = built.mesh_triangle(i as u32).unwrap() as usize;
-                assert_eq!(*t, mesh.triangle_positions(m), "primitive {i}");
-                assert!(
-                    !std::mem::replace(&mut seen[m], true),
-                    "mesh triangle {m} twice"
-                );
+                let number = grid.primitive_id(i as u32);
+                stored_in_order &= number == i as u32;
+                let Some(MeshPrimitive::Triangle(m)) = mesh.primitive(number) else {
+                    panic!("stored triangle {i} has number {number}, not a triangle's");
+                };
+                assert_eq!(*t, mesh.triangle_positions(m as usize), "primitive {i}");
+                assert!(!std::mem::replace(&mut seen[number as usize], true));
             }
             let first_polygon = grid.triangles().len() as u32;
-            for k in 0..grid.polygons().len() as u32 {
-                assert!(built.mesh_triangle(first_polygon + k).is_none());
-                assert!(built.mesh_face(first_polygon + k).is_some());
+            for (k, polygon) in grid.polygons().iter().enumerate() {
+                let number = grid.primitive_id(first_polygon + k as u32);
+                let Some(MeshPrimitive::Face(f)) = mesh.primitive(number) else {
+                    panic!("stored polygon {k} has number {number}, not a face's");
+                };
+                assert_eq!(
+                    polygon.vertices(),
+                    &mesh.face_positions(f as usize).unwrap()[..]
+                );
+                assert!(!std::mem::replace(&mut seen[number as usize], true));
             }
             if primitives == LoadOptions::TRIANGLES {
-                assert!(
-                    seen.iter().all(|&s| s),
-                    "every mesh triangle is in the grid"
-                );
+                assert!(seen.iter().take(mesh.triangle_count()).all(|&s| s));
                 // The order is not the file's (the test would prove little).
-                let identity =
-                    (0..grid.triangles().len() as u32).all(|i| built.mesh_triangle(i) == Some(i));
-                assert!(!identity);
+                assert!(!stored_in_order);
             }
         }
     }
@@ -347,13 +322,12 @@ mod tests {
                     ..GridOptions::default()
                 };
                 let (built, reports) = observed(&mesh, &options);
-                let built = built.unwrap().unwrap();
+                let built = built.unwrap();
                 assert_monotone_to_one(&reports);
                 let plain = MeshGrid::build(&mesh, "test", &options).unwrap();
                 assert_eq!(built.grid.to_bytes(), plain.grid.to_bytes());
                 assert_eq!(built.choice, plain.choice);
                 assert_eq!(built.notes, plain.notes);
-                assert_eq!(built.sources, plain.sources);
             }
         }
     }
@@ -379,7 +353,7 @@ mod tests {
             .build()
             .unwrap();
         let (built, reports) = one_thread.install(|| observed(&mesh, &options));
-        let built = built.unwrap().unwrap();
+        let built = built.unwrap();
         assert_monotone_to_one(&reports);
         let attempts = reports.last().unwrap().attempt;
         assert!(attempts > 1, "no retry: {:?}", built.notes);
@@ -397,7 +371,7 @@ mod tests {
     }
 
     #[test]
-    fn a_stopped_build_is_none() {
+    fn a_stopped_build_is_cancelled() {
         let mesh = crate::default_scene(&LoadOptions::TRIANGLES).unwrap();
         let result = MeshGrid::build_with_progress(&mesh, "test", &GridOptions::default(), &|p| {
             if p.phase >= BuildPhase::Filling {
@@ -406,6 +380,6 @@ mod tests {
                 ControlFlow::Continue(())
             }
         });
-        assert!(result.unwrap().is_none());
+        assert!(matches!(result, Err(SceneError::Cancelled { .. })));
     }
 }

@@ -1,0 +1,166 @@
+//! Voxel lists in the form a builder hands them over (paper §II: "Each
+//! voxel has a list of the objects which intersect with it"), and the
+//! layouts of the voxel table that finds them.
+//!
+//! Invariants of a [`VoxelLists`], checked by [`VoxelLists::new`] so that
+//! every value of the type has them: one list per listed voxel, voxels
+//! strictly increasing, each list non-empty and strictly increasing. That
+//! the voxels and primitive numbers are in range of a particular grid is
+//! checked by the grid that takes the lists.
+
+use alloc::vec::Vec;
+
+use crate::error::GridError;
+
+/// How a non-empty voxel's index finds its list.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Layout {
+    /// Bit table plus a hash table of the non-empty voxels (the paper's
+    /// scheme): space only for non-empty voxels.
+    #[default]
+    Hashed,
+    /// Bit table plus an offset for every voxel: no hash probe, 4 bytes per
+    /// voxel.
+    Dense,
+}
+
+/// Voxel lists in CSR form: list `k` belongs to voxel `cells()[k]` (a
+/// linear index) and holds the primitive numbers
+/// `refs()[offsets()[k]..offsets()[k + 1]]`, numbered as the grid stores
+/// its primitives (triangles first, then polygons).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct VoxelLists {
+    cells: Vec<u32>,
+    offsets: Vec<u32>,
+    refs: Vec<u32>,
+}
+
+impl VoxelLists {
+    /// Lists from their three arrays: `cells` strictly increasing,
+    /// `offsets` with `cells.len() + 1` entries from 0 to `refs.len()`,
+    /// each list non-empty and strictly increasing. Anything else is
+    /// [`GridError::BadVoxelLists`], naming the offending position.
+    pub fn new(
+        cells: Vec<u32>,
+        offsets: Vec<u32>,
+        refs: Vec<u32>,
+    ) -> Result<VoxelLists, GridError> {
+        let bad = |reason, at: usize| {
+            Err(GridError::BadVoxelLists {
+                reason,
+                at: at as u64,
+            })
+        };
+        if offsets.len() != cells.len() + 1 || offsets.first() != Some(&0) {
+            return bad(
+                "offsets must have one entry per cell plus one, starting at 0",
+                0,
+            );
+        }
+        if offsets.last().map(|&o| o as usize) != Some(refs.len()) {
+            return bad(
+                "the last offset must equal the number of references",
+                offsets.len() - 1,
+            );
+        }
+        for (k, w) in cells.windows(2).enumerate() {
+            if w[0] >= w[1] {
+                return bad("cells must be strictly increasing", k + 1);
+            }
+        }
+        for k in 0..cells.len() {
+            let (a, b) = (offsets[k] as usize, offsets[k + 1] as usize);
+            if a >= b || b > refs.len() {
+                return bad("each list must be non-empty and offsets increasing", k);
+            }
+            for i in a + 1..b {
+                if refs[i - 1] >= refs[i] {
+                    return bad("each list must be strictly increasing", i);
+                }
+            }
+        }
+        Ok(VoxelLists {
+            cells,
+            offsets,
+            refs,
+        })
+    }
+
+    /// No lists at all (an empty grid).
+    pub fn empty() -> VoxelLists {
+        VoxelLists {
+            cells: Vec::new(),
+            offsets: alloc::vec![0],
+            refs: Vec::new(),
+        }
+    }
+
+    /// The linear indices of the listed voxels, increasing.
+    pub fn cells(&self) -> &[u32] {
+        &self.cells
+    }
+
+    /// Where each list starts in [`VoxelLists::refs`], plus the end.
+    pub fn offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// The primitive numbers of all lists, list after list.
+    pub fn refs(&self) -> &[u32] {
+        &self.refs
+    }
+
+    /// List `k`: the primitives of voxel `cells()[k]`.
+    pub fn list(&self, k: usize) -> &[u32] {
+        &self.refs[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+
+    /// Lists a grid has already checked (its own, for serialisation).
+    pub(crate) fn from_parts_unchecked(
+        cells: Vec<u32>,
+        offsets: Vec<u32>,
+        refs: Vec<u32>,
+    ) -> VoxelLists {
+        debug_assert!(VoxelLists::new(cells.clone(), offsets.clone(), refs.clone()).is_ok());
+        VoxelLists {
+            cells,
+            offsets,
+            refs,
+        }
+    }
+
+    /// The three arrays, for a grid to take over.
+    pub(crate) fn into_parts(self) -> (Vec<u32>, Vec<u32>, Vec<u32>) {
+        (self.cells, self.offsets, self.refs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::vec;
+
+    #[test]
+    fn malformed_lists_are_rejected() {
+        assert!(VoxelLists::new(vec![0, 3], vec![0, 1, 3], vec![4, 1, 2]).is_ok());
+        let bad = [
+            (vec![1, 0], vec![0, 1, 2], vec![0, 0]),
+            (vec![0], vec![0, 0], vec![]),
+            (vec![0], vec![0, 2], vec![0, 0]),
+            (vec![0], vec![1], vec![0]),
+            (vec![0], vec![0, 1], vec![0, 1]),
+            (vec![], vec![], vec![]),
+        ];
+        for (cells, offsets, refs) in bad {
+            assert!(
+                matches!(
+                    VoxelLists::new(cells.clone(), offsets.clone(), refs.clone()),
+                    Err(GridError::BadVoxelLists { .. })
+                ),
+                "{cells:?} {offsets:?} {refs:?}"
+            );
+        }
+        let empty = VoxelLists::empty();
+        assert_eq!(VoxelLists::new(vec![], vec![0], vec![]), Ok(empty));
+    }
+}
