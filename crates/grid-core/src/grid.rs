@@ -271,7 +271,7 @@ impl Grid {
     /// One query: a new signature for the ray, the walk through the
     /// structure with the collector `make` gives, and `finish`'s reading of
     /// it; `None` when the ray misses the grid's box.
-    #[inline]
+    #[inline(always)]
     fn query<'s, C: Collect, R, const COUNT: bool>(
         &'s self,
         ray: &'s Ray,

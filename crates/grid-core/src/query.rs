@@ -74,6 +74,7 @@ pub(crate) struct Records<'a> {
 impl<'a> Query<'a> {
     /// A query of `ray` over these primitives and references; `span` is the
     /// walk's, in whose units the voxels' distances are given.
+    #[inline(always)]
     pub(crate) fn new(
         triangles: &'a [[Vec3; 3]],
         polygons: &'a [Polygon],
@@ -206,6 +207,7 @@ pub(crate) struct Nearest<'a, const COUNT: bool> {
 
 impl<'a, const COUNT: bool> Nearest<'a, COUNT> {
     /// Nothing found yet.
+    #[inline(always)]
     pub(crate) fn new(q: Query<'a>) -> Self {
         let tmax = q.ray.tmax();
         Nearest {
@@ -292,6 +294,7 @@ pub(crate) struct Occluded<'a, const COUNT: bool> {
 
 impl<'a, const COUNT: bool> Occluded<'a, COUNT> {
     /// Nothing found yet.
+    #[inline(always)]
     pub(crate) fn new(q: Query<'a>) -> Self {
         Occluded { q, hit: false }
     }

@@ -191,6 +191,7 @@ pub(crate) struct NextCell {
 impl NextCell {
     /// The paper's per-ray "Initialization", or `None` if the ray misses the
     /// grid box within `[tmin, tmax]`.
+    #[inline(always)]
     pub(crate) fn new(frame: &Frame, ray: &Ray) -> Option<NextCell> {
         // Grid space: voxels are unit cubes, as the paper assumes. f64 keeps
         // far-from-origin scenes exact: (origin - min) of two f32 is exact.

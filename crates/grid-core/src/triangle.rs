@@ -39,6 +39,7 @@ pub(crate) struct ShearedRay {
 
 impl ShearedRay {
     /// `dir` is guaranteed finite and non-zero by the caller.
+    #[inline]
     pub(crate) fn new(origin: Vec3, dir: Vec3) -> Self {
         let a = dir.abs();
         let kz = if a.x >= a.y && a.x >= a.z {
