@@ -307,7 +307,11 @@ impl<const COUNT: bool> Collect for Occluded<'_, COUNT> {
         self.q.stats
     }
 
-    #[inline]
+    // Inlined into the structure's visitor, so that the walk calls one
+    // function per non-empty voxel, as it did before the structures were
+    // split from the queries (callgrind: an extra call level cost 3% on the
+    // conference room's shadow rays).
+    #[inline(always)]
     fn cell(&mut self, list: &[u32], cell: CellSpan) -> ControlFlow<()> {
         let tmax = self.q.ray.tmax();
         // As in `Nearest`: four fresh triangles at a time. The shape of
