@@ -349,6 +349,7 @@ fn build_synth(s: &SynthScene, n: u32, prims: Prims, layout: Layout) -> Result<O
     let options = BuildOptions {
         layout,
         memory_budget: SYNTH_BUDGET,
+        ..BuildOptions::default()
     };
     match build_grid(tris, polys, spec, &options) {
         Ok(g) => Ok(Some(g)),

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use grid_build::Resolution;
-use grid_core::Layout;
+use grid_core::{Layout, Structure};
 
 /// Ray tracing on a uniform grid (Cleary & Wyvill 1988).
 #[derive(Parser, Debug)]
@@ -44,7 +44,13 @@ pub enum Command {
 /// How the grid is built.
 #[derive(Args, Debug, Clone)]
 pub struct GridArgs {
-    /// Grid resolution: auto (the paper's cost model), n (about n³ cubic voxels) or nx,ny,nz.
+    /// Structure: uniform (the paper's grid, one resolution everywhere) or
+    /// nested (a coarser uniform top level whose voxels the cost model cuts
+    /// into sub-grids of their own resolution).
+    #[arg(long, value_enum, default_value_t = StructureArg::Uniform)]
+    pub structure: StructureArg,
+    /// Grid resolution: auto (the paper's cost model), n (about n³ cubic voxels) or nx,ny,nz
+    /// (a nested grid's top level).
     #[arg(long, default_value = "auto")]
     pub resolution: Resolution,
     /// Voxel table: hashed (the paper's) or dense (an offset per voxel).
@@ -61,12 +67,25 @@ pub struct GridArgs {
 }
 
 impl GridArgs {
+    pub fn structure(&self) -> Structure {
+        match self.structure {
+            StructureArg::Uniform => Structure::Uniform,
+            StructureArg::Nested => Structure::Nested,
+        }
+    }
+
     pub fn layout(&self) -> Layout {
         match self.layout {
             LayoutArg::Hashed => Layout::Hashed,
             LayoutArg::Dense => Layout::Dense,
         }
     }
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StructureArg {
+    Uniform,
+    Nested,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]

@@ -47,6 +47,7 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         None => CostModel::MEASURED,
     };
     let grid_options = GridOptions {
+        structure: grid.structure(),
         resolution: grid.resolution,
         layout: grid.layout(),
         memory_budget: grid.memory_budget,

@@ -30,11 +30,10 @@ use std::sync::Mutex;
 use std::sync::PoisonError;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
-use glam::{DVec3, Vec3};
-use grid_core::{
-    Aabb, Grid, GridError, GridSpec, Layout, Polygon, VoxelLists, triangle_box_overlap,
-    triangle_is_degenerate,
-};
+use glam::Vec3;
+use grid_core::{Aabb, Grid, GridError, GridSpec, Layout, Polygon, Structure, VoxelLists};
+
+use crate::cost::CostModel;
 
 #[cfg(not(target_arch = "wasm32"))]
 use rayon::prelude::*;
@@ -57,7 +56,11 @@ const CHUNK: usize = 2048;
 /// lists and [`Grid::new`]'s tables are single passes over the references.
 /// Rough shares of a dragon build on two cores: only the shape of the
 /// progress bar depends on them, never the grid.
-const PHASE_SHARES: [f64; 5] = [0.38, 0.38, 0.14, 0.04, 0.06];
+const UNIFORM_SHARES: [f64; 6] = [0.38, 0.38, 0.14, 0.04, 0.0, 0.06];
+
+/// The same for a nested grid, whose top level is coarse and whose
+/// sub-grids' overlap tests are most of the work.
+const NESTED_SHARES: [f64; 6] = [0.12, 0.12, 0.04, 0.02, 0.65, 0.05];
 
 /// Keys between two progress reports while the sorted keys become lists:
 /// a report per ~1 ms of that loop.
@@ -75,6 +78,9 @@ pub enum BuildPhase {
     Sorting,
     /// Turning the sorted pairs into the voxel lists.
     Lists,
+    /// A nested grid: cutting each top voxel into its sub-grid and listing
+    /// the sub-voxels (absent from a uniform build).
+    Subdividing,
     /// The bit table and voxel table ([`Grid::new`]).
     Tables,
     /// Finished: the last report of a build that was not stopped.
@@ -89,19 +95,20 @@ impl BuildPhase {
             BuildPhase::Filling => "filling voxel lists",
             BuildPhase::Sorting => "sorting references",
             BuildPhase::Lists => "grouping lists",
+            BuildPhase::Subdividing => "subdividing voxels",
             BuildPhase::Tables => "building tables",
             BuildPhase::Done => "done",
         }
     }
 
     /// The share of the build done when this phase starts.
-    fn start(self) -> f64 {
-        PHASE_SHARES.iter().take(self as usize).sum()
+    fn start(self, shares: &[f64; 6]) -> f64 {
+        shares.iter().take(self as usize).sum()
     }
 
     /// The share of the build this phase takes.
-    fn share(self) -> f64 {
-        PHASE_SHARES.get(self as usize).copied().unwrap_or(0.0)
+    fn share(self, shares: &[f64; 6]) -> f64 {
+        shares.get(self as usize).copied().unwrap_or(0.0)
     }
 }
 
@@ -144,8 +151,9 @@ pub enum BuildError {
 /// Turns per-chunk events of a build into ordered [`BuildProgress`]
 /// reports and remembers a request to stop, with the observer's reason
 /// `S` (`Infallible` for [`build_grid`], whose observer never stops).
-struct Reporter<'a, S> {
+pub(crate) struct Reporter<'a, S> {
     observer: &'a (dyn Fn(BuildProgress) -> ControlFlow<S> + Sync),
+    shares: &'static [f64; 6],
     /// The largest `done` reported so far; held while the observer runs so
     /// reports from different threads arrive in order.
     last: Mutex<f32>,
@@ -154,9 +162,16 @@ struct Reporter<'a, S> {
 }
 
 impl<'a, S> Reporter<'a, S> {
-    fn new(observer: &'a (dyn Fn(BuildProgress) -> ControlFlow<S> + Sync)) -> Reporter<'a, S> {
+    fn new(
+        observer: &'a (dyn Fn(BuildProgress) -> ControlFlow<S> + Sync),
+        structure: Structure,
+    ) -> Reporter<'a, S> {
         Reporter {
             observer,
+            shares: match structure {
+                Structure::Nested => &NESTED_SHARES,
+                Structure::Uniform => &UNIFORM_SHARES,
+            },
             last: Mutex::new(0.0),
             stop: AtomicBool::new(false),
             reason: Mutex::new(None),
@@ -164,7 +179,7 @@ impl<'a, S> Reporter<'a, S> {
     }
 
     /// The observer's reason for stopping, once the build has stopped.
-    fn take_reason(&self) -> Option<S> {
+    pub(crate) fn take_reason(&self) -> Option<S> {
         self.reason
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -172,13 +187,14 @@ impl<'a, S> Reporter<'a, S> {
     }
 
     /// Reports `phase` as `fraction` done (clamped to 0..=1).
-    fn report(&self, phase: BuildPhase, fraction: f64) {
+    pub(crate) fn report(&self, phase: BuildPhase, fraction: f64) {
         let fraction = fraction.clamp(0.0, 1.0);
         let overall = if phase == BuildPhase::Done {
             1.0
         } else {
             // Never 1 before the end: f32 rounding of 0.999… would say done.
-            ((phase.start() + phase.share() * fraction) as f32).min(1.0_f32.next_down())
+            ((phase.start(self.shares) + phase.share(self.shares) * fraction) as f32)
+                .min(1.0_f32.next_down())
         };
         let mut last = self.last.lock().unwrap_or_else(PoisonError::into_inner);
         let done = overall.max(*last);
@@ -199,7 +215,7 @@ impl<'a, S> Reporter<'a, S> {
     }
 
     /// Whether the observer asked to stop.
-    fn stopped(&self) -> bool {
+    pub(crate) fn stopped(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }
 }
@@ -207,17 +223,24 @@ impl<'a, S> Reporter<'a, S> {
 /// How to build a grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BuildOptions {
-    /// Hashed (the paper's) or dense voxel table.
+    /// The paper's uniform grid, or a nested grid whose top level is the
+    /// spec given to the build.
+    pub structure: Structure,
+    /// Hashed (the paper's) or dense voxel table (a uniform grid's).
     pub layout: Layout,
     /// Refuse to build a grid needing more bytes than this.
     pub memory_budget: u64,
+    /// The unit costs a nested grid's subdivisions are chosen by.
+    pub model: CostModel,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
         BuildOptions {
+            structure: Structure::Uniform,
             layout: Layout::Hashed,
             memory_budget: DEFAULT_MEMORY_BUDGET,
+            model: CostModel::MEASURED,
         }
     }
 }
@@ -290,55 +313,6 @@ pub fn empty_bounds() -> Aabb {
     Aabb::new(Vec3::splat(-0.5), Vec3::splat(0.5)).unwrap_or_else(|_| unreachable!())
 }
 
-/// One primitive's voxel candidates and exact overlap test; `emit` gets
-/// each overlapped voxel's linear index and may stop the enumeration.
-fn overlapped(
-    spec: &GridSpec,
-    triangles: &[[Vec3; 3]],
-    polygons: &[Polygon],
-    id: usize,
-    mut emit: impl FnMut(u32) -> ControlFlow<()>,
-) {
-    let (lo, hi) = match triangles.get(id) {
-        Some(t) => {
-            if triangle_is_degenerate(t) {
-                return;
-            }
-            (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]))
-        }
-        None => polygons[id - triangles.len()].bounds(),
-    };
-    let [ri, rj, rk] = spec.voxel_range(lo, hi);
-    // A triangle whose box lies inside the grid and spans more than one
-    // voxel on at most one axis overlaps every voxel of its range: its
-    // other two coordinates stay inside one voxel (with margin to spare,
-    // by `voxel_range`), and it is connected, so it passes through every
-    // slab its box spans on the third axis. No separating-axis test is
-    // needed then — and for fine meshes that is most triangles.
-    let spans = [&ri, &rj, &rk].iter().filter(|r| r.len() > 1).count();
-    let bounds = spec.bounds();
-    let trivial = id < triangles.len()
-        && spans <= 1
-        && lo.cmpge(bounds.min()).all()
-        && hi.cmple(bounds.max()).all();
-    for k in rk {
-        for j in rj.clone() {
-            for i in ri.clone() {
-                let hit = trivial || {
-                    let (blo, bhi): (DVec3, DVec3) = spec.overlap_box([i, j, k]);
-                    match triangles.get(id) {
-                        Some(t) => triangle_box_overlap(t, blo, bhi),
-                        None => polygons[id - triangles.len()].overlaps_box(blo, bhi),
-                    }
-                };
-                if hit && emit(spec.linear_index([i, j, k]) as u32).is_break() {
-                    return;
-                }
-            }
-        }
-    }
-}
-
 /// Builds a grid over `triangles` (numbered `0..T` in the order given) and
 /// `polygons` (numbered `T..T+P`) with the given box and resolution.
 ///
@@ -397,7 +371,7 @@ fn build<S: Send>(
     options: &BuildOptions,
     observer: &(dyn Fn(BuildProgress) -> ControlFlow<S> + Sync),
 ) -> Result<Result<Grid, S>, GridError> {
-    let reporter = Reporter::new(observer);
+    let reporter = Reporter::new(observer, options.structure);
     // Triangles in Morton order (see `order`); `order[i]` is the caller's
     // number of the i-th triangle stored. Polygons keep their order.
     let bounds = spec.bounds();
@@ -408,6 +382,49 @@ fn build<S: Send>(
         .into_iter()
         .chain((0..polygons.len() as u32).map(|p| first_polygon + p))
         .collect();
+    let lists = match voxel_lists(&triangles, &polygons, &spec, options, &reporter)? {
+        Ok(lists) => lists,
+        Err(reason) => return Ok(Err(reason)),
+    };
+    let grid = match options.structure {
+        Structure::Uniform => {
+            reporter.report(BuildPhase::Tables, 0.0);
+            if let Some(reason) = reporter.take_reason() {
+                return Ok(Err(reason));
+            }
+            Grid::new(spec, triangles, polygons, lists, options.layout)?
+        }
+        Structure::Nested => {
+            let nested = match crate::nested::subdivide(
+                &lists, &triangles, &polygons, &spec, options, &reporter,
+            )? {
+                Ok(nested) => nested,
+                Err(reason) => return Ok(Err(reason)),
+            };
+            drop(lists);
+            reporter.report(BuildPhase::Tables, 0.0);
+            if let Some(reason) = reporter.take_reason() {
+                return Ok(Err(reason));
+            }
+            Grid::new_nested(spec, triangles, polygons, nested)?
+        }
+    };
+    let grid = grid.with_ids(ids)?;
+    reporter.report(BuildPhase::Done, 1.0);
+    Ok(Ok(grid))
+}
+
+/// The builder's passes (paper §II: "each voxel has a list of the objects
+/// which intersect with it"): the lists of `spec`'s voxels over the
+/// primitives as stored, or the observer's reason for stopping.
+fn voxel_lists<S: Send>(
+    triangles: &[[Vec3; 3]],
+    polygons: &[Polygon],
+    spec: &GridSpec,
+    options: &BuildOptions,
+    reporter: &Reporter<'_, S>,
+) -> Result<Result<VoxelLists, S>, GridError> {
+    let spec = *spec;
     let total = triangles.len() + polygons.len();
     let chunks: Vec<std::ops::Range<usize>> = (0..total)
         .step_by(CHUNK)
@@ -436,7 +453,7 @@ fn build<S: Send>(
         for id in r.clone() {
             let before = counted.load(Ordering::Relaxed);
             let mut n = 0u32;
-            overlapped(&spec, &triangles, &polygons, id, |cell| {
+            crate::cells::overlapped(&spec, triangles, polygons, id, |cell| {
                 n += 1;
                 keys.push((u64::from(cell) << 32) | id as u64);
                 if before + u64::from(n) > max_references {
@@ -550,14 +567,7 @@ fn build<S: Send>(
     if let Some(reason) = reporter.take_reason() {
         return Ok(Err(reason));
     }
-    reporter.report(BuildPhase::Tables, 0.0);
-    if let Some(reason) = reporter.take_reason() {
-        return Ok(Err(reason));
-    }
-    let lists = VoxelLists::new(cells, offsets, refs)?;
-    let grid = Grid::new(spec, triangles, polygons, lists, options.layout)?.with_ids(ids)?;
-    reporter.report(BuildPhase::Done, 1.0);
-    Ok(Ok(grid))
+    Ok(Ok(VoxelLists::new(cells, offsets, refs)?))
 }
 
 /// Why the counting pass stopped early: the references counted exceed the

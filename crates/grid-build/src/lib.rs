@@ -29,8 +29,11 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod build;
+mod cells;
 mod cost;
+mod nested;
 mod order;
+mod subdivision;
 
 pub use build::{
     BOUNDS_PADDING, BuildError, BuildObserver, BuildOptions, BuildPhase, BuildProgress,
@@ -38,3 +41,4 @@ pub use build::{
 };
 pub use cost::{CostModel, Geometry, Resolution, ResolutionChoice, build_bytes, choose_resolution};
 pub use order::morton_order;
+pub use subdivision::{T_SUB_NS, TOP_COARSENING, nested_top};

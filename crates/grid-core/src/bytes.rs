@@ -3,14 +3,19 @@
 //!
 //! Format (little-endian, version 2):
 //! ```text
-//! magic "GRIDTRC\0" | version u32 | layout u32 (0 hashed, 1 dense)
-//! bounds min f32×3, max f32×3 | resolution u32×3
+//! magic "GRIDTRC\0" | version u32 | structure u32 (0 uniform hashed,
+//!             1 uniform dense, 2 nested)
+//! bounds min f32×3, max f32×3 | resolution u32×3 (a nested grid's top level)
 //! counts u32: triangles T, polygons P, polygon vertices V, cells C,
-//!             references R, primitive numbers I (0, or T + P)
+//!             references R, primitive numbers I (0, or T + P),
+//!             sub-voxels S (0 for a uniform grid)
 //! triangles f32×9·T | polygon vertex counts u32×P | polygon vertices f32×3·V
 //! primitive numbers u32×I (the caller's number of each stored primitive;
 //!             none when they are stored in the caller's order)
-//! cells u32×C | offsets u32×(C+1) | references u32×R  (the VoxelLists form)
+//! uniform: cells u32×C | offsets u32×(C+1) | references u32×R
+//!             (the VoxelLists form)
+//! nested:  cells u32×C | subdivisions u32×C (log2 per axis, x | y<<8 | z<<16)
+//!             | offsets u32×(S+1) | references u32×R (the NestedLists form)
 //! checksum u64 (FNV-1a of every byte before it)
 //! ```
 //! Version 1 had no primitive numbers: its grids name triangles in the
@@ -28,15 +33,19 @@ use alloc::vec::Vec;
 use glam::Vec3;
 
 use crate::error::GridError;
-use crate::grid::Grid;
-use crate::lists::{Layout, VoxelLists};
+use crate::grid::{Grid, Voxels};
+use crate::lists::{Layout, NestedLists, VoxelLists};
 use crate::polygon::Polygon;
 use crate::spec::{Aabb, GridSpec};
 
 const MAGIC: &[u8; 8] = b"GRIDTRC\0";
 const VERSION: u32 = 2;
-/// Fixed-size part: magic, version, layout, bounds, resolution, six counts.
-const HEADER_BYTES: usize = 8 + 4 + 4 + 24 + 12 + 24;
+/// Fixed-size part: magic, version, structure, bounds, resolution, seven counts.
+const HEADER_BYTES: usize = 8 + 4 + 4 + 24 + 12 + 28;
+/// The structure codes.
+const UNIFORM_HASHED: u32 = 0;
+const UNIFORM_DENSE: u32 = 1;
+const NESTED: u32 = 2;
 
 /// Default limit on what [`Grid::from_bytes`] may allocate: 2 GiB, the same
 /// default memory budget the builder uses.
@@ -52,9 +61,63 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
+/// A subdivision as one word: log2 per axis in bytes 0, 1, 2.
+fn pack(l: [u8; 3]) -> u32 {
+    u32::from(l[0]) | u32::from(l[1]) << 8 | u32::from(l[2]) << 16
+}
+
+/// [`pack`]'s inverse; `None` for a word with its top byte set.
+fn unpack(w: u32) -> Option<[u8; 3]> {
+    (w >> 24 == 0).then_some([w as u8, (w >> 8) as u8, (w >> 16) as u8])
+}
+
+/// The structure's lists, as stored: code, cells, subdivisions (nested
+/// only), offsets, references, sub-voxel count.
+struct Body {
+    code: u32,
+    cells: Vec<u32>,
+    log2: Vec<u32>,
+    offsets: Vec<u32>,
+    refs: Vec<u32>,
+    subs: usize,
+}
+
+fn body(grid: &Grid) -> Body {
+    let triangles = grid.triangles().len();
+    match grid.voxels() {
+        Voxels::Uniform(u) => {
+            let lists = u.voxel_lists(triangles);
+            let code = match u.layout() {
+                Layout::Hashed => UNIFORM_HASHED,
+                Layout::Dense => UNIFORM_DENSE,
+            };
+            let (cells, offsets, refs) = lists.into_parts();
+            Body {
+                code,
+                cells,
+                log2: Vec::new(),
+                offsets,
+                refs,
+                subs: 0,
+            }
+        }
+        Voxels::Nested(n) => {
+            let (cells, log2, offsets, refs) = n.lists(triangles);
+            Body {
+                code: NESTED,
+                cells,
+                log2: log2.into_iter().map(pack).collect(),
+                subs: offsets.len() - 1,
+                offsets,
+                refs,
+            }
+        }
+    }
+}
+
 pub(crate) fn write(grid: &Grid) -> Vec<u8> {
     let spec = grid.spec();
-    let lists = grid.voxel_lists();
+    let body = body(grid);
     let mut out = Vec::new();
     out.extend_from_slice(MAGIC);
     let u32s = |out: &mut Vec<u8>, vals: &mut dyn Iterator<Item = u32>| {
@@ -67,11 +130,7 @@ pub(crate) fn write(grid: &Grid) -> Vec<u8> {
             out.extend_from_slice(&v.to_le_bytes());
         }
     };
-    let layout = match grid.layout() {
-        Layout::Hashed => 0,
-        Layout::Dense => 1,
-    };
-    u32s(&mut out, &mut [VERSION, layout].into_iter());
+    u32s(&mut out, &mut [VERSION, body.code].into_iter());
     let b = spec.bounds();
     f32s(
         &mut out,
@@ -85,9 +144,10 @@ pub(crate) fn write(grid: &Grid) -> Vec<u8> {
             grid.triangles().len(),
             grid.polygons().len(),
             polygon_vertices,
-            lists.cells().len(),
-            lists.refs().len(),
+            body.cells.len(),
+            body.refs.len(),
             grid.ids().map_or(0, <[u32]>::len),
+            body.subs,
         ]
         .into_iter()
         .map(|n| n as u32),
@@ -114,9 +174,9 @@ pub(crate) fn write(grid: &Grid) -> Vec<u8> {
         &mut out,
         &mut grid.ids().unwrap_or_default().iter().copied(),
     );
-    u32s(&mut out, &mut lists.cells().iter().copied());
-    u32s(&mut out, &mut lists.offsets().iter().copied());
-    u32s(&mut out, &mut lists.refs().iter().copied());
+    for part in [&body.cells, &body.log2, &body.offsets, &body.refs] {
+        u32s(&mut out, &mut part.iter().copied());
+    }
     let sum = fnv1a(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
@@ -170,30 +230,36 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         }
         _ => return Err(bad("unsupported version", 8)),
     }
-    let layout = match r.u32()? {
-        0 => Layout::Hashed,
-        1 => Layout::Dense,
-        _ => return Err(bad("unknown layout", 12)),
-    };
+    let code = r.u32()?;
+    if code > NESTED {
+        return Err(bad("unknown structure", 12));
+    }
     let (min, max) = (r.vec3()?, r.vec3()?);
     let resolution = [r.u32()?, r.u32()?, r.u32()?];
-    let counts: [u64; 6] = [
-        r.u32()?.into(),
-        r.u32()?.into(),
-        r.u32()?.into(),
-        r.u32()?.into(),
-        r.u32()?.into(),
-        r.u32()?.into(),
-    ];
-    let [t, p, v, c, refs, ids] = counts;
+    let mut counts = [0u64; 7];
+    for c in &mut counts {
+        *c = r.u32()?.into();
+    }
+    let [t, p, v, c, refs, ids, subs] = counts;
     if ids != 0 && ids != t + p {
         return Err(bad(
             "the number of primitive numbers is neither 0 nor one per primitive",
+            HEADER_BYTES - 8,
+        ));
+    }
+    if code != NESTED && subs != 0 {
+        return Err(bad(
+            "a sub-voxel count for a uniform grid",
             HEADER_BYTES - 4,
         ));
     }
     // 4-byte words after the header, then the checksum.
-    let words = 9 * t + p + 3 * v + ids + c + (c + 1) + refs;
+    let lists = if code == NESTED {
+        c + c + (subs + 1) + refs
+    } else {
+        c + (c + 1) + refs
+    };
+    let words = 9 * t + p + 3 * v + ids + lists;
     let expected = HEADER_BYTES as u64 + 4 * words + 8;
     if bytes.len() as u64 != expected {
         return Err(bad(
@@ -211,9 +277,10 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
     let spec = GridSpec::new(Aabb::new(min, max)?, resolution)?;
     // What the grid will allocate: bit table, voxel table, lists, objects.
     let voxels = spec.voxel_count() as u64;
-    let table = match layout {
-        Layout::Hashed => 16 * c,
-        Layout::Dense => 4 * voxels,
+    let table = match code {
+        UNIFORM_HASHED => 16 * c,
+        UNIFORM_DENSE => 4 * voxels,
+        _ => 8 * voxels,
     };
     let needed = voxels / 8 + table + 4 * words + 64 * p;
     if needed > limit {
@@ -234,12 +301,35 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         polygons.push(Polygon::new(i, vertices)?);
     }
     let ids = r.u32s(ids as usize)?;
-    let lists = VoxelLists::new(
-        r.u32s(c as usize)?,
-        r.u32s(c as usize + 1)?,
-        r.u32s(refs as usize)?,
-    )?;
-    let grid = Grid::new(spec, triangles, polygons, lists, layout)?;
+    let grid = if code == NESTED {
+        let cells = r.u32s(c as usize)?;
+        let at = r.at;
+        let log2 = r
+            .u32s(c as usize)?
+            .into_iter()
+            .map(unpack)
+            .collect::<Option<Vec<_>>>()
+            .ok_or(bad("a subdivision word with its top byte set", at))?;
+        let lists = NestedLists::new(
+            cells,
+            log2,
+            r.u32s(subs as usize + 1)?,
+            r.u32s(refs as usize)?,
+        )?;
+        Grid::new_nested(spec, triangles, polygons, lists)?
+    } else {
+        let layout = if code == UNIFORM_HASHED {
+            Layout::Hashed
+        } else {
+            Layout::Dense
+        };
+        let lists = VoxelLists::new(
+            r.u32s(c as usize)?,
+            r.u32s(c as usize + 1)?,
+            r.u32s(refs as usize)?,
+        )?;
+        Grid::new(spec, triangles, polygons, lists, layout)?
+    };
     if ids.is_empty() {
         Ok(grid)
     } else {

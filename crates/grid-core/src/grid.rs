@@ -22,10 +22,12 @@ use alloc::vec::Vec;
 use glam::Vec3;
 
 use crate::error::GridError;
-use crate::lists::{Layout, VoxelLists};
+use crate::lists::{Layout, NestedLists, VoxelLists};
+use crate::nested::Nested;
 use crate::polygon::Polygon;
 use crate::query::{Collect, Hit, Nearest, Occluded, Query, Records};
 use crate::ray::Ray;
+use crate::refs::References;
 use crate::scratch::Scratch;
 use crate::spec::GridSpec;
 use crate::stats::{Stats, count};
@@ -56,11 +58,33 @@ impl MemoryBytes {
     }
 }
 
-/// The structure of voxel lists a grid traces.
+/// Which structure of voxels a grid is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Structure {
+    /// The paper's uniform grid: one resolution everywhere.
+    Uniform,
+    /// A uniform top grid whose non-empty voxels each hold a sub-grid of
+    /// their own power-of-two resolution (`nested`).
+    Nested,
+}
+
+impl Structure {
+    /// The structure's name on command lines and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Structure::Uniform => "uniform",
+            Structure::Nested => "nested",
+        }
+    }
+}
+
+/// The voxels a grid traces, in one of its structures.
 #[derive(Clone, Debug)]
-pub(crate) enum Structure {
+pub(crate) enum Voxels {
     /// The paper's uniform grid.
     Uniform(Uniform),
+    /// The adaptive grid one level deep.
+    Nested(Nested),
 }
 
 /// A grid over triangles and polygons, ready to trace. Immutable: trace it
@@ -72,7 +96,7 @@ pub struct Grid {
     /// The caller's number of stored primitive `i`; empty when none were
     /// given (it is `i`).
     ids: Vec<u32>,
-    structure: Structure,
+    voxels: Voxels,
 }
 
 impl Grid {
@@ -92,35 +116,32 @@ impl Grid {
         lists: VoxelLists,
         layout: Layout,
     ) -> Result<Grid, GridError> {
-        let primitives = triangles.len() as u64 + polygons.len() as u64;
-        if primitives >= u64::from(crate::refs::POLYGON_REF) {
-            return Err(GridError::TooLarge {
-                what: "primitives",
-                count: primitives,
-            });
-        }
-        // One branch-free pass (millions of vertices); the search for the
-        // culprit runs only when there is one.
-        let finite = triangles.iter().fold(true, |ok, t| {
-            ok & t[0].is_finite() & t[1].is_finite() & t[2].is_finite()
-        });
-        if !finite {
-            for (i, t) in triangles.iter().enumerate() {
-                if let Some(v) = t.iter().find(|v| !v.is_finite()) {
-                    return Err(GridError::NonFiniteVertex {
-                        primitive: i,
-                        vertex: v.to_array(),
-                    });
-                }
-            }
-        }
-        check_inside(&spec, &triangles, &polygons)?;
+        check_primitives(&spec, &triangles, &polygons)?;
         let uniform = Uniform::new(spec, lists, layout, triangles.len(), &polygons)?;
         Ok(Grid {
             triangles,
             polygons,
             ids: Vec::new(),
-            structure: Structure::Uniform(uniform),
+            voxels: Voxels::Uniform(uniform),
+        })
+    }
+
+    /// Makes a nested grid (top level `spec`) from already computed lists
+    /// (see [`NestedLists`]), numbering the primitives as [`Grid::new`]
+    /// does and checking what it checks.
+    pub fn new_nested(
+        spec: GridSpec,
+        triangles: Vec<[Vec3; 3]>,
+        polygons: Vec<Polygon>,
+        lists: NestedLists,
+    ) -> Result<Grid, GridError> {
+        check_primitives(&spec, &triangles, &polygons)?;
+        let nested = Nested::new(spec, lists, triangles.len(), &polygons)?;
+        Ok(Grid {
+            triangles,
+            polygons,
+            ids: Vec::new(),
+            voxels: Voxels::Nested(nested),
         })
     }
 
@@ -163,26 +184,62 @@ impl Grid {
         (!self.ids.is_empty()).then_some(&self.ids[..])
     }
 
-    /// The structure traced.
-    pub(crate) fn structure(&self) -> &Structure {
-        &self.structure
+    /// The voxels traced.
+    pub(crate) fn voxels(&self) -> &Voxels {
+        &self.voxels
     }
 
-    /// The uniform grid (the only structure so far).
-    pub(crate) fn uniform(&self) -> &Uniform {
-        match &self.structure {
-            Structure::Uniform(u) => u,
+    /// Which structure the grid is.
+    pub fn structure(&self) -> Structure {
+        match &self.voxels {
+            Voxels::Uniform(_) => Structure::Uniform,
+            Voxels::Nested(_) => Structure::Nested,
         }
     }
 
-    /// The grid's box and resolution.
+    /// The grid's box and resolution (a nested grid's top level).
     pub fn spec(&self) -> &GridSpec {
-        self.uniform().spec()
+        match &self.voxels {
+            Voxels::Uniform(u) => u.spec(),
+            Voxels::Nested(n) => n.spec(),
+        }
     }
 
-    /// The voxel-table layout chosen when the grid was built.
+    /// The voxel-table layout chosen when the grid was built (a nested
+    /// grid's top voxels are found by a dense table: [`Layout::Dense`]).
     pub fn layout(&self) -> Layout {
-        self.uniform().layout()
+        match &self.voxels {
+            Voxels::Uniform(u) => u.layout(),
+            Voxels::Nested(_) => Layout::Dense,
+        }
+    }
+
+    /// Number of voxels with a list, at the finest level: a uniform grid's
+    /// non-empty voxels, a nested grid's non-empty sub-voxels.
+    pub fn listed_voxels(&self) -> usize {
+        match &self.voxels {
+            Voxels::Uniform(u) => u.occupied_voxels(),
+            Voxels::Nested(n) => (0..n.sub_voxels())
+                .filter(|&s| !n.list(s).is_empty())
+                .count(),
+        }
+    }
+
+    /// A nested grid's number of sub-voxels (all of its sub-grids'); 0 for
+    /// a uniform grid.
+    pub fn sub_voxels(&self) -> usize {
+        match &self.voxels {
+            Voxels::Uniform(_) => 0,
+            Voxels::Nested(n) => n.sub_voxels(),
+        }
+    }
+
+    /// The references and polygon records of either structure.
+    fn refs(&self) -> &References {
+        match &self.voxels {
+            Voxels::Uniform(u) => u.refs(),
+            Voxels::Nested(n) => n.refs(),
+        }
     }
 
     /// The triangles in the order the grid stores them (stored number `i`
@@ -202,24 +259,30 @@ impl Grid {
         self.triangles.len() + self.polygons.len()
     }
 
-    /// Number of non-empty voxels.
+    /// Number of non-empty voxels (a nested grid's top voxels with a
+    /// sub-grid).
     pub fn occupied_voxels(&self) -> usize {
-        self.uniform().occupied_voxels()
+        match &self.voxels {
+            Voxels::Uniform(u) => u.occupied_voxels(),
+            Voxels::Nested(n) => n.occupied_voxels(),
+        }
     }
 
     /// Total number of object references over all voxel lists (the paper's R).
     pub fn references(&self) -> usize {
-        self.uniform().refs().refs.len()
+        self.refs().refs.len()
     }
 
     /// Memory by component (see [`MemoryBytes`]).
     pub fn memory_bytes(&self) -> MemoryBytes {
-        let u = self.uniform();
-        let (bit_table, voxel_table) = u.table_bytes();
+        let (bit_table, voxel_table) = match &self.voxels {
+            Voxels::Uniform(u) => u.table_bytes(),
+            Voxels::Nested(n) => n.table_bytes(),
+        };
         MemoryBytes {
             bit_table,
             voxel_table,
-            references: u.refs().memory_bytes(),
+            references: self.refs().memory_bytes(),
             objects: self.triangles.len() * core::mem::size_of::<[Vec3; 3]>()
                 + self
                     .polygons
@@ -283,14 +346,14 @@ impl Grid {
         let c = &mut scratch.stats;
         count!(COUNT, c.rays += 1);
         let mut walked = Stats::default();
-        let result = match &self.structure {
-            Structure::Uniform(u) => {
+        let records = Records {
+            triangles: &mut scratch.triangles,
+            polygons: &mut scratch.polygons,
+            stats: &mut scratch.stats,
+        };
+        let result = match &self.voxels {
+            Voxels::Uniform(u) => {
                 let walk = u.walk(ray)?;
-                let records = Records {
-                    triangles: &mut scratch.triangles,
-                    polygons: &mut scratch.polygons,
-                    stats: &mut scratch.stats,
-                };
                 let query = Query::new(
                     &self.triangles,
                     &self.polygons,
@@ -301,6 +364,23 @@ impl Grid {
                 );
                 let mut collect = make(query);
                 u.trace(walk, &mut collect, &mut walked);
+                if COUNT {
+                    *collect.stats() += walked;
+                }
+                finish(collect)
+            }
+            Voxels::Nested(n) => {
+                let walk = n.walk(ray)?;
+                let query = Query::new(
+                    &self.triangles,
+                    &self.polygons,
+                    n.refs(),
+                    ray,
+                    walk.span(),
+                    records,
+                );
+                let mut collect = make(query);
+                n.trace(walk, ray, &mut collect, &mut walked);
                 if COUNT {
                     *collect.stats() += walked;
                 }
@@ -327,22 +407,41 @@ impl Grid {
     pub fn from_bytes_with_limit(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         crate::bytes::read(bytes, limit)
     }
-
-    /// The lists in builder form (stored numbers), for serialisation.
-    pub(crate) fn voxel_lists(&self) -> VoxelLists {
-        self.uniform().voxel_lists(self.triangles.len())
-    }
 }
 
-/// That every vertex lies in the closed box of `spec`: a grid traces
-/// nothing outside its box, so a primitive poking out would be missed there
-/// without a word (issue 19). One branch-free pass; the culprit is searched
-/// for only when there is one.
-fn check_inside(
+/// What every grid checks of its primitives: fewer than 2^31, every vertex
+/// finite and in the closed box of `spec` (a grid traces nothing outside
+/// its box, so a primitive poking out would be missed there without a
+/// word; issue 19). Branch-free passes; the culprit is searched for only
+/// when there is one.
+fn check_primitives(
     spec: &GridSpec,
     triangles: &[[Vec3; 3]],
     polygons: &[Polygon],
 ) -> Result<(), GridError> {
+    let primitives = triangles.len() as u64 + polygons.len() as u64;
+    if primitives >= u64::from(crate::refs::POLYGON_REF) {
+        return Err(GridError::TooLarge {
+            what: "primitives",
+            count: primitives,
+        });
+    }
+    // One branch-free pass (millions of vertices); the search for the
+    // culprit runs only when there is one.
+    let finite = triangles.iter().fold(true, |ok, t| {
+        ok & t[0].is_finite() & t[1].is_finite() & t[2].is_finite()
+    });
+    if !finite {
+        for (i, t) in triangles.iter().enumerate() {
+            if let Some(v) = t.iter().find(|v| !v.is_finite()) {
+                return Err(GridError::NonFiniteVertex {
+                    primitive: i,
+                    vertex: v.to_array(),
+                });
+            }
+        }
+    }
+
     let (lo, hi) = (spec.bounds().min(), spec.bounds().max());
     let inside = |v: &Vec3| v.cmpge(lo).all() & v.cmple(hi).all();
     let all = triangles.iter().fold(true, |ok, t| {
@@ -369,10 +468,12 @@ fn check_inside(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lists::NestedLists;
     use crate::overlap::triangle_box_overlap;
     use crate::spec::Aabb;
     use crate::triangle::{self, ShearedRay};
     use alloc::vec;
+    use core::ops::ControlFlow;
     use glam::Vec3;
     use proptest::prelude::*;
 
@@ -508,6 +609,68 @@ mod tests {
         Ray::new(o, d, tmin, tmax).ok()
     }
 
+    /// The uniform grid's lists in builder form.
+    fn uniform_lists(grid: &Grid) -> VoxelLists {
+        match grid.voxels() {
+            Voxels::Uniform(u) => u.voxel_lists(grid.triangles().len()),
+            Voxels::Nested(_) => panic!("not a uniform grid"),
+        }
+    }
+
+    /// The slowest correct nested builder: every primitive against every
+    /// top voxel, then against every sub-voxel of the voxels it touches;
+    /// voxel `p` is cut as `log2(p)` says.
+    fn brute_nested(
+        spec: &GridSpec,
+        tris: &[[Vec3; 3]],
+        polys: &[Polygon],
+        log2: impl Fn(usize) -> [u8; 3],
+    ) -> NestedLists {
+        let touches = |id: usize, lo, hi| {
+            if id < tris.len() {
+                !triangle::is_degenerate(&tris[id]) && triangle_box_overlap(&tris[id], lo, hi)
+            } else {
+                polys[id - tris.len()].cell_record(lo, hi).is_some()
+            }
+        };
+        let all = tris.len() + polys.len();
+        let (mut cells, mut subs, mut offsets, mut refs) = (vec![], vec![], vec![0], vec![]);
+        for p in 0..spec.voxel_count() {
+            let voxel = spec.voxel_of(p);
+            let (lo, hi) = spec.overlap_box(voxel);
+            let here: Vec<usize> = (0..all).filter(|&id| touches(id, lo, hi)).collect();
+            if here.is_empty() {
+                continue;
+            }
+            let l = log2(p);
+            let grid = spec.subgrid(voxel, l).unwrap();
+            cells.push(p as u32);
+            subs.push(l);
+            for k in 0..grid.cell_count() {
+                let (slo, shi) = grid.overlap_box(grid.cell_of(k));
+                refs.extend(
+                    here.iter()
+                        .filter(|&&id| touches(id, slo, shi))
+                        .map(|&id| id as u32),
+                );
+                offsets.push(refs.len() as u32);
+            }
+        }
+        NestedLists::new(cells, subs, offsets, refs).unwrap()
+    }
+
+    /// A subdivision per voxel drawn from `seed`: often none, up to 8 per axis.
+    fn random_log2(seed: u64) -> impl Fn(usize) -> [u8; 3] {
+        move |p| {
+            let h = (p as u64 ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+            if h.is_multiple_of(3) {
+                [0; 3]
+            } else {
+                [(h % 4) as u8, (h / 4 % 4) as u8, (h / 16 % 3) as u8]
+            }
+        }
+    }
+
     fn scene(
         tris: Vec<[Vec3; 3]>,
         polys: Vec<Vec<Vec3>>,
@@ -543,7 +706,7 @@ mod tests {
             let res = [res.0, res.1, res.2];
             let (grid, tris, polys) = scene(tris, polys, res, Layout::Hashed);
             grid.validate().unwrap();
-            let dense = Grid::new(*grid.spec(), tris.clone(), polys.clone(), grid.voxel_lists(), Layout::Dense).unwrap();
+            let dense = Grid::new(*grid.spec(), tris.clone(), polys.clone(), uniform_lists(&grid), Layout::Dense).unwrap();
             dense.validate().unwrap();
             let bytes = grid.to_bytes();
             let loaded = Grid::from_bytes(&bytes).unwrap();
@@ -565,6 +728,65 @@ mod tests {
                 prop_assert_eq!(grid.any_hit(&ray, &mut s), want.is_some());
                 prop_assert_eq!(dense.closest_hit(&ray, &mut s), got);
                 prop_assert_eq!(loaded.closest_hit(&ray, &mut s), got);
+            }
+        }
+
+        /// A nested grid with a random subdivision per voxel: closest_hit
+        /// equals brute force (and the uniform grid's t), any_hit agrees,
+        /// validation passes, the bytes round-trip, and the diagnostic walk
+        /// visits contiguous spans of boxes the ray passes through.
+        #[test]
+        fn nested_closest_hit_equals_brute_force(
+            tris in proptest::collection::vec(triangle_strategy(), 0..40),
+            polys in proptest::collection::vec(polygon_strategy(), 0..6),
+            res in (1u32..6, 1u32..6, 1u32..6),
+            seed in any::<u64>(),
+            rays in proptest::collection::vec(ray_strategy(), 48),
+        ) {
+            let res = [res.0, res.1, res.2];
+            let (uniform, tris, polys) = scene(tris, polys, res, Layout::Hashed);
+            let spec = *uniform.spec();
+            let lists = brute_nested(&spec, &tris, &polys, random_log2(seed));
+            let grid = Grid::new_nested(spec, tris.clone(), polys.clone(), lists).unwrap();
+            prop_assert_eq!(grid.structure(), Structure::Nested);
+            grid.validate().unwrap();
+            let bytes = grid.to_bytes();
+            let loaded = Grid::from_bytes(&bytes).unwrap();
+            prop_assert_eq!(loaded.to_bytes(), bytes);
+            let mut s = Scratch::new();
+            for r in rays {
+                let Some(ray) = make_ray(r, &tris, &polys) else { continue };
+                let want = brute_closest(&tris, &polys, &ray);
+                let got = grid.closest_hit(&ray, &mut s);
+                match (want, got) {
+                    (None, None) => {}
+                    (Some((t, _)), Some(h)) => {
+                        prop_assert!(h.t == t || (h.t - t).abs() <= 1e-6 * t.abs().max(1.0),
+                            "t {} vs brute {}", h.t, t);
+                    }
+                    (w, g) => prop_assert!(false, "brute {:?} nested {:?} ray {:?}", w, g, ray),
+                }
+                prop_assert_eq!(got.map(|h| h.t), uniform.closest_hit(&ray, &mut s).map(|h| h.t));
+                prop_assert_eq!(grid.any_hit(&ray, &mut s), want.is_some());
+                prop_assert_eq!(loaded.closest_hit(&ray, &mut s), got);
+                // The walk: contiguous spans, each box holding the ray's
+                // middle point of its span (to rounding).
+                let mut last: Option<f32> = None;
+                let mut ok = true;
+                grid.walk(&ray, |v| {
+                    if let Some(t) = last {
+                        ok &= (v.t_enter - t).abs() <= 1e-4 * t.abs().max(1.0);
+                    }
+                    last = Some(v.t_exit);
+                    let tm = 0.5 * (v.t_enter + v.t_exit);
+                    if tm.is_finite() && v.t_exit - v.t_enter > 1e-3 {
+                        let q = ray.origin() + ray.direction() * tm;
+                        let slack = (v.max - v.min) * 1e-3 + Vec3::splat(1e-5);
+                        ok &= q.cmpge(v.min - slack).all() && q.cmple(v.max + slack).all();
+                    }
+                    ControlFlow::Continue(())
+                });
+                prop_assert!(ok, "walk of {:?}", ray);
             }
         }
 

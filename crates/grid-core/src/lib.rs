@@ -77,6 +77,7 @@ mod grid;
 mod hash;
 mod lists;
 mod mailbox;
+mod nested;
 mod overlap;
 mod polygon;
 mod query;
@@ -94,14 +95,16 @@ pub use bytes::DEFAULT_LOAD_LIMIT;
 pub use diagnostic::VoxelVisit;
 pub use error::GridError;
 pub use fixed::{FRACTION_BITS, WALK_RESOLUTION};
-pub use grid::{Grid, MemoryBytes};
-pub use lists::{Layout, VoxelLists};
+pub use grid::{Grid, MemoryBytes, Structure};
+pub use lists::{Layout, NestedLists, VoxelLists};
 pub use overlap::triangle_box_overlap;
 pub use polygon::Polygon;
 pub use query::Hit;
 pub use ray::Ray;
 pub use scratch::Scratch;
-pub use spec::{Aabb, GridSpec, MAX_AXIS_RESOLUTION, MAX_VOXELS, OVERLAP_MARGIN};
+pub use spec::{
+    Aabb, GridSpec, MAX_AXIS_RESOLUTION, MAX_SUBDIVISION_LOG2, MAX_VOXELS, OVERLAP_MARGIN, SubGrid,
+};
 #[cfg(feature = "stats")]
 pub use stats::Stats;
 pub use triangle::{intersect_triangle, is_degenerate as triangle_is_degenerate};

@@ -135,6 +135,127 @@ impl VoxelLists {
     }
 }
 
+/// The lists of a nested grid (Jevans and Wyvill's adaptive subdivision,
+/// one level deep): its non-empty top voxels, each cut into its own
+/// power-of-two sub-grid ([`crate::SubGrid`]), and the lists of all their
+/// sub-voxels, top voxel after top voxel, each top voxel's sub-voxels in
+/// their linear order.
+///
+/// Invariants, checked by [`NestedLists::new`]: `cells` strictly
+/// increasing; one `log2` per cell, each axis at most
+/// [`crate::MAX_SUBDIVISION_LOG2`]; `offsets` one entry per sub-voxel of
+/// all cells plus one, from 0 to `refs.len()`, never decreasing; each
+/// sub-voxel's list strictly increasing (empty lists allowed).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct NestedLists {
+    pub(crate) cells: Vec<u32>,
+    pub(crate) log2: Vec<[u8; 3]>,
+    /// Where each top voxel's sub-voxels start, plus the end.
+    pub(crate) first_sub: Vec<u32>,
+    pub(crate) offsets: Vec<u32>,
+    pub(crate) refs: Vec<u32>,
+}
+
+impl NestedLists {
+    /// Lists from their arrays (see the type's invariants); anything else
+    /// is [`GridError::BadVoxelLists`] naming the offending position.
+    pub fn new(
+        cells: Vec<u32>,
+        log2: Vec<[u8; 3]>,
+        offsets: Vec<u32>,
+        refs: Vec<u32>,
+    ) -> Result<NestedLists, GridError> {
+        let bad = |reason, at: usize| {
+            Err(GridError::BadVoxelLists {
+                reason,
+                at: at as u64,
+            })
+        };
+        if log2.len() != cells.len() {
+            return bad("one subdivision per cell", log2.len().min(cells.len()));
+        }
+        for (k, w) in cells.windows(2).enumerate() {
+            if w[0] >= w[1] {
+                return bad("cells must be strictly increasing", k + 1);
+            }
+        }
+        let mut first_sub = Vec::with_capacity(cells.len() + 1);
+        let mut subs = 0u64;
+        for (k, l) in log2.iter().enumerate() {
+            if l.iter().any(|&l| l > crate::spec::MAX_SUBDIVISION_LOG2) {
+                return bad("subdivision too fine", k);
+            }
+            first_sub.push(subs as u32);
+            subs += 1u64 << (l[0] + l[1] + l[2]);
+            if subs >= u64::from(u32::MAX) {
+                return bad("too many sub-voxels", k);
+            }
+        }
+        first_sub.push(subs as u32);
+        if offsets.len() as u64 != subs + 1 || offsets.first() != Some(&0) {
+            return bad(
+                "offsets must have one entry per sub-voxel plus one, starting at 0",
+                0,
+            );
+        }
+        if offsets.last().map(|&o| o as usize) != Some(refs.len()) {
+            return bad(
+                "the last offset must equal the number of references",
+                offsets.len() - 1,
+            );
+        }
+        for k in 0..subs as usize {
+            let (a, b) = (offsets[k] as usize, offsets[k + 1] as usize);
+            if a > b || b > refs.len() {
+                return bad("offsets must never decrease", k);
+            }
+            for i in a + 1..b {
+                if refs[i - 1] >= refs[i] {
+                    return bad("each list must be strictly increasing", i);
+                }
+            }
+        }
+        Ok(NestedLists {
+            cells,
+            log2,
+            first_sub,
+            offsets,
+            refs,
+        })
+    }
+
+    /// The linear indices of the non-empty top voxels, increasing.
+    pub fn cells(&self) -> &[u32] {
+        &self.cells
+    }
+
+    /// log2 of each top voxel's sub-resolution per axis.
+    pub fn log2(&self) -> &[[u8; 3]] {
+        &self.log2
+    }
+
+    /// Where each sub-voxel's list starts in [`NestedLists::refs`], plus the end.
+    pub fn offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// The primitive numbers of all lists, list after list.
+    pub fn refs(&self) -> &[u32] {
+        &self.refs
+    }
+
+    /// The index of top voxel `k`'s first sub-voxel among all sub-voxels.
+    pub fn first_sub(&self, k: usize) -> u32 {
+        self.first_sub[k]
+    }
+
+    /// Sub-voxel `s`'s list (`s` counted over all top voxels).
+    pub fn list(&self, s: usize) -> &[u32] {
+        &self.refs[self.offsets[s] as usize..self.offsets[s + 1] as usize]
+    }
+
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -249,24 +249,132 @@ impl GridSpec {
         let min = self.bounds.min.as_dvec3();
         // Called for every primitive of a build: unrolled by hand (a
         // `from_fn` closure was not inlined) and without libm's floor.
-        let axis = |a: usize| {
-            let n = self.resolution[a];
-            let first = (f64::from(lo[a]) - min[a]) / cell[a] - OVERLAP_MARGIN;
-            let last = (f64::from(hi[a]) - min[a]) / cell[a] + OVERLAP_MARGIN;
-            // Also catches NaN from a degenerate box.
-            if last < 0.0
-                || first >= f64::from(n)
-                || first.partial_cmp(&last).is_none_or(|o| o.is_gt())
-            {
-                return 0..0;
-            }
-            // Both are now finite or ±inf with first <= last, last >= 0 and
-            // first < n: clamped into [0, n - 1] they floor by truncation.
-            let first = first.clamp(0.0, f64::from(n - 1)) as u32;
-            let last = last.clamp(0.0, f64::from(n - 1)) as u32;
-            first..last + 1
-        };
+        let axis = |a: usize| index_range(lo[a], hi[a], min[a], cell[a], self.resolution[a]);
         [axis(0), axis(1), axis(2)]
+    }
+}
+
+/// The cells `0..n` of size `cell` from `min` along one axis whose overlap
+/// intervals (grown by [`OVERLAP_MARGIN`] of a cell) touch `[lo, hi]`;
+/// empty if none does.
+#[inline]
+fn index_range(lo: f32, hi: f32, min: f64, cell: f64, n: u32) -> Range<u32> {
+    let first = (f64::from(lo) - min) / cell - OVERLAP_MARGIN;
+    let last = (f64::from(hi) - min) / cell + OVERLAP_MARGIN;
+    // Also catches NaN from a degenerate box.
+    if last < 0.0 || first >= f64::from(n) || first.partial_cmp(&last).is_none_or(|o| o.is_gt()) {
+        return 0..0;
+    }
+    // Both are now finite or ±inf with first <= last, last >= 0 and
+    // first < n: clamped into [0, n - 1] they floor by truncation.
+    let first = first.clamp(0.0, f64::from(n - 1)) as u32;
+    let last = last.clamp(0.0, f64::from(n - 1)) as u32;
+    first..last + 1
+}
+
+/// Largest subdivision of one voxel along an axis in a nested grid, as a
+/// power of two (2^4 = 16 sub-voxels per axis, 4096 per voxel): enough to
+/// give the densest voxel of the shared scenes a list of a few triangles,
+/// and small enough that a voxel's sub-voxel index fits in 12 bits.
+pub const MAX_SUBDIVISION_LOG2: u8 = 4;
+
+/// The sub-grid of one voxel of a nested grid: the voxel cut into
+/// 2^l per axis equal sub-voxels (paper's voxels, one level down). Every
+/// value is valid: its parent voxel lies in the grid and each `l` is at
+/// most [`MAX_SUBDIVISION_LOG2`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SubGrid {
+    /// The parent voxel's minimum corner.
+    min: DVec3,
+    /// The size of one sub-voxel.
+    cell: DVec3,
+    /// log2 of the sub-resolution on each axis.
+    log2: [u8; 3],
+}
+
+impl SubGrid {
+    /// log2 of the resolution on each axis.
+    pub fn log2_resolution(&self) -> [u8; 3] {
+        self.log2
+    }
+
+    /// Sub-voxels per axis.
+    pub fn resolution(&self) -> [u32; 3] {
+        self.log2.map(|l| 1 << l)
+    }
+
+    /// The box the sub-voxels tile: the parent voxel's.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        let r = DVec3::new(
+            f64::from(1u32 << self.log2[0]),
+            f64::from(1u32 << self.log2[1]),
+            f64::from(1u32 << self.log2[2]),
+        );
+        (self.min, self.min + self.cell * r)
+    }
+
+    /// Number of sub-voxels.
+    pub fn cell_count(&self) -> usize {
+        1 << (self.log2[0] + self.log2[1] + self.log2[2])
+    }
+
+    /// Linear index of sub-voxel (a, b, c): `a + rx·(b + ry·c)`.
+    pub fn linear_index(&self, v: [u32; 3]) -> usize {
+        let [rx, ry, _] = self.resolution().map(|r| r as usize);
+        v[0] as usize + rx * (v[1] as usize + ry * v[2] as usize)
+    }
+
+    /// Sub-voxel (a, b, c) of a linear index.
+    pub fn cell_of(&self, k: usize) -> [u32; 3] {
+        let [rx, ry, _] = self.resolution().map(|r| r as usize);
+        [
+            (k % rx) as u32,
+            (k / rx % ry) as u32,
+            (k / (rx * ry)) as u32,
+        ]
+    }
+
+    /// The closed box deciding which primitives a sub-voxel lists: the
+    /// sub-voxel grown by [`OVERLAP_MARGIN`] of its size on every side, as
+    /// [`GridSpec::overlap_box`] does for voxels.
+    pub fn overlap_box(&self, v: [u32; 3]) -> (DVec3, DVec3) {
+        let lo =
+            self.min + DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])) * self.cell;
+        let margin = self.cell * OVERLAP_MARGIN;
+        (lo - margin, lo + self.cell + margin)
+    }
+
+    /// The sub-voxels whose overlap boxes can touch the box `[lo, hi]`,
+    /// clamped to the sub-grid: per-axis index ranges, empty if the box
+    /// lies outside.
+    pub fn cell_range(&self, lo: Vec3, hi: Vec3) -> [Range<u32>; 3] {
+        let axis =
+            |a: usize| index_range(lo[a], hi[a], self.min[a], self.cell[a], 1 << self.log2[a]);
+        [axis(0), axis(1), axis(2)]
+    }
+}
+
+impl GridSpec {
+    /// The sub-grid of voxel `v` cut into `2^log2[a]` sub-voxels on each
+    /// axis; `None` for a voxel outside the grid or a `log2` above
+    /// [`MAX_SUBDIVISION_LOG2`].
+    pub fn subgrid(&self, v: [u32; 3], log2: [u8; 3]) -> Option<SubGrid> {
+        if (0..3).any(|a| v[a] >= self.resolution[a] || log2[a] > MAX_SUBDIVISION_LOG2) {
+            return None;
+        }
+        let cell = self.cell_size();
+        let min = self.bounds.min.as_dvec3()
+            + DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])) * cell;
+        let r = DVec3::new(
+            f64::from(1u32 << log2[0]),
+            f64::from(1u32 << log2[1]),
+            f64::from(1u32 << log2[2]),
+        );
+        Some(SubGrid {
+            min,
+            cell: cell / r,
+            log2,
+        })
     }
 }
 

@@ -19,6 +19,9 @@
 //!   plane intersection;
 //! - `repeated_checks`: checks answered by the ray signature (eq. 7a);
 //! - `edge_tests`: polygon edges tested in a voxel;
+//! - `subgrids`, `sub_steps`: a nested grid's sub-grids walked and the
+//!   next-cell steps inside them (`voxels_stepped` and `bit_tests` count
+//!   the top level);
 //! - `rays`: rays traced.
 
 /// Operation counts, summed over every ray traced with one
@@ -39,6 +42,10 @@ pub struct Stats {
     pub repeated_checks: u64,
     /// Polygon edge tests.
     pub edge_tests: u64,
+    /// Sub-grids walked (a nested grid's subdivided voxels entered).
+    pub subgrids: u64,
+    /// Next-cell steps inside sub-grids.
+    pub sub_steps: u64,
 }
 
 impl core::ops::Sub for Stats {
@@ -53,6 +60,8 @@ impl core::ops::Sub for Stats {
             initial_tests: self.initial_tests - o.initial_tests,
             repeated_checks: self.repeated_checks - o.repeated_checks,
             edge_tests: self.edge_tests - o.edge_tests,
+            subgrids: self.subgrids - o.subgrids,
+            sub_steps: self.sub_steps - o.sub_steps,
         }
     }
 }
@@ -66,6 +75,8 @@ impl core::ops::AddAssign for Stats {
         self.initial_tests += o.initial_tests;
         self.repeated_checks += o.repeated_checks;
         self.edge_tests += o.edge_tests;
+        self.subgrids += o.subgrids;
+        self.sub_steps += o.sub_steps;
     }
 }
 

@@ -134,6 +134,19 @@ impl Span {
             .then(|| Fixed::from_spans(spans))
     }
 
+    /// A ray parameter given in f64 as a fixed-point distance (clamped
+    /// onto the span's ends, as [`Span::fixed_at`]).
+    #[inline]
+    pub(crate) fn fixed_at_f64(&self, t: f64) -> Fixed {
+        Fixed::from_spans((t - self.t0) * self.inv_length)
+    }
+
+    /// A length along the ray (in ray parameter units) in spans.
+    #[inline]
+    pub(crate) fn spans(&self, length: f64) -> f64 {
+        length * self.inv_length
+    }
+
     /// A fixed-point distance as a ray parameter.
     pub(crate) fn t_at(&self, f: Fixed) -> f64 {
         self.t0 + f.to_spans() * self.length
@@ -148,9 +161,24 @@ pub(crate) struct CellSpan {
     pub(crate) next: [Fixed; 3],
     /// Distances between two crossings on each axis (∂x, ∂y, ∂z).
     pub(crate) delta: [Fixed; 3],
+    /// Where the voxel's walk began: a voxel is never entered before it (a
+    /// sub-voxel of a nested grid, whose sub-walls on another axis may have
+    /// been crossed before the ray entered their top voxel); 0 for a
+    /// uniform grid.
+    pub(crate) from: Fixed,
 }
 
 impl CellSpan {
+    /// The span of a voxel of a walk that began at the span's start.
+    #[inline]
+    pub(crate) fn new(next: [Fixed; 3], delta: [Fixed; 3]) -> CellSpan {
+        CellSpan {
+            next,
+            delta,
+            from: Fixed(0),
+        }
+    }
+
     /// Where the ray leaves the voxel: the nearest next crossing.
     #[inline]
     pub(crate) fn exit(&self) -> Fixed {
@@ -165,7 +193,28 @@ impl CellSpan {
     #[inline]
     pub(crate) fn enter(&self) -> Fixed {
         let last = |a: usize| Fixed(self.next[a].0.saturating_sub(self.delta[a].0));
-        last(0).max(last(1)).max(last(2))
+        last(0).max(last(1)).max(last(2)).max(self.from)
+    }
+}
+
+impl Frame {
+    /// `ray`'s origin and direction in grid space (voxels are unit cubes,
+    /// the box's minimum corner is the origin), as [`NextCell::new`]
+    /// computes them.
+    pub(crate) fn grid_ray(&self, ray: &Ray) -> ([f64; 3], [f64; 3]) {
+        let o = (ray.origin().as_dvec3() - self.min) * self.inv_cell;
+        let c = ray.direction().as_dvec3() * self.inv_cell;
+        (o.to_array(), c.to_array())
+    }
+
+    /// The resolution per axis.
+    pub(crate) fn resolution(&self) -> [u32; 3] {
+        self.n.to_array().map(|n| n as u32)
+    }
+
+    /// The linear index strides.
+    pub(crate) fn strides(&self) -> [usize; 3] {
+        self.strides
     }
 }
 
@@ -414,10 +463,7 @@ mod tests {
         const ALL_VOXELS: bool = true;
         const COUNT: bool = true;
         fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
-            let span = CellSpan {
-                next,
-                delta: self.delta,
-            };
+            let span = CellSpan::new(next, self.delta);
             self.cells.push((p, span.enter(), span.exit()));
             ControlFlow::Continue(())
         }

@@ -82,10 +82,7 @@ impl<L: Lists, C: Collect> Visit for ToLists<'_, L, C> {
 
     #[inline]
     fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
-        let cell = CellSpan {
-            next,
-            delta: self.delta,
-        };
+        let cell = CellSpan::new(next, self.delta);
         let c = self.collect.stats();
         count!(C::COUNT, c.hash_lookups += 1);
         self.collect.cell(&self.refs[self.lists.list(p)], cell)

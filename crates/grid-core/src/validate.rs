@@ -6,7 +6,8 @@
 use alloc::vec::Vec;
 
 use crate::error::GridError;
-use crate::grid::{Grid, Structure};
+use crate::grid::{Grid, Voxels};
+use crate::nested::Nested;
 use crate::overlap::triangle_box_overlap;
 use crate::triangle;
 use crate::uniform::Uniform;
@@ -16,8 +17,9 @@ impl Grid {
     /// overlap test for each primitive and each voxel near it. (That every
     /// vertex is finite and inside the box is checked when a grid is made.)
     pub fn validate(&self) -> Result<(), GridError> {
-        match self.structure() {
-            Structure::Uniform(u) => self.validate_uniform(u),
+        match self.voxels() {
+            Voxels::Uniform(u) => self.validate_uniform(u),
+            Voxels::Nested(n) => self.validate_nested(n),
         }
     }
 
@@ -82,21 +84,133 @@ impl Grid {
         Ok(())
     }
 
+    fn validate_nested(&self, n: &Nested) -> Result<(), GridError> {
+        // The (primitive, sub-voxel) pairs listed, against those the exact
+        // overlap tests give; and the top voxels with a sub-grid, against
+        // those some primitive touches.
+        let refs = n.refs();
+        let triangles = self.triangles().len();
+        let mut listed: Vec<(u32, u32)> = Vec::with_capacity(refs.refs.len());
+        for p in n.bits().iter_ones() {
+            let Some(grid) = n.subgrid(p) else {
+                return Err(GridError::BadVoxelLists {
+                    reason: "a top voxel's subdivision is outside the grid",
+                    at: p as u64,
+                });
+            };
+            let first = n.top(p).first as usize;
+            for s in first..first + grid.cell_count() {
+                for &r in &refs.refs[n.list(s)] {
+                    listed.push((refs.primitive_of(r, triangles), s as u32));
+                }
+            }
+        }
+        listed.sort_unstable();
+        let spec = n.spec();
+        let mut touched = crate::bits::BitTable::new(spec.voxel_count());
+        let mut next = 0usize;
+        let mut expected = Vec::new();
+        for id in 0..self.primitive_count() as u32 {
+            expected.clear();
+            let Some((lo, hi)) = self.primitive_box(id) else {
+                continue;
+            };
+            let [ri, rj, rk] = spec.voxel_range(lo, hi);
+            for k in rk {
+                for j in rj.clone() {
+                    for i in ri.clone() {
+                        let (blo, bhi) = spec.overlap_box([i, j, k]);
+                        if !self.overlaps(id, blo, bhi) {
+                            continue;
+                        }
+                        let p = spec.linear_index([i, j, k]);
+                        touched.set(p);
+                        if !n.bits().contains(p) {
+                            return Err(GridError::ListMismatch {
+                                primitive: id,
+                                voxel: [i, j, k],
+                                listed: false,
+                            });
+                        }
+                        let Some(grid) = n.subgrid(p) else {
+                            continue;
+                        };
+                        let first = n.top(p).first as usize;
+                        let [si, sj, sk] = grid.cell_range(lo, hi);
+                        for c in sk {
+                            for b in sj.clone() {
+                                for a in si.clone() {
+                                    let (slo, shi) = grid.overlap_box([a, b, c]);
+                                    if self.overlaps(id, slo, shi) {
+                                        let s = first + grid.linear_index([a, b, c]);
+                                        expected.push(s as u32);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            expected.sort_unstable();
+            let start = next;
+            while next < listed.len() && listed[next].0 == id {
+                next += 1;
+            }
+            let have: Vec<u32> = listed[start..next].iter().map(|e| e.1).collect();
+            if have != expected {
+                let listed_extra = have.iter().any(|s| !expected.contains(s));
+                return Err(GridError::ListMismatch {
+                    primitive: id,
+                    voxel: [0; 3],
+                    listed: listed_extra,
+                });
+            }
+        }
+        if let Some(p) = n.bits().iter_ones().find(|&p| !touched.contains(p)) {
+            return Err(GridError::BadVoxelLists {
+                reason: "a top voxel has a sub-grid but no primitive touches it",
+                at: p as u64,
+            });
+        }
+        Ok(())
+    }
+
+    /// The box of stored primitive `id`, or `None` for a degenerate
+    /// triangle (listed nowhere).
+    fn primitive_box(&self, id: u32) -> Option<(glam::Vec3, glam::Vec3)> {
+        let t = self.triangles().len();
+        if (id as usize) < t {
+            let tri = &self.triangles()[id as usize];
+            if triangle::is_degenerate(tri) {
+                return None;
+            }
+            Some((
+                tri[0].min(tri[1]).min(tri[2]),
+                tri[0].max(tri[1]).max(tri[2]),
+            ))
+        } else {
+            Some(self.polygons()[id as usize - t].bounds())
+        }
+    }
+
+    /// Whether stored primitive `id` touches the closed box `[lo, hi]` (the
+    /// exact tests the builders use).
+    fn overlaps(&self, id: u32, lo: glam::DVec3, hi: glam::DVec3) -> bool {
+        let t = self.triangles().len();
+        if (id as usize) < t {
+            triangle_box_overlap(&self.triangles()[id as usize], lo, hi)
+        } else {
+            self.polygons()[id as usize - t]
+                .cell_record(lo, hi)
+                .is_some()
+        }
+    }
+
     /// Linear indices of the voxels stored primitive `id` should be listed
     /// in, ascending.
     fn overlapped_voxels(&self, u: &Uniform, id: u32, out: &mut Vec<u32>) {
-        let t = self.triangles().len();
-        let (lo, hi) = if (id as usize) < t {
-            let tri = &self.triangles()[id as usize];
-            if triangle::is_degenerate(tri) {
-                return;
-            }
-            (
-                tri[0].min(tri[1]).min(tri[2]),
-                tri[0].max(tri[1]).max(tri[2]),
-            )
-        } else {
-            self.polygons()[id as usize - t].bounds()
+        let Some((lo, hi)) = self.primitive_box(id) else {
+            return;
         };
         let spec = u.spec();
         let [ri, rj, rk] = spec.voxel_range(lo, hi);
@@ -104,14 +218,7 @@ impl Grid {
             for j in rj.clone() {
                 for i in ri.clone() {
                     let (blo, bhi) = spec.overlap_box([i, j, k]);
-                    let hit = if (id as usize) < t {
-                        triangle_box_overlap(&self.triangles()[id as usize], blo, bhi)
-                    } else {
-                        self.polygons()[id as usize - t]
-                            .cell_record(blo, bhi)
-                            .is_some()
-                    };
-                    if hit {
+                    if self.overlaps(id, blo, bhi) {
                         out.push(spec.linear_index([i, j, k]) as u32);
                     }
                 }

@@ -24,7 +24,7 @@ use std::sync::Mutex;
 use std::sync::PoisonError;
 
 use glam::Vec3;
-use grid_core::{Grid, GridError, GridSpec, Layout, Polygon};
+use grid_core::{Grid, GridError, GridSpec, Layout, Polygon, Structure};
 
 use crate::error::SceneError;
 use crate::mesh::{Mesh, Primitives};
@@ -37,7 +37,10 @@ use grid_build::{CostModel, Geometry, Resolution, ResolutionChoice, choose_resol
 /// How to turn a mesh into a grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GridOptions {
-    /// `auto`, n or nx,ny,nz.
+    /// The paper's uniform grid, or a nested grid (a coarse top level whose
+    /// voxels the cost model cuts into sub-grids).
+    pub structure: Structure,
+    /// `auto`, n or nx,ny,nz (a nested grid's top level).
     pub resolution: Resolution,
     /// Hashed (the paper's) or dense voxel table.
     pub layout: Layout,
@@ -50,6 +53,7 @@ pub struct GridOptions {
 impl Default for GridOptions {
     fn default() -> Self {
         GridOptions {
+            structure: Structure::Uniform,
             resolution: Resolution::Auto,
             layout: Layout::Hashed,
             memory_budget: DEFAULT_MEMORY_BUDGET,
@@ -173,9 +177,17 @@ impl MeshGrid {
             &options.model,
         )
         .map_err(grid_error)?;
+        if options.structure == Structure::Nested && options.resolution == Resolution::Auto {
+            // The top level of a nested grid is coarser than the uniform
+            // optimum; the cost model then cuts each of its voxels.
+            choice.spec = grid_build::nested_top(&choice.spec).map_err(grid_error)?;
+            choice.n = (choice.spec.voxel_count() as f64).cbrt();
+        }
         let build = BuildOptions {
+            structure: options.structure,
             layout: options.layout,
             memory_budget: options.memory_budget,
+            model: options.model,
         };
         if let Some(wanted) = choice.reduced_from {
             notes.push(format!(

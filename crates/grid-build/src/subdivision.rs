@@ -1,0 +1,132 @@
+//! How finely a nested grid cuts each top voxel: the paper's cost model,
+//! equation (10), applied to the voxel alone, as if it were a scene of its
+//! own (Jevans and Wyvill's adaptive subdivision asks the same question
+//! of every voxel: is it cheaper to trace through a grid of it?).
+//!
+//! For a top voxel listing N primitives of mean area α and mean
+//! circumference χ (in units of the voxel's side, each clipped to what can
+//! lie inside a voxel), (10) gives the expected time of a ray through it at
+//! n sub-voxels per side; n = 2^l, l = 0..=4, plus for n > 1 the cost of
+//! setting up the sub-walk ([`T_SUB_NS`]). The cheapest n wins. A voxel
+//! that is not a cube (the top grid of a flat scene) is cut so that its
+//! sub-voxels are as near cubes as powers of two allow.
+
+use glam::{DVec3, Vec3};
+use grid_core::{Aabb, GridError, GridSpec, MAX_SUBDIVISION_LOG2, Polygon};
+
+use crate::cost::{CostModel, Geometry};
+
+/// The set-up of one sub-walk in ns: the entry distances of three axes
+/// (an integer division each) and the first list lookup. Calibrated by
+/// `gridtrace analyze calibrate` alongside t_x, t_i and t_r.
+pub const T_SUB_NS: f64 = 12.0;
+
+/// Top voxels of a nested grid per voxel of the uniform grid the cost
+/// model would choose for the same scene: the top level is this many
+/// times coarser (a factor 2 per axis), and its dense voxels are cut.
+pub const TOP_COARSENING: u64 = 8;
+
+/// The top level of a nested grid for a scene whose best uniform grid
+/// (by the cost model) is `uniform`: [`TOP_COARSENING`] times fewer
+/// voxels over the same box.
+pub fn nested_top(uniform: &GridSpec) -> Result<GridSpec, GridError> {
+    GridSpec::cubic(
+        uniform.bounds(),
+        (uniform.voxel_count() as u64 / TOP_COARSENING).max(1),
+    )
+}
+
+/// A primitive's area and circumference (a triangle's or a polygon's).
+pub(crate) fn measures(triangles: &[[Vec3; 3]], polygons: &[Polygon], id: usize) -> (f64, f64) {
+    let loop_measures = |v: &[Vec3]| {
+        let p: Vec<DVec3> = v.iter().map(|v| v.as_dvec3()).collect();
+        let mut cross = DVec3::ZERO;
+        let mut perimeter = 0.0;
+        for i in 0..p.len() {
+            let (a, b) = (p[i], p[(i + 1) % p.len()]);
+            cross += a.cross(b);
+            perimeter += (b - a).length();
+        }
+        (0.5 * cross.length(), perimeter)
+    };
+    match triangles.get(id) {
+        Some(t) => loop_measures(t),
+        None => loop_measures(polygons[id - triangles.len()].vertices()),
+    }
+}
+
+/// log2 of the sub-resolution per axis for a top voxel of `extent` whose
+/// list holds `count` primitives with these summed (already clipped)
+/// areas and circumferences.
+pub(crate) fn choose(
+    model: &CostModel,
+    extent: DVec3,
+    count: usize,
+    area_sum: f64,
+    circumference_sum: f64,
+) -> [u8; 3] {
+    if count == 0 {
+        return [0; 3];
+    }
+    let side = (extent.x * extent.y * extent.z).cbrt();
+    let Ok(cube) = Aabb::new(Vec3::ZERO, (extent / side).as_vec3().max(Vec3::splat(1e-6))) else {
+        return [0; 3];
+    };
+    let n = count as f64;
+    let g = Geometry::new(
+        count,
+        area_sum / n / (side * side),
+        circumference_sum / n / side,
+        &cube,
+    );
+    let mut best = (f64::INFINITY, 0u8);
+    for l in 0..=MAX_SUBDIVISION_LOG2 {
+        let cuts = f64::from(1u32 << l);
+        let setup = if l == 0 { 0.0 } else { T_SUB_NS };
+        let t = model.time_per_ray(&g, cuts) + setup;
+        if t < best.0 {
+            best = (t, l);
+        }
+    }
+    // Per axis: as near cubic sub-voxels as powers of two allow.
+    let l = f64::from(best.1);
+    let per_axis = |e: f64| {
+        (l + (e / side).log2())
+            .round()
+            .clamp(0.0, f64::from(MAX_SUBDIVISION_LOG2)) as u8
+    };
+    [per_axis(extent.x), per_axis(extent.y), per_axis(extent.z)]
+}
+
+/// A primitive's area and circumference clipped to what can lie inside a
+/// voxel of side `side`: a plane cuts a cube in at most about side² (up to
+/// √3·side² on the diagonal) and along at most about 4·side of boundary.
+pub(crate) fn clipped(area: f64, circumference: f64, side: f64) -> (f64, f64) {
+    (area.min(side * side), circumference.min(4.0 * side))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dense_voxels_are_cut_and_sparse_ones_not() {
+        let model = CostModel::MEASURED;
+        let e = DVec3::ONE;
+        // One small triangle: not worth a sub-walk.
+        assert_eq!(choose(&model, e, 1, 0.001, 0.1), [0; 3]);
+        // Hundreds of small triangles: cut.
+        let l = choose(&model, e, 400, 400.0 * 0.0005, 400.0 * 0.1);
+        assert!(l[0] >= 2 && l == [l[0]; 3], "{l:?}");
+        // A flat voxel is cut more along its long axes.
+        let flat = choose(
+            &model,
+            DVec3::new(4.0, 4.0, 1.0),
+            400,
+            400.0 * 0.0005,
+            400.0 * 0.1,
+        );
+        assert!(flat[0] > flat[2], "{flat:?}");
+        assert!(flat.iter().all(|&l| l <= MAX_SUBDIVISION_LOG2));
+    }
+}

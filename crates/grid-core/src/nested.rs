@@ -1,0 +1,521 @@
+//! An adaptive grid, one level deep: the paper's uniform grid on top, each
+//! non-empty top voxel cut into a sub-grid of its own power-of-two
+//! resolution (Jevans and Wyvill, "Adaptive voxel subdivision for ray
+//! tracing", Graphics Interface '89: "voxels holding too many objects are
+//! subdivided by a nested grid"; the two-level grids of Kalojanov,
+//! Billeter and Slusallek 2011 store all sub-voxels in one array, as here).
+//! A uniform grid cannot be fine near surfaces and coarse in empty space at
+//! once; this one can.
+//!
+//! # The walk at both levels
+//! The top level is walked by the paper's next-cell loop (`traverse`),
+//! unchanged. Inside a subdivided top voxel the walk goes on in the *same*
+//! fixed-point units (fractions of the ray's span), so the sub-walk needs
+//! no set-up in floating point and ends exactly where the top walk's next
+//! crossing is:
+//! - the distance between two sub-walls on axis `a` is `∂a >> la` (the
+//!   top voxel's `∂` over its `2^la` sub-voxels; truncating moves each
+//!   sub-wall by less than one unit, 2^-40 of the span);
+//! - sub-walls lie at `next_a − j·(∂a >> la)`, `j = 1 .. 2^la − 1`, before
+//!   the top wall `next_a` the top walk crosses next on that axis; the
+//!   number `m` of them ahead of the point where the ray entered the top
+//!   voxel is `⌊(next_a − enter − 1) / (∂a >> la)⌋` (at most `2^la − 1`),
+//!   an exact integer division, so the first sub-crossing `next_a − m·∂'`
+//!   lies after the entry point and the one before it at or before it;
+//! - the sub-walk then steps, as the paper's loop does, to whichever
+//!   sub-wall comes first, and stops when that is a top wall (its distance
+//!   has reached `next_a`) or lies beyond the span's end.
+//!
+//! This needs the top level's true `∂`. The top walk clamps `∂` (and the
+//! first distance) at two spans on an axis where the ray crosses at most
+//! one wall inside its span (`fixed`), which is harmless there and common
+//! for short rays; such an axis, and one the ray does not move along, is
+//! set up from the ray's geometry in f64 instead (the sub-voxel of the
+//! entry point, the distance to its next sub-wall), as `NextCell::new`
+//! sets up the top level. Either way each axis's limit is the paper's
+//! `s = d + k·∂` over the `k` sub-walls ahead, so the sub-walk can never
+//! leave the top voxel's sub-grid.
+//!
+//! Invariants: the top bit table marks exactly the top voxels with a
+//! sub-grid; each top voxel's sub-voxels are `first .. first + 2^(lx+ly+lz)`
+//! of one array of lists; a sub-voxel lists exactly the primitives that
+//! touch its overlap box ([`crate::SubGrid::overlap_box`]); a top voxel has
+//! a sub-grid exactly when some primitive touches its own overlap box.
+
+use alloc::vec;
+use alloc::vec::Vec;
+use core::ops::ControlFlow;
+
+use crate::bits::BitTable;
+use crate::error::GridError;
+use crate::fixed::Fixed;
+use crate::lists::NestedLists;
+use crate::polygon::Polygon;
+use crate::query::Collect;
+use crate::ray::Ray;
+use crate::refs::References;
+use crate::spec::{GridSpec, SubGrid};
+use crate::stats::{Stats, count};
+use crate::traverse::{CellSpan, Frame, NextCell, Span, Visit};
+
+/// A top voxel's sub-grid: where its sub-voxels start among all
+/// sub-voxels, and log2 of its resolution per axis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Top {
+    pub(crate) first: u32,
+    pub(crate) log2: [u8; 3],
+}
+
+/// A nested grid's voxels and their lists.
+#[derive(Clone, Debug)]
+pub(crate) struct Nested {
+    spec: GridSpec,
+    frame: Frame,
+    bits: BitTable,
+    /// One per top voxel; meaningful where the bit is set.
+    tops: Vec<Top>,
+    /// Sub-voxel `s` lists `refs[offsets[s]..offsets[s + 1]]`.
+    offsets: Vec<u32>,
+    refs: References,
+}
+
+impl Nested {
+    /// The nested grid over `spec` (the top level) with `lists`, numbered
+    /// as the primitives are stored (`triangles` triangles, then `polygons`).
+    pub(crate) fn new(
+        spec: GridSpec,
+        lists: NestedLists,
+        triangles: usize,
+        polygons: &[Polygon],
+    ) -> Result<Nested, GridError> {
+        let primitives = triangles as u64 + polygons.len() as u64;
+        if let Some(&c) = lists.cells().last()
+            && c as usize >= spec.voxel_count()
+        {
+            return Err(GridError::BadVoxelLists {
+                reason: "cell index outside the grid",
+                at: lists.cells().len() as u64 - 1,
+            });
+        }
+        if let Some(i) = lists
+            .refs()
+            .iter()
+            .position(|&r| u64::from(r) >= primitives)
+        {
+            return Err(GridError::BadVoxelLists {
+                reason: "primitive id out of range",
+                at: i as u64,
+            });
+        }
+        let NestedLists {
+            cells,
+            log2,
+            first_sub,
+            offsets,
+            refs,
+        } = lists;
+        let mut bits = BitTable::new(spec.voxel_count());
+        let mut tops = vec![Top::default(); spec.voxel_count()];
+        for (k, &c) in cells.iter().enumerate() {
+            bits.set(c as usize);
+            tops[c as usize] = Top {
+                first: first_sub[k],
+                log2: log2[k],
+            };
+        }
+        let sub_lists = cells.iter().enumerate().flat_map(|(k, &c)| {
+            let voxel = spec.voxel_of(c as usize);
+            let sub = spec.subgrid(voxel, log2[k]);
+            let first = first_sub[k] as usize;
+            let offsets = &offsets;
+            (0..sub.map_or(0, |s| s.cell_count())).filter_map(move |i| {
+                let sub = sub?;
+                let s = first + i;
+                Some((
+                    offsets[s] as usize..offsets[s + 1] as usize,
+                    voxel,
+                    sub.overlap_box(sub.cell_of(i)),
+                ))
+            })
+        });
+        let refs = References::new(refs, triangles, polygons, sub_lists)?;
+        Ok(Nested {
+            spec,
+            frame: Frame::new(&spec),
+            bits,
+            tops,
+            offsets,
+            refs,
+        })
+    }
+
+    /// The top level's box and resolution.
+    pub(crate) fn spec(&self) -> &GridSpec {
+        &self.spec
+    }
+
+    /// The references and polygon cell records.
+    pub(crate) fn refs(&self) -> &References {
+        &self.refs
+    }
+
+    /// The top bit table.
+    pub(crate) fn bits(&self) -> &BitTable {
+        &self.bits
+    }
+
+    /// Number of top voxels with a sub-grid.
+    pub(crate) fn occupied_voxels(&self) -> usize {
+        self.bits.count_ones()
+    }
+
+    /// Number of sub-voxels over all sub-grids.
+    pub(crate) fn sub_voxels(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Top voxel `p`'s sub-grid (meaningful where its bit is set).
+    pub(crate) fn top(&self, p: usize) -> Top {
+        self.tops[p]
+    }
+
+    /// The geometry of top voxel `p`'s sub-grid.
+    pub(crate) fn subgrid(&self, p: usize) -> Option<SubGrid> {
+        self.spec.subgrid(self.spec.voxel_of(p), self.tops[p].log2)
+    }
+
+    /// The range of `refs` that is sub-voxel `s`'s list.
+    #[inline]
+    pub(crate) fn list(&self, s: usize) -> core::ops::Range<usize> {
+        self.offsets[s] as usize..self.offsets[s + 1] as usize
+    }
+
+    /// Sets up the walk of `ray`, or `None` if it misses the box.
+    #[inline]
+    pub(crate) fn walk(&self, ray: &Ray) -> Option<NextCell> {
+        NextCell::new(&self.frame, ray)
+    }
+
+    /// The per-ray constants of the sub-walks.
+    #[inline]
+    fn sub_ray(&self, walk: &NextCell, ray: &Ray) -> SubRay {
+        let (o, c) = self.frame.grid_ray(ray);
+        SubRay {
+            delta: walk.delta(),
+            positive: c.map(|c| c > 0.0),
+            span: walk.span(),
+            o,
+            c,
+            n: self.frame.resolution(),
+            strides: self.frame.strides(),
+        }
+    }
+
+    /// Walks `walk` through the top voxels and their sub-grids, handing
+    /// each non-empty sub-voxel's list to `collect` until it breaks.
+    #[inline]
+    pub(crate) fn trace<C: Collect>(
+        &self,
+        walk: NextCell,
+        ray: &Ray,
+        collect: &mut C,
+        stats: &mut Stats,
+    ) {
+        let mut v = ToSubLists {
+            nested: self,
+            sub: self.sub_ray(&walk, ray),
+            collect,
+        };
+        walk.run(&self.bits, &mut v, stats);
+    }
+
+    /// Walks every voxel and sub-voxel of `walk`, empty ones included
+    /// (diagnostics): `f` gets the top voxel, the sub-voxel's index among
+    /// all sub-voxels (`None` for an empty top voxel) and its span.
+    pub(crate) fn walk_all(
+        &self,
+        walk: NextCell,
+        ray: &Ray,
+        f: &mut dyn FnMut(usize, Option<usize>, CellSpan) -> ControlFlow<()>,
+    ) {
+        let mut v = AllVoxels {
+            nested: self,
+            sub: self.sub_ray(&walk, ray),
+            f,
+        };
+        walk.run(&self.bits, &mut v, &mut Stats::default());
+    }
+
+    /// Bytes of the bit table and of the top voxels' records plus the
+    /// sub-voxels' offsets.
+    pub(crate) fn table_bytes(&self) -> (usize, usize) {
+        use core::mem::size_of;
+        (
+            self.bits.memory_bytes(),
+            self.tops.len() * size_of::<Top>() + self.offsets.len() * size_of::<u32>(),
+        )
+    }
+
+    /// The lists in builder form (stored primitive numbers), for
+    /// serialisation and validation: top cells, their subdivisions, the
+    /// sub-voxel offsets and references.
+    pub(crate) fn lists(&self, triangles: usize) -> (Vec<u32>, Vec<[u8; 3]>, Vec<u32>, Vec<u32>) {
+        let occupied = self.bits.count_ones();
+        let mut cells = Vec::with_capacity(occupied);
+        let mut log2 = Vec::with_capacity(occupied);
+        let mut offsets = Vec::with_capacity(self.offsets.len());
+        let mut refs = Vec::with_capacity(self.refs.refs.len());
+        offsets.push(0);
+        for p in self.bits.iter_ones() {
+            let top = self.tops[p];
+            cells.push(p as u32);
+            log2.push(top.log2);
+            let subs = 1usize << (top.log2[0] + top.log2[1] + top.log2[2]);
+            for s in top.first as usize..top.first as usize + subs {
+                for &r in &self.refs.refs[self.list(s)] {
+                    refs.push(self.refs.primitive_of(r, triangles));
+                }
+                offsets.push(refs.len() as u32);
+            }
+        }
+        (cells, log2, offsets, refs)
+    }
+}
+
+/// What the sub-walks of one ray share.
+#[derive(Clone, Copy, Debug)]
+struct SubRay {
+    /// The top walk's ∂ per axis.
+    delta: [Fixed; 3],
+    /// Whether the ray moves towards +∞ on each axis.
+    positive: [bool; 3],
+    /// The span the distances are measured in.
+    span: Span,
+    /// The ray's origin and direction in top-grid space (for the axes set
+    /// up in floating point, see [`SubRay::axis_by_geometry`]).
+    o: [f64; 3],
+    c: [f64; 3],
+    /// The top grid's resolution and linear index strides.
+    n: [u32; 3],
+    strides: [usize; 3],
+}
+
+impl SubRay {
+    /// Walks the sub-grid `top` of the top voxel whose next crossings are
+    /// `next`, calling `leaf` with each sub-voxel's index (among all
+    /// sub-voxels) and span in ray order, until it breaks or the ray
+    /// leaves the top voxel or its span. See the module docs for why the
+    /// sub-walk starts and ends exactly where the top walk says.
+    #[inline(always)]
+    fn sub_walk(
+        &self,
+        p: usize,
+        top: Top,
+        next: [Fixed; 3],
+        counting: bool,
+        stats: &mut Stats,
+        mut leaf: impl FnMut(usize, CellSpan) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        let l = top.log2;
+        let strides = [1usize, 1 << l[0], 1 << (l[0] + l[1])];
+        let enter = CellSpan::new(next, self.delta).enter();
+        let mut d = [Fixed::NEVER; 3];
+        let mut ds = [Fixed::NEVER; 3];
+        let mut lim = [Fixed::NEVER; 3];
+        let mut step = [0usize; 3];
+        let mut s = top.first as usize;
+        for a in 0..3 {
+            let last = (1u64 << l[a]) - 1;
+            let axis = if self.delta[a] < Fixed::CLAMP {
+                // The exact integer set-up of the module docs.
+                let sub = (self.delta[a].0 >> l[a]).max(1);
+                let remaining = next[a].0.saturating_sub(enter.0);
+                let m = if remaining == 0 {
+                    0
+                } else {
+                    ((remaining - 1) / sub).min(last)
+                };
+                Axis {
+                    d: Fixed(next[a].0 - m * sub),
+                    delta: Fixed(sub),
+                    ahead: m,
+                }
+            } else {
+                self.axis_by_geometry(a, p, l[a], enter)
+            };
+            // The sub-voxel the ray enters, counted from the low side.
+            let i = if self.positive[a] {
+                last - axis.ahead
+            } else {
+                axis.ahead
+            };
+            s += i as usize * strides[a];
+            d[a] = axis.d;
+            ds[a] = axis.delta;
+            // The paper's termination: the distance at which the axis has
+            // crossed all its sub-walls (the top wall), or the span's end.
+            lim[a] = axis
+                .d
+                .plus_steps(axis.ahead as u32, axis.delta)
+                .min(Fixed::ONE);
+            step[a] = if self.positive[a] {
+                strides[a]
+            } else {
+                strides[a].wrapping_neg()
+            };
+        }
+        count!(counting, stats.subgrids += 1);
+        let [mut dx, mut dy, mut dz] = d;
+        let [sx, sy, sz] = ds;
+        let [lx, ly, lz] = lim;
+        let [px, py, pz] = step;
+        loop {
+            leaf(
+                s,
+                CellSpan {
+                    next: [dx, dy, dz],
+                    delta: ds,
+                    from: enter,
+                },
+            )?;
+            // Next sub-voxel: whichever wall comes first (paper §II's
+            // step, one level down); a top wall or the span's end stops.
+            if dx <= dy && dx <= dz {
+                if dx >= lx {
+                    break;
+                }
+                s = s.wrapping_add(px);
+                dx = dx + sx;
+            } else if dy <= dz {
+                if dy >= ly {
+                    break;
+                }
+                s = s.wrapping_add(py);
+                dy = dy + sy;
+            } else {
+                if dz >= lz {
+                    break;
+                }
+                s = s.wrapping_add(pz);
+                dz = dz + sz;
+            }
+            count!(counting, stats.sub_steps += 1);
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// One axis of a sub-walk: the distance to its first sub-wall crossing,
+/// the distance between crossings, and how many sub-walls lie ahead
+/// before the top voxel's wall.
+#[derive(Clone, Copy, Debug)]
+struct Axis {
+    d: Fixed,
+    delta: Fixed,
+    ahead: u64,
+}
+
+impl SubRay {
+    /// An axis whose top-level distances were clamped (the ray crosses at
+    /// most one top wall on it within its span, so `∂ >> l` would not be
+    /// its sub-walls' spacing) or that the ray does not move along, set up
+    /// from the ray's geometry in f64, as [`NextCell::new`] sets up an
+    /// axis: the sub-voxel of the point where the ray enters top voxel
+    /// `p`, and the distance to its next sub-wall. The sub-walk's limit on
+    /// the axis is then `d + ahead·∂`, so it never leaves the sub-grid
+    /// whatever the rounding.
+    #[cold]
+    fn axis_by_geometry(&self, a: usize, p: usize, l: u8, enter: Fixed) -> Axis {
+        let r = 1u64 << l;
+        // The top voxel's index on this axis (a division, but only here).
+        let i = (p / self.strides[a]) as u64 % u64::from(self.n[a]);
+        let t = self.span.t_at(enter);
+        let local = self.o[a] + self.c[a] * t - i as f64;
+        let k = ((local.clamp(0.0, 1.0) * r as f64) as u64).min(r - 1);
+        if self.c[a] == 0.0 {
+            return Axis {
+                d: Fixed::NEVER,
+                delta: Fixed::NEVER,
+                ahead: if self.positive[a] { r - 1 - k } else { k },
+            };
+        }
+        let wall = if self.positive[a] { k + 1 } else { k };
+        let at = i as f64 + wall as f64 / r as f64;
+        let inv_c = 1.0 / self.c[a];
+        Axis {
+            d: self.span.fixed_at_f64((at - self.o[a]) * inv_c).max(enter),
+            delta: Fixed::increment_from_spans(self.span.spans(inv_c.abs() / r as f64)),
+            ahead: if self.positive[a] { r - 1 - k } else { k },
+        }
+    }
+}
+
+/// The top walk's visitor for the queries: each top voxel's sub-grid is
+/// walked and each non-empty sub-voxel's list handed to the query.
+struct ToSubLists<'a, C> {
+    nested: &'a Nested,
+    sub: SubRay,
+    collect: &'a mut C,
+}
+
+impl<C: Collect> Visit for ToSubLists<'_, C> {
+    const ALL_VOXELS: bool = false;
+    const COUNT: bool = C::COUNT;
+
+    #[inline]
+    fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
+        let nested = self.nested;
+        let top = nested.tops[p];
+        let refs = &nested.refs.refs;
+        let collect = &mut *self.collect;
+        if top.log2 == [0; 3] {
+            // Not subdivided: the top voxel is its one sub-voxel.
+            let c = collect.stats();
+            count!(C::COUNT, c.hash_lookups += 1);
+            let list = nested.list(top.first as usize);
+            let cell = CellSpan::new(next, self.sub.delta);
+            return collect.cell(&refs[list], cell);
+        }
+        let mut stats = Stats::default();
+        let flow = self
+            .sub
+            .sub_walk(p, top, next, C::COUNT, &mut stats, |s, cell| {
+                let list = nested.list(s);
+                if list.is_empty() {
+                    return ControlFlow::Continue(());
+                }
+                let c = collect.stats();
+                count!(C::COUNT, c.hash_lookups += 1);
+                collect.cell(&refs[list], cell)
+            });
+        if C::COUNT {
+            *collect.stats() += stats;
+        }
+        flow
+    }
+}
+
+/// The top walk's visitor for diagnostics: every voxel and sub-voxel.
+struct AllVoxels<'a, 'f> {
+    nested: &'a Nested,
+    sub: SubRay,
+    f: &'f mut dyn FnMut(usize, Option<usize>, CellSpan) -> ControlFlow<()>,
+}
+
+impl Visit for AllVoxels<'_, '_> {
+    const ALL_VOXELS: bool = true;
+    const COUNT: bool = false;
+
+    fn voxel(&mut self, p: usize, occupied: bool, next: [Fixed; 3]) -> ControlFlow<()> {
+        if !occupied {
+            let cell = CellSpan::new(next, self.sub.delta);
+            return (self.f)(p, None, cell);
+        }
+        let top = self.nested.tops[p];
+        let f = &mut *self.f;
+        self.sub
+            .sub_walk(p, top, next, false, &mut Stats::default(), |s, cell| {
+                f(p, Some(s), cell)
+            })
+    }
+}
