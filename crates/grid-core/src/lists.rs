@@ -253,7 +253,6 @@ impl NestedLists {
     pub fn list(&self, s: usize) -> &[u32] {
         &self.refs[self.offsets[s] as usize..self.offsets[s + 1] as usize]
     }
-
 }
 
 #[cfg(test)]

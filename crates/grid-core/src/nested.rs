@@ -20,8 +20,9 @@
 //!   the top wall `next_a` the top walk crosses next on that axis; the
 //!   number `m` of them ahead of the point where the ray entered the top
 //!   voxel is `⌊(next_a − enter − 1) / (∂a >> la)⌋` (at most `2^la − 1`),
-//!   an exact integer division, so the first sub-crossing `next_a − m·∂'`
-//!   lies after the entry point and the one before it at or before it;
+//!   exactly (estimated by a multiplication and corrected by integer
+//!   comparisons), so the first sub-crossing `next_a − m·∂'` lies after
+//!   the entry point and the one before it at or before it;
 //! - the sub-walk then steps, as the paper's loop does, to whichever
 //!   sub-wall comes first, and stops when that is a top wall (its distance
 //!   has reached `next_a`) or lies beyond the span's end.
@@ -200,8 +201,10 @@ impl Nested {
     #[inline]
     fn sub_ray(&self, walk: &NextCell, ray: &Ray) -> SubRay {
         let (o, c) = self.frame.grid_ray(ray);
+        let delta = walk.delta();
         SubRay {
-            delta: walk.delta(),
+            delta,
+            inv_delta: delta.map(|d| 1.0 / d.0 as f64),
             positive: c.map(|c| c > 0.0),
             span: walk.span(),
             o,
@@ -287,6 +290,8 @@ impl Nested {
 struct SubRay {
     /// The top walk's ∂ per axis.
     delta: [Fixed; 3],
+    /// `1 / ∂` per axis, in units.
+    inv_delta: [f64; 3],
     /// Whether the ray moves towards +∞ on each axis.
     positive: [bool; 3],
     /// The span the distances are measured in.
@@ -327,13 +332,26 @@ impl SubRay {
         for a in 0..3 {
             let last = (1u64 << l[a]) - 1;
             let axis = if self.delta[a] < Fixed::CLAMP {
-                // The exact integer set-up of the module docs.
+                // The exact integer set-up of the module docs. The
+                // quotient is estimated with the ray's 1/∂ (sub-walls are
+                // ∂/2^l apart to within 2^-36 of a wall's distance, so the
+                // estimate is off by at most one) and corrected exactly:
+                // a multiplication instead of a division per axis.
                 let sub = (self.delta[a].0 >> l[a]).max(1);
                 let remaining = next[a].0.saturating_sub(enter.0);
                 let m = if remaining == 0 {
                     0
                 } else {
-                    ((remaining - 1) / sub).min(last)
+                    let ahead = remaining - 1;
+                    let r = (1u64 << l[a]) as f64;
+                    let mut m = ((ahead as f64 * self.inv_delta[a] * r) as u64).min(last);
+                    if m > 0 && m * sub > ahead {
+                        m -= 1;
+                    }
+                    if m < last && (m + 1) * sub <= ahead {
+                        m += 1;
+                    }
+                    m
                 };
                 Axis {
                     d: Fixed(next[a].0 - m * sub),
