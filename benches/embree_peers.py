@@ -10,7 +10,8 @@ building the scene again:
 
 - On start it loads the OBJ (triangles numbered as ../shared/bench/PROTOCOL.md says: faces in file
   order, k-gons as fans), builds the scene in robust mode, and prints one line: {"ready": true,
-  "embree": "4.4.0", "triangles", "load_ms", "build_ms", "bytes", "apis", "overhead", "notes"}.
+  "embree": "4.4.0", "triangles", "load_ms", "build_ms", "build_ms_c", "bytes", "apis",
+  "overhead", "notes", "peak_rss" (the process's peak resident bytes so far)}.
 - Then each line on stdin, {"api": A, "rays": PATH, "occluded": BOOL, "hits": PATH or null},
   traces the protocol ray file PATH once and answers {"seconds": S, "rays": N} (the wall time of
   that one pass, file reading excluded; the bench keeps the fastest of its repeats). With "hits" the
@@ -106,10 +107,11 @@ def fast_obj(lines):
     return V.reshape(-1, 3), (T - 1).astype(np.uint32).reshape(-1, 3)
 
 
-def rss_bytes():
+def rss_bytes(field='VmRSS'):
+    """This process's resident memory (VmRSS), or its peak (VmHWM), in bytes."""
     with open('/proc/self/status') as f:
         for line in f:
-            if line.startswith('VmRSS:'):
+            if line.startswith(field + ':'):
                 return int(line.split()[1]) * 1024
     return 0
 
@@ -294,6 +296,7 @@ def main():
         'bytes': int(memory), 'bytes_from': 'memory monitor' if direct else 'RSS growth',
         'rss_growth': int(x.rss_growth), 'cpus': sorted(os.sched_getaffinity(0)),
         'apis': apis, 'overhead': overhead(direct_so if direct else None), 'notes': notes,
+        'peak_rss': rss_bytes('VmHWM'),
     }
     print(json.dumps(ready), flush=True)
 

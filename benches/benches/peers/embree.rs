@@ -39,6 +39,8 @@ pub struct Ready {
     /// misses.
     pub overhead_embreex_ns: Option<f64>,
     pub overhead_c1_ns: Option<f64>,
+    /// The script's peak resident bytes once the scene is built.
+    pub peak_rss: usize,
     /// The CPU it runs on, if pinned.
     pub cpu: Option<usize>,
     pub notes: Vec<String>,
@@ -123,6 +125,7 @@ impl Embree {
                 apis: Vec::new(),
                 overhead_embreex_ns: None,
                 overhead_c1_ns: None,
+                peak_rss: 0,
                 cpu,
                 notes: Vec::new(),
             },
@@ -149,6 +152,7 @@ impl Embree {
         r.overhead_embreex_ns = v["overhead"]["embreex_ns_per_ray"].as_f64();
         r.overhead_c1_ns = v["overhead"]["c1_ns_per_ray"].as_f64();
         r.notes = strings(&v["notes"]);
+        r.peak_rss = v["peak_rss"].as_u64().unwrap_or(0) as usize;
         if cpu.is_none() {
             r.notes
                 .push("not pinned (no taskset): Embree builds with every CPU".into());

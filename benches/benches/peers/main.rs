@@ -243,8 +243,9 @@ fn obvhs_builders<'a>(
 }
 
 /// Runs every row on every set: for each set, `repeats` rounds in which
-/// each pool's rows take turns. The first pass of the gridtrace row on a set
-/// gives the reference hits every other row is compared with.
+/// each pool's rows take turns. The first row to trace a set (gridtrace's,
+/// which always comes first) gives the reference hits every other row is
+/// compared with.
 fn run_rounds(
     rows: &mut [Row<'_>],
     sets: &[RaySet; 3],
@@ -271,11 +272,12 @@ fn run_rounds(
                     let secs = pass.time.as_secs_f64().max(1e-9);
                     f.record(s, p, set.rays.len() as f64 / secs / 1e6);
                     if let Some(hits) = pass.hits {
-                        if f.kind == Kind::Gridtrace {
-                            f.agree[s] = Some((hits.len(), hits.len()));
-                            reference[s] = Some(hits);
-                        } else if let Some(r) = &reference[s] {
-                            f.agree[s] = Some(agreement(r, &hits));
+                        match &reference[s] {
+                            Some(r) => f.agree[s] = Some(agreement(r, &hits)),
+                            None => {
+                                f.agree[s] = Some((hits.len(), hits.len()));
+                                reference[s] = Some(hits);
+                            }
                         }
                     }
                 }
@@ -391,11 +393,12 @@ fn bench_scene(
             let r = &embree.ready;
             let mut n = notes.borrow_mut();
             n.push(format!(
-                "Embree {} (embreex), robust mode, one thread{}; its bytes: {}; its OBJ load (Python) {:.0} ms",
+                "Embree {} (embreex), robust mode, one thread{}; its bytes: {}; its OBJ load (Python) {:.0} ms; its process's peak resident memory {:.0} MB",
                 r.version,
                 r.cpu.map_or(String::new(), |c| format!(" pinned to CPU {c}")),
                 r.bytes_from,
-                r.load_ms
+                r.load_ms,
+                r.peak_rss as f64 / 1e6
             ));
             n.extend(r.notes.iter().map(|s| format!("Embree: {s}")));
             if r.triangles != triangles {
@@ -453,6 +456,12 @@ fn bench_scene(
         figures.extend(rows.into_iter().map(|(f, _)| f));
     }
     let _ = std::fs::remove_dir_all(&scene_work);
+    if let Some(peak) = peak_resident_bytes() {
+        notes.borrow_mut().push(format!(
+            "the bench's peak resident memory so far: {:.0} MB",
+            peak as f64 / 1e6
+        ));
+    }
 
     let [nx, ny, nz] = grid.grid.spec().resolution();
     Ok(SceneReport {
@@ -467,6 +476,20 @@ fn bench_scene(
         overhead_ns: overhead_slot.into_inner(),
         notes: notes.into_inner(),
     })
+}
+
+/// This process's peak resident memory (`VmHWM` of `/proc/self/status`).
+fn peak_resident_bytes() -> Option<usize> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: usize = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb * 1024)
 }
 
 /// The thread counts measured: one, and all of the machine's.
