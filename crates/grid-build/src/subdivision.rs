@@ -36,6 +36,12 @@ pub fn nested_top(uniform: &GridSpec) -> Result<GridSpec, GridError> {
     )
 }
 
+/// Most sub-voxels a top voxel may be cut into per primitive it lists:
+/// the memory of a nested grid is its sub-voxels' offsets and the
+/// references the finer cells add (equation (13)'s terms, per cell), and
+/// this keeps both within the uniform grid's order of bytes per triangle.
+pub const SUB_VOXELS_PER_REFERENCE: f64 = 2.0;
+
 /// A primitive's area and circumference (a triangle's or a polygon's).
 pub(crate) fn measures(triangles: &[[Vec3; 3]], polygons: &[Polygon], id: usize) -> (f64, f64) {
     let loop_measures = |v: &[Vec3]| {
@@ -80,8 +86,12 @@ pub(crate) fn choose(
         &cube,
     );
     let mut best = (f64::INFINITY, 0u8);
+    let cap = SUB_VOXELS_PER_REFERENCE * n;
     for l in 0..=MAX_SUBDIVISION_LOG2 {
         let cuts = f64::from(1u32 << l);
+        if l > 0 && cuts * cuts * cuts > cap {
+            break;
+        }
         let setup = if l == 0 { 0.0 } else { T_SUB_NS };
         let t = model.time_per_ray(&g, cuts) + setup;
         if t < best.0 {

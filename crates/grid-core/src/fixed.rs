@@ -21,12 +21,15 @@ use core::ops::Add;
 /// # Why nothing overflows
 /// Let `n ≤ 2^16` be the largest per-axis resolution ([`crate::MAX_AXIS_RESOLUTION`]).
 /// Setup clamps each initial distance `d` and each increment `∂` to at most
-/// `Fixed::CLAMP` = 2^41 (an increment that large means the ray crosses at
-/// most one wall on that axis inside its span, so clamping changes nothing),
-/// and `∂ ≥ 1`. The exit limit of an axis is `s = d + k·∂` with `k < n` wall
-/// crossings, so `s ≤ 2^41 + 2^16·2^41 < 2^58`. Inside the loop `d` only
-/// grows by `∂` while `d < s`, so `d < s + ∂ < 2^59`. All values stay far
-/// below `u64::MAX` = 2^64 − 1; no addition can wrap. An axis the ray does
+/// `Fixed::CLAMP` = 2^47, 128 spans (an increment that large means the ray
+/// crosses at most one wall on that axis inside its span, so clamping
+/// changes nothing for the walk; it is that large so that a nested grid's
+/// sub-walls, at most 16 to a voxel and so at least 8 spans apart when the
+/// clamp applies, can be derived exactly from `∂` on every other axis), and
+/// `∂ ≥ 1`. The exit limit of an axis is `s = d + k·∂` with `k < n` wall
+/// crossings, so `s ≤ 2^47 + (2^16 − 1)·2^47 = 2^63`. Inside the loop `d`
+/// only grows by `∂` while `d < s`, so `d < s + ∂ ≤ 2^63 + 2^47`. All values
+/// stay below `u64::MAX` = 2^64 − 1; no addition can wrap. An axis the ray does
 /// not move along has `d = s = u64::MAX` ("never") and is never stepped, so
 /// nothing is ever added to it.
 ///
@@ -54,8 +57,8 @@ pub(crate) struct Fixed(pub(crate) u64);
 impl Fixed {
     /// The whole span.
     pub(crate) const ONE: Fixed = Fixed(1 << FRACTION_BITS);
-    /// Largest initial distance or increment set-up produces: two spans.
-    pub(crate) const CLAMP: Fixed = Fixed(1 << (FRACTION_BITS + 1));
+    /// Largest initial distance or increment set-up produces: 128 spans.
+    pub(crate) const CLAMP: Fixed = Fixed(1 << (FRACTION_BITS + 7));
     /// "Never": an axis the ray does not move along.
     pub(crate) const NEVER: Fixed = Fixed(u64::MAX);
 
@@ -121,10 +124,11 @@ mod tests {
 
     #[test]
     fn worst_case_fits() {
-        let k = crate::MAX_AXIS_RESOLUTION;
+        // At most n − 1 walls between the entry and exit cells.
+        let k = crate::MAX_AXIS_RESOLUTION - 1;
         let s = Fixed::CLAMP.plus_steps(k, Fixed::CLAMP);
         // d < s + ∂ must not wrap.
         assert!(s.0.checked_add(Fixed::CLAMP.0).is_some());
-        assert!(s.0 < 1 << 58);
+        assert!(s.0 <= 1 << 63);
     }
 }

@@ -28,9 +28,9 @@
 //!   has reached `next_a`) or lies beyond the span's end.
 //!
 //! This needs the top level's true `∂`. The top walk clamps `∂` (and the
-//! first distance) at two spans on an axis where the ray crosses at most
-//! one wall inside its span (`fixed`), which is harmless there and common
-//! for short rays; such an axis, and one the ray does not move along, is
+//! first distance) at 128 spans, on an axis the ray hardly moves along
+//! (`fixed`), which is harmless there; such an axis, and one the ray does
+//! not move along, is
 //! set up from the ray's geometry in f64 instead (the sub-voxel of the
 //! entry point, the distance to its next sub-wall), as `NextCell::new`
 //! sets up the top level. Either way each axis's limit is the paper's
