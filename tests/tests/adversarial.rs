@@ -145,7 +145,7 @@ fn check_auto(tris: Vec<[Vec3; 3]>, budget: u64, rays: usize, what: &str) -> (Me
 }
 
 fn load(file: &str) -> Vec<[Vec3; 3]> {
-    let path = shared().join("scenes").join(file);
+    let path = shared().root().join("scenes").join(file);
     load_obj(&path, &LoadOptions::TRIANGLES)
         .unwrap_or_else(|e| panic!("{e}"))
         .triangle_soup()

@@ -5,18 +5,15 @@
 //! the small scenes, every answer also equals brute force.
 
 use grid_core::{Layout, Scratch, intersect_triangle};
-use gridtrace_tests::{SCENES, SETS, agree, read_hits, read_rays, shared};
+use gridtrace_tests::shared;
+use protocol::{Agreement, HitRecord, SCENES, SETS, read_hits, read_rays};
 use scene::{GridOptions, LoadOptions, MeshGrid, load_obj};
 
 #[test]
 fn every_ray_set_agrees_with_embree() {
     let mut report = Vec::new();
     for name in SCENES {
-        let mesh = load_obj(
-            &shared().join(format!("scenes/{name}.obj")),
-            &LoadOptions::TRIANGLES,
-        )
-        .expect("loads");
+        let mesh = load_obj(&shared().scene(name), &LoadOptions::TRIANGLES).expect("loads");
         for layout in [Layout::Hashed, Layout::Dense] {
             let options = GridOptions {
                 layout,
@@ -25,28 +22,28 @@ fn every_ray_set_agrees_with_embree() {
             let built = MeshGrid::build(&mesh, name, &options).expect("builds");
             let mut scratch = Scratch::new();
             for set in SETS {
-                let dir = shared().join(format!("bench/rays/{name}"));
-                let rays = read_rays(&dir.join(format!("{set}.rays")));
-                let embree = read_hits(&dir.join(format!("{set}.embree.hits")));
+                let rays = read_rays(&shared().rays(name, set)).expect("ray file");
+                let embree = read_hits(&shared().embree_hits(name, set)).expect("hit file");
                 assert_eq!(rays.len(), embree.len());
-                let agreeing = rays
+                // Only t and hit-or-miss are compared: the grid's primitive
+                // numbers are not the protocol's triangle numbers.
+                let ours: Vec<HitRecord> = rays
                     .iter()
-                    .zip(&embree)
-                    .filter(|(ray, e)| {
-                        let ours = built
+                    .map(|ray| {
+                        built
                             .grid
                             .closest_hit(ray, &mut scratch)
-                            .map_or((u32::MAX, f32::INFINITY), |h| (h.primitive, h.t));
-                        agree(ours, **e)
+                            .map_or(HitRecord::MISS, |h| HitRecord::hit(h.primitive, h.t))
                     })
-                    .count();
-                let share = agreeing as f64 / rays.len() as f64;
+                    .collect();
+                let agreement = Agreement::of(&ours, &embree);
                 report.push(format!(
-                    "{name}/{set} {layout:?}: {agreeing}/{} ({:.3}%)",
-                    rays.len(),
-                    100.0 * share
+                    "{name}/{set} {layout:?}: {}/{} ({:.3}%)",
+                    agreement.agreeing,
+                    agreement.rays,
+                    100.0 * agreement.share()
                 ));
-                assert!(share >= 0.9999, "{}", report.join("\n"));
+                assert!(agreement.is_correct(), "{}", report.join("\n"));
             }
         }
     }
@@ -56,16 +53,12 @@ fn every_ray_set_agrees_with_embree() {
 #[test]
 fn small_scenes_equal_brute_force() {
     for name in ["CornellBox-Original", "teapot", "bunny_lowres"] {
-        let mesh = load_obj(
-            &shared().join(format!("scenes/{name}.obj")),
-            &LoadOptions::TRIANGLES,
-        )
-        .expect("loads");
+        let mesh = load_obj(&shared().scene(name), &LoadOptions::TRIANGLES).expect("loads");
         let built = MeshGrid::build(&mesh, name, &GridOptions::default()).expect("builds");
         let tris = mesh.triangle_soup();
         let mut scratch = Scratch::new();
         for set in SETS {
-            let rays = read_rays(&shared().join(format!("bench/rays/{name}/{set}.rays")));
+            let rays = read_rays(&shared().rays(name, set)).expect("ray file");
             // Every 4th ray: brute force costs N tests per ray.
             for ray in rays.iter().step_by(4) {
                 let brute = tris

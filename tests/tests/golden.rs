@@ -111,7 +111,7 @@ fn default_scene_matches_golden() {
 #[test]
 fn cornell_box_file_matches_golden() {
     let mesh = load_obj(
-        &shared().join("scenes/CornellBox-Original.obj"),
+        &shared().scene("CornellBox-Original"),
         &LoadOptions::TRIANGLES,
     )
     .expect("loads");
@@ -122,7 +122,7 @@ fn cornell_box_file_matches_golden() {
     // The paper's polygon path draws the same picture (the quads as polygons;
     // the one bent wall falls back to its fan triangles).
     let mesh = load_obj(
-        &shared().join("scenes/CornellBox-Original.obj"),
+        &shared().scene("CornellBox-Original"),
         &LoadOptions::POLYGONS,
     )
     .expect("loads");

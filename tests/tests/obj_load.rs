@@ -5,30 +5,16 @@
 //! every ray Embree hit, our triangle with Embree's number must lie where
 //! Embree's hit is.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
+use grid_core::Ray;
+use gridtrace_tests::shared;
+use protocol::{SETS, read_hits, read_rays, t_agrees};
 use scene::{LoadOptions, Mesh, Primitives, SceneError, load_obj, load_obj_bytes};
 
-/// `<repo>/../shared`, where the scenes and ray sets live (beside the repo,
-/// in CI too).
-fn shared() -> PathBuf {
-    let tests = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let repo = tests.parent().expect("tests/ sits in the repo");
-    let shared = repo
-        .parent()
-        .expect("the repo has a parent folder")
-        .join("shared");
-    assert!(
-        shared.join("scenes").is_dir(),
-        "shared scenes not found at {}",
-        shared.display()
-    );
-    shared
-}
-
 fn scene_path(file: &str) -> PathBuf {
-    shared().join("scenes").join(file)
+    shared().root().join("scenes").join(file)
 }
 
 /// One row of the table in `shared/scenes/README.md`, plus the zero-area
@@ -208,72 +194,24 @@ fn check_scene(expected: &Expected) -> Mesh {
     mesh
 }
 
-/// One ray of a PROTOCOL ray file.
-struct Ray {
-    origin: DVec3,
-    direction: DVec3,
-}
-
-fn f32_at(bytes: &[u8], offset: usize) -> f32 {
-    f32::from_le_bytes(bytes[offset..offset + 4].try_into().expect("4 bytes"))
-}
-
-fn read_rays(path: &Path) -> Vec<Ray> {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(bytes.len() % 32, 0, "{}", path.display());
-    bytes
-        .chunks_exact(32)
-        .map(|r| Ray {
-            origin: DVec3::new(
-                f32_at(r, 0).into(),
-                f32_at(r, 4).into(),
-                f32_at(r, 8).into(),
-            ),
-            direction: DVec3::new(
-                f32_at(r, 16).into(),
-                f32_at(r, 20).into(),
-                f32_at(r, 24).into(),
-            ),
-        })
-        .collect()
-}
-
-fn read_hits(path: &Path) -> Vec<(u32, f32)> {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(bytes.len() % 8, 0, "{}", path.display());
-    bytes
-        .chunks_exact(8)
-        .map(|h| {
-            (
-                u32::from_le_bytes(h[..4].try_into().expect("4 bytes")),
-                f32_at(h, 4),
-            )
-        })
-        .collect()
-}
-
 /// How far outside our triangle (in barycentric terms) Embree's hit point
 /// may lie: Embree's watertight test and its f32 t put hits on shared edges
 /// either side of them.
 const BARYCENTRIC_SLACK: f64 = 1e-4;
-
-/// The PROTOCOL agreement rule for t.
-fn t_agrees(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-4 * b.abs().max(1.0)
-}
 
 /// The ray parameter and barycentrics (u, v, w) of `ray` against the plane
 /// of `mesh`'s triangle `t`, in f64; `None` if the ray is parallel to it.
 fn plane_hit(mesh: &Mesh, t: usize, ray: &Ray) -> Option<(f64, [f64; 3])> {
     let [a, b, c] = mesh.triangle_positions(t).map(Vec3::as_dvec3);
     let (e1, e2) = (b - a, c - a);
+    let (origin, direction) = (ray.origin().as_dvec3(), ray.direction().as_dvec3());
     let n = e1.cross(e2);
-    let denominator = n.dot(ray.direction);
+    let denominator = n.dot(direction);
     if denominator == 0.0 {
         return None;
     }
-    let along = n.dot(a - ray.origin) / denominator;
-    let p = ray.origin + along * ray.direction - a;
+    let along = n.dot(a - origin) / denominator;
+    let p = origin + along * direction - a;
     let nn = n.dot(n);
     let u = p.cross(e2).dot(n) / nn;
     let v = e1.cross(p).dot(n) / nn;
@@ -283,22 +221,21 @@ fn plane_hit(mesh: &Mesh, t: usize, ray: &Ray) -> Option<(f64, [f64; 3])> {
 /// For every ray of the scene's three ray sets that Embree hit, our triangle
 /// with Embree's number holds Embree's hit point at Embree's t.
 fn check_numbering_against_embree(mesh: &Mesh, scene: &str) {
-    let dir = shared().join("bench").join("rays").join(scene);
-    for set in ["primary", "bounce", "shadow"] {
-        let rays = read_rays(&dir.join(format!("{set}.rays")));
-        let hits = read_hits(&dir.join(format!("{set}.embree.hits")));
+    for set in SETS {
+        let rays = read_rays(&shared().rays(scene, set)).expect("ray file");
+        let hits = read_hits(&shared().embree_hits(scene, set)).expect("hit file");
         assert_eq!(rays.len(), hits.len(), "{scene}/{set}");
         let mut checked = 0usize;
         let mut wrong = Vec::new();
-        for (k, (ray, &(triangle, t))) in rays.iter().zip(&hits).enumerate() {
-            if triangle == u32::MAX {
+        for (k, (ray, hit)) in rays.iter().zip(&hits).enumerate() {
+            if hit.is_miss() {
                 continue;
             }
             checked += 1;
-            let t_embree = f64::from(t);
+            let triangle = hit.triangle;
             let agrees = (triangle as usize) < mesh.triangle_count()
                 && plane_hit(mesh, triangle as usize, ray).is_some_and(|(along, bary)| {
-                    t_agrees(along, t_embree) && bary.iter().all(|&b| b >= -BARYCENTRIC_SLACK)
+                    t_agrees(along as f32, hit.t) && bary.iter().all(|&b| b >= -BARYCENTRIC_SLACK)
                 });
             if !agrees {
                 wrong.push((k, triangle));
@@ -440,16 +377,18 @@ fn cornell_box_original_as_polygons() {
 
     // A hit on a quad maps back to the fan triangle Embree numbered, except
     // (rarely) right on the quad's diagonal, where either is correct.
-    let dir = shared().join("bench/rays/CornellBox-Original");
-    let rays = read_rays(&dir.join("primary.rays"));
-    let hits = read_hits(&dir.join("primary.embree.hits"));
+    let rays = read_rays(&shared().rays("CornellBox-Original", "primary")).expect("ray file");
+    let hits =
+        read_hits(&shared().embree_hits("CornellBox-Original", "primary")).expect("hit file");
     let (mut checked, mut same) = (0usize, 0usize);
-    for (ray, &(triangle, t)) in rays.iter().zip(&hits) {
-        if triangle == u32::MAX {
+    for (ray, hit) in rays.iter().zip(&hits) {
+        if hit.is_miss() {
             continue;
         }
         checked += 1;
-        let point = (ray.origin + f64::from(t) * ray.direction).as_vec3();
+        let triangle = hit.triangle;
+        let point =
+            (ray.origin().as_dvec3() + f64::from(hit.t) * ray.direction().as_dvec3()).as_vec3();
         let face = mesh
             .face_of_triangle(triangle)
             .expect("every triangle has a face");

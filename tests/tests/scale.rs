@@ -84,7 +84,7 @@ fn grid_of(tris: Vec<[Vec3; 3]>) -> Grid {
 /// (an axis-aligned quad, whose normal axis has no rounding error at all)
 /// and beside a tilted mirror quad.
 fn bunny_on_a_floor() -> Vec<[Vec3; 3]> {
-    let path = shared().join("scenes/bunny_lowres.obj");
+    let path = shared().scene("bunny_lowres");
     let tris = load_obj(&path, &LoadOptions::TRIANGLES)
         .expect("bunny")
         .triangle_soup();

@@ -25,6 +25,7 @@ use grid_core::{Aabb, Grid, GridSpec, Hit, Layout, Polygon, Ray, Scratch};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
+use protocol::{SCENES, SharedDir};
 use scene::{
     BEAM_DIRECTION, GridOptions, LoadOptions, MeshGrid, SQUARES_MATCH_N, SynthScene, load_obj,
     parallel_rays, random_rays, unit_cube,
@@ -1803,23 +1804,6 @@ fn polygons(ctx: &Ctx, cal: &Calibration) -> Result<()> {
 // ---------------------------------------------------------------------------
 // The `auto` check on the shared scenes.
 
-/// The shared scenes with ray sets, as in `tests/src/lib.rs`.
-const SHARED_SCENES: [&str; 8] = [
-    "CornellBox-Original",
-    "CornellBox-Water",
-    "bunny",
-    "bunny_lowres",
-    "teapot",
-    "sponza_dabrovic",
-    "conference",
-    "dragon",
-];
-
-fn read_rays(path: &Path) -> Result<Vec<Ray>> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    crate::trace::parse_rays(&bytes, &path.display().to_string())
-}
-
 fn auto(ctx: &Ctx, cal: &Calibration) -> Result<()> {
     ctx.log("auto: --resolution auto against a sweep of n on the shared scenes");
     let model = cal.model(Prims::Triangles);
@@ -1828,18 +1812,14 @@ fn auto(ctx: &Ctx, cal: &Calibration) -> Result<()> {
     );
     let mut sweep =
         String::from("scene,n,voxels,ns_per_ray,ns_median,ns_worst,steps,initial,repeated\n");
-    for name in SHARED_SCENES {
-        let obj = ctx.shared.join("scenes").join(format!("{name}.obj"));
+    let shared = SharedDir::new(&ctx.shared);
+    for name in SCENES {
+        let obj = shared.scene(name);
         let mesh = load_obj(&obj, &LoadOptions::TRIANGLES)
             .with_context(|| format!("loading {}", obj.display()))?;
         let mut rays = Vec::new();
         for set in ["primary", "bounce"] {
-            let mut r = read_rays(
-                &ctx.shared
-                    .join("bench/rays")
-                    .join(name)
-                    .join(format!("{set}.rays")),
-            )?;
+            let mut r = protocol::read_rays(&shared.rays(name, set))?;
             r.truncate(ctx.rays);
             rays.extend(r);
         }

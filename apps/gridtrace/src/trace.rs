@@ -5,9 +5,9 @@
 use std::sync::Mutex;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use glam::Vec3;
-use grid_core::{Ray, Scratch};
+use anyhow::Result;
+use grid_core::Scratch;
+use protocol::HitRecord;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -15,8 +15,6 @@ use crate::cli::{Global, TraceArgs};
 use crate::load::load;
 use crate::summary::{GridSummary, emit};
 
-/// Bytes per ray record.
-const RAY_BYTES: usize = 32;
 /// Rays per parallel work item: large enough to amortise scheduling.
 const CHUNK: usize = 1024;
 
@@ -32,36 +30,13 @@ struct TraceSummary {
     mrays_per_s: f64,
 }
 
-/// Parses a ray file; a malformed ray is an error naming it.
-pub fn parse_rays(bytes: &[u8], file: &str) -> Result<Vec<Ray>> {
-    if !bytes.len().is_multiple_of(RAY_BYTES) {
-        bail!(
-            "{file}: {} bytes is not a whole number of {RAY_BYTES}-byte rays",
-            bytes.len()
-        );
-    }
-    bytes
-        .chunks_exact(RAY_BYTES)
-        .enumerate()
-        .map(|(i, r)| {
-            let f =
-                |k: usize| f32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
-            let origin = Vec3::new(f(0), f(1), f(2));
-            let direction = Vec3::new(f(4), f(5), f(6));
-            Ray::new(origin, direction, f(3), f(7)).with_context(|| format!("{file}: ray {i}"))
-        })
-        .collect()
-}
-
 pub fn run(global: &Global, args: &TraceArgs) -> Result<()> {
     crate::load::in_pool(args.threads, |threads| trace(global, args, threads))
 }
 
 fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
     let loaded = load(Some(&args.scene), false, &args.grid, global.quiet)?;
-    let rays_name = args.rays.display().to_string();
-    let bytes = std::fs::read(&args.rays).with_context(|| format!("reading {rays_name}"))?;
-    let rays = parse_rays(&bytes, &rays_name)?;
+    let rays = protocol::read_rays(&args.rays)?;
     let grid = &loaded.grid.grid;
 
     // One Scratch per worker thread, sized (its mailboxes zeroed) before the
@@ -103,20 +78,17 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
         });
     let trace_ms = start.elapsed().as_secs_f64() * 1e3;
 
-    let mut out = Vec::with_capacity(hits.len() * 8);
-    for &(primitive, t) in &hits {
-        // Triangle mode (no polygons): every grid primitive is a mesh
-        // triangle, whose number is the protocol's. An occlusion hit's 0 stays 0.
-        let id = match primitive {
-            u32::MAX => u32::MAX,
-            _ if args.any_hit => 0,
-            p => loaded.grid.mesh_triangle(p).unwrap_or(u32::MAX),
-        };
-        out.extend_from_slice(&id.to_le_bytes());
-        out.extend_from_slice(&t.to_le_bytes());
-    }
-    std::fs::write(&args.output, out)
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    let records: Vec<HitRecord> = hits
+        .iter()
+        .map(|&(primitive, t)| match primitive {
+            u32::MAX => HitRecord::MISS,
+            _ if args.any_hit => HitRecord::OCCLUDED,
+            // Triangle mode (no polygons): every grid primitive is a mesh
+            // triangle, whose number is the protocol's.
+            p => HitRecord::hit(loaded.grid.mesh_triangle(p).unwrap_or(u32::MAX), t),
+        })
+        .collect();
+    protocol::write_hits(&args.output, &records)?;
 
     let summary = TraceSummary {
         grid: GridSummary::of(&loaded),

@@ -3,13 +3,13 @@
 
 #![allow(clippy::unwrap_used)] // A panic is how a test reports failure.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn shared(p: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared")
-        .join(p)
+use protocol::{Agreement, HitRecord, SharedDir, read_hits};
+
+fn shared() -> SharedDir {
+    SharedDir::new(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
 }
 
 fn gridtrace(args: &[&str]) -> Output {
@@ -25,17 +25,8 @@ fn tmp(name: &str) -> PathBuf {
     dir.join(name)
 }
 
-fn hits(path: &PathBuf) -> Vec<(u32, f32)> {
-    std::fs::read(path)
-        .expect("hit file")
-        .chunks_exact(8)
-        .map(|r| {
-            (
-                u32::from_le_bytes([r[0], r[1], r[2], r[3]]),
-                f32::from_le_bytes([r[4], r[5], r[6], r[7]]),
-            )
-        })
-        .collect()
+fn hits(path: &Path) -> Vec<HitRecord> {
+    read_hits(path).expect("hit file")
 }
 
 fn one_line_error(out: &Output) -> String {
@@ -52,8 +43,8 @@ fn one_line_error(out: &Output) -> String {
 
 #[test]
 fn trace_writes_protocol_hits_and_json() {
-    let scene = shared("scenes/bunny_lowres.obj");
-    let rays = shared("bench/rays/bunny_lowres/primary.rays");
+    let scene = shared().scene("bunny_lowres");
+    let rays = shared().rays("bunny_lowres", "primary");
     let out = tmp("primary.hits");
     let run = gridtrace(&[
         "trace",
@@ -89,27 +80,22 @@ fn trace_writes_protocol_hits_and_json() {
     assert_eq!(json["threads"], 2);
     assert_eq!(json["resolution"].as_array().map(Vec::len), Some(3));
     let ours = hits(&out);
-    let embree = hits(&shared("bench/rays/bunny_lowres/primary.embree.hits"));
+    let embree = hits(&shared().embree_hits("bunny_lowres", "primary"));
     assert_eq!(ours.len(), embree.len());
-    let agree = ours
-        .iter()
-        .zip(&embree)
-        .filter(|(a, b)| match (a.0 == u32::MAX, b.0 == u32::MAX) {
-            (true, true) => true,
-            (false, false) => (a.1 - b.1).abs() <= 1e-4 * a.1.abs().max(1.0),
-            _ => false,
-        })
-        .count();
-    assert!(agree as f64 >= 0.9999 * ours.len() as f64, "{agree} agree");
+    let agreement = Agreement::of(&ours, &embree);
+    assert!(agreement.is_correct(), "{agreement:?}");
     // The hit file numbers triangles as the OBJ does (the grid stores them
     // in its own order): the same triangle as Embree's, but for rays
     // through an edge shared by two.
     let hits: Vec<_> = ours
         .iter()
         .zip(&embree)
-        .filter(|(a, _)| a.0 != u32::MAX)
+        .filter(|(a, _)| !a.is_miss())
         .collect();
-    let same = hits.iter().filter(|(a, b)| a.0 == b.0).count();
+    let same = hits
+        .iter()
+        .filter(|(a, b)| a.triangle == b.triangle)
+        .count();
     assert!(
         same as f64 >= 0.999 * hits.len() as f64,
         "{same} of {} the same triangle",
@@ -119,8 +105,8 @@ fn trace_writes_protocol_hits_and_json() {
 
 #[test]
 fn any_hit_marks_occluded_rays() {
-    let scene = shared("scenes/teapot.obj");
-    let rays = shared("bench/rays/teapot/shadow.rays");
+    let scene = shared().scene("teapot");
+    let rays = shared().rays("teapot", "shadow");
     let out = tmp("shadow.hits");
     let run = gridtrace(&[
         "-q",
@@ -139,17 +125,18 @@ fn any_hit_marks_occluded_rays() {
         String::from_utf8_lossy(&run.stderr)
     );
     assert!(run.stderr.is_empty(), "-q prints nothing");
-    let embree = hits(&shared("bench/rays/teapot/shadow.embree.hits"));
+    let embree = hits(&shared().embree_hits("teapot", "shadow"));
     let ours = hits(&out);
+    // An occlusion query says only whether something is in the way.
     let same = ours
         .iter()
         .zip(&embree)
-        .filter(|(a, b)| (a.0 == u32::MAX) == (b.0 == u32::MAX))
+        .filter(|(a, b)| a.is_miss() == b.is_miss())
         .count();
-    assert!(same as f64 >= 0.9999 * ours.len() as f64);
+    assert!(same as f64 >= protocol::REQUIRED_AGREEMENT * ours.len() as f64);
     assert!(
         ours.iter()
-            .all(|h| (h.0 == u32::MAX && h.1 == f32::INFINITY) || h.1 == 0.0)
+            .all(|&h| h == HitRecord::MISS || h == HitRecord::OCCLUDED)
     );
 }
 
@@ -185,7 +172,7 @@ fn info_and_bake() {
 
 #[test]
 fn bad_input_is_a_one_line_error() {
-    let scene = shared("scenes/teapot.obj");
+    let scene = shared().scene("teapot");
     let out = tmp("bad.hits");
     // A ray file that is not a whole number of rays.
     let short = tmp("short.rays");

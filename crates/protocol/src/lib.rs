@@ -1,17 +1,42 @@
 //! # protocol
 //!
 //! The benchmark protocol of `shared/bench/PROTOCOL.md`, in one place for
-//! the command line, the tests, the benches and the analysis.
+//! the command line, the tests, the benches and the analysis: the one
+//! reader and writer of ray files (`rays`) and hit files (`hits`), the
+//! agreement rule two tracers' hits are compared by, the shared scenes and
+//! their ray sets (`shared`), and SplitMix64, the deterministic generator
+//! the benchmark's rays and the tests' scenes are drawn from (`rng`).
 //!
 //! ```
-//! use protocol::SplitMix64;
+//! use std::path::Path;
+//! use glam::Vec3;
+//! use grid_core::Ray;
+//! use protocol::{HitRecord, agree, rays_from_bytes, rays_to_bytes};
 //!
-//! let mut a = SplitMix64::new(7);
-//! let mut b = SplitMix64::new(7);
-//! assert_eq!(a.next_u64(), b.next_u64());
-//! assert!((0.0..1.0).contains(&a.next_f64()));
+//! let rays = vec![Ray::from_origin(Vec3::ZERO, Vec3::Z)?];
+//! let bytes = rays_to_bytes(&rays);
+//! assert_eq!(rays_from_bytes(&bytes, Path::new("one.rays"))?, rays);
+//! // Truncated by a byte: an error naming the file and its length.
+//! let e = rays_from_bytes(&bytes[..31], Path::new("one.rays")).unwrap_err();
+//! assert_eq!(e.to_string(), "one.rays: 31 bytes is not a whole number of 32-byte rays");
+//! assert!(agree(HitRecord::hit(7, 2.0), HitRecord::hit(8, 2.0001)));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#![cfg_attr(test, allow(clippy::unwrap_used))]
+
+mod error;
+mod hits;
+mod io;
+mod rays;
 mod rng;
+mod shared;
 
+pub use error::ProtocolError;
+pub use hits::{
+    Agreement, HIT_BYTES, HitRecord, REQUIRED_AGREEMENT, T_TOLERANCE, agree, hits_from_bytes,
+    hits_to_bytes, read_hits, t_agrees, write_hits,
+};
+pub use rays::{RAY_BYTES, rays_from_bytes, rays_to_bytes, read_rays, write_rays};
 pub use rng::SplitMix64;
+pub use shared::{SCENES, SETS, SharedDir};
