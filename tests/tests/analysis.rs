@@ -7,10 +7,10 @@
 
 #![allow(clippy::unwrap_used)]
 
+use analysis::{BEAM_DIRECTION, SynthScene, parallel_rays, random_rays};
 use glam::Vec3;
 use grid_build::{BuildOptions, build_grid};
 use grid_core::{GridSpec, Ray, Scratch};
-use scene::{BEAM_DIRECTION, SynthScene, parallel_rays, random_rays};
 
 /// Per-ray means of one ray set through one grid.
 struct Counts {
@@ -31,7 +31,7 @@ struct Counts {
 }
 
 fn count(s: &SynthScene, n: u32, rays: &[Ray]) -> Counts {
-    let spec = GridSpec::uniform(scene::unit_cube(), n).unwrap();
+    let spec = GridSpec::uniform(analysis::unit_cube(), n).unwrap();
     let grid = build_grid(
         Vec::new(),
         s.polygons().unwrap(),
@@ -43,7 +43,7 @@ fn count(s: &SynthScene, n: u32, rays: &[Ray]) -> Counts {
     let (mut rho, mut walls, mut ends, mut hits) = (0.0, 0.0, 0.0, 0.0);
     for r in rays {
         let hit = grid.closest_hit_counted(r, &mut scratch);
-        let (t0, t1) = scene::unit_cube_chord(r.origin(), r.direction()).unwrap();
+        let (t0, t1) = analysis::unit_cube_chord(r.origin(), r.direction()).unwrap();
         let (start, end) = (t0.max(0.0), hit.map_or(t1, |h| h.t));
         let seg = r.direction() * (end - start);
         rho += f64::from(seg.length());
@@ -185,7 +185,7 @@ fn polygon_and_triangle_hits_agree() {
     let s = SynthScene::squares(2000, 0.05, 13);
     let rays = beam(4000);
     for n in [4u32, 8, 16, 64] {
-        let spec = GridSpec::uniform(scene::unit_cube(), n).unwrap();
+        let spec = GridSpec::uniform(analysis::unit_cube(), n).unwrap();
         let p = build_grid(
             Vec::new(),
             s.polygons().unwrap(),

@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use analysis::Experiment;
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use grid_build::Resolution;
 use grid_core::Layout;
@@ -37,7 +39,7 @@ pub enum Command {
     Info(InfoArgs),
     /// Build the grid and write it as bytes for devices that link only grid-core.
     Bake(BakeArgs),
-    /// Reproduce the paper's analysis (docs/analysis.md): CSV and plots.
+    /// Reproduce the paper's analysis (docs/analysis.md): CSV, and figures with the `plots` feature.
     Analyze(AnalyzeArgs),
 }
 
@@ -221,8 +223,8 @@ pub struct BakeArgs {
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
-    /// Which experiment: calibrate, fig10, fig11, fig12, examples, counts, polygons, auto or all.
-    #[arg(value_enum)]
+    /// Which experiment.
+    #[arg(value_parser = experiment_parser())]
     pub experiment: Experiment,
     /// Directory for the CSV, PNG and SVG files (and calibration.csv, reused if present).
     #[arg(long)]
@@ -233,35 +235,34 @@ pub struct AnalyzeArgs {
     /// Rays per measurement (per ray set for `auto`).
     #[arg(long, default_value_t = 16384)]
     pub rays: usize,
-    /// Timed passes per measurement; the median is reported.
+    /// Timed passes per measurement; each chunk of rays keeps its fastest.
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
     /// Smaller scenes and fewer rays: a smoke run in seconds.
     #[arg(long)]
     pub quick: bool,
+    /// Draw the figures (PNG and SVG) beside the CSV: auto draws them when
+    /// gridtrace was built with its `plots` feature; always fails without it.
+    #[arg(long, value_enum, default_value_t = Figures::Auto)]
+    pub figures: Figures,
 }
 
-/// The experiments of `gridtrace analyze` (issue 4; docs/analysis.md).
+/// When `gridtrace analyze` draws figures.
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Experiment {
-    /// Micro-measurements of t_x, t_i, t_r, t_s + t_e, t_s + t_l.
-    Calibrate,
-    /// Figure 10: time and space against n, 10,000 squares.
-    Fig10,
-    /// Figure 11: time, optimum n and space against N, scaled and unscaled.
-    Fig11,
-    /// Figure 12: irreducible time and overhead against N.
-    Fig12,
-    /// Examples 2 and 3: exponents for the spider's web and stellar dots.
-    Examples,
-    /// The counting laws (5a), (6), (7a), (7b), (8), (15), (16).
-    Counts,
-    /// Polygons against triangles, hashed against dense.
-    Polygons,
-    /// `--resolution auto` against a sweep of n on the shared scenes.
+pub enum Figures {
+    /// When built with the `plots` feature; CSV only (and a note) otherwise.
     Auto,
-    /// Every experiment, calibrating first.
-    All,
+    /// Always; an error if built without the `plots` feature.
+    Always,
+    /// Never: CSV only.
+    Never,
+}
+
+/// `gridtrace analyze`'s experiments, with the analysis crate's names and
+/// descriptions.
+fn experiment_parser() -> impl TypedValueParser<Value = Experiment> {
+    PossibleValuesParser::new(Experiment::ALL.map(|e| PossibleValue::new(e.name()).help(e.about())))
+        .try_map(|name| name.parse::<Experiment>())
 }
 
 #[cfg(test)]

@@ -43,7 +43,7 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
     }
     let start = Instant::now();
     let model = match &grid.calibration {
-        Some(csv) => crate::analyze::cost_model(csv, polygons)?,
+        Some(csv) => analysis::cost_model(csv, polygons)?,
         None => CostModel::MEASURED,
     };
     let grid_options = GridOptions {

@@ -277,6 +277,26 @@ fn calibration_file_steers_auto() {
     );
 }
 
+/// Without the `plots` feature, `analyze` refuses `--figures always` at
+/// once, with a one-line error saying what to build; CSV-only runs need no
+/// feature.
+#[cfg(not(feature = "plots"))]
+#[test]
+fn analyze_says_when_it_cannot_draw() {
+    let out = tmp("analysis");
+    let err = one_line_error(&gridtrace(&[
+        "analyze",
+        "counts",
+        "--quick",
+        "--figures",
+        "always",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(err.contains("--features plots"), "{err}");
+    assert!(!out.join("counts.csv").exists(), "nothing was run");
+}
+
 /// The README's first command: `render` with no scene writes `render.png`
 /// (the built-in Cornell box) in the current directory.
 #[test]

@@ -38,7 +38,6 @@ mod material;
 mod mesh;
 mod obj;
 mod prepare;
-mod synth;
 
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
@@ -48,7 +47,3 @@ pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
 pub use prepare::{GridOptions, MeshGrid};
-pub use synth::{
-    BEAM_DIRECTION, DOT_SIDE, SQUARE_SIDE_AT_MATCH, SQUARES_MATCH_N, SynthScene, WEB_ASPECT,
-    parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,
-};

@@ -19,8 +19,23 @@
 //!   every platform; no `rand` dependency.
 
 use glam::Vec3;
-use grid_core::{Aabb, GridError, Polygon, Ray};
+use grid_build::{BuildOptions, build_grid};
+use grid_core::{Aabb, Grid, GridError, GridSpec, Layout, Polygon, Ray};
 use protocol::SplitMix64;
+
+use crate::AnalysisError;
+
+/// Seed of every synthetic scene (the scene of size N uses `SEED + N`).
+pub(crate) const SEED: u64 = 1988;
+
+/// Seed of the ray sets.
+pub(crate) const RAY_SEED: u64 = 11;
+
+/// Memory budget for one synthetic build: above it a sweep point is skipped.
+pub(crate) const SYNTH_BUDGET: u64 = 1 << 30;
+
+/// Length of a spider's-web strip at [`SQUARES_MATCH_N`] objects.
+pub(crate) const WEB_LENGTH: f32 = 0.2;
 
 /// Side at which the scaled and unscaled square scenes coincide, at
 /// [`SQUARES_MATCH_N`] objects (the paper: "The constants were chosen in
@@ -42,7 +57,7 @@ pub const DOT_SIDE: f32 = 1e-4;
 
 /// The unit cube, the box of every synthetic scene.
 pub fn unit_cube() -> Aabb {
-    Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap_or_else(|_| unreachable!())
+    Aabb::new(Vec3::ZERO, Vec3::ONE).expect("0 and 1 are finite and ordered")
 }
 
 /// A synthetic scene: convex quadrilaterals inside the unit cube.
@@ -148,6 +163,61 @@ impl SynthScene {
             .iter()
             .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
             .collect()
+    }
+}
+
+/// How a synthetic scene's objects go into the grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Prims {
+    /// The paper's polygons.
+    Polygons,
+    /// Two triangles per object.
+    Triangles,
+}
+
+impl SynthScene {
+    /// The scene's grid over the unit cube at n×n×n; `None` when it would
+    /// exceed [`SYNTH_BUDGET`].
+    pub(crate) fn grid(
+        &self,
+        n: u32,
+        prims: Prims,
+        layout: Layout,
+    ) -> Result<Option<Grid>, AnalysisError> {
+        let error = |source| AnalysisError::Grid {
+            what: format!("{} synthetic objects at n = {n}", self.len()),
+            source,
+        };
+        let spec = GridSpec::uniform(unit_cube(), n).map_err(error)?;
+        let (tris, polys) = match prims {
+            Prims::Polygons => (Vec::new(), self.polygons().map_err(error)?),
+            Prims::Triangles => (self.triangles(), Vec::new()),
+        };
+        let options = BuildOptions {
+            layout,
+            memory_budget: SYNTH_BUDGET,
+        };
+        match build_grid(tris, polys, spec, &options) {
+            Ok(g) => Ok(Some(g)),
+            Err(GridError::OverBudget { .. }) => Ok(None),
+            Err(e) => Err(error(e)),
+        }
+    }
+
+    /// [`SynthScene::grid`] for a grid an experiment cannot do without:
+    /// over the budget is an error naming `what`.
+    pub(crate) fn required_grid(
+        &self,
+        n: u32,
+        prims: Prims,
+        layout: Layout,
+        what: &str,
+    ) -> Result<Grid, AnalysisError> {
+        self.grid(n, prims, layout)?
+            .ok_or_else(|| AnalysisError::OverBudget {
+                what: format!("{what} (n = {n})"),
+                budget: SYNTH_BUDGET,
+            })
     }
 }
 

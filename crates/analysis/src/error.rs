@@ -1,0 +1,74 @@
+//! Why an experiment could not be run to the end.
+//!
+//! Invariant: each error names what it was working on (the file written,
+//! the scene built); `Display` is one line and leaves the `source()` to a
+//! chain-walking reporter (anyhow's `{:#}`).
+
+use std::path::PathBuf;
+
+/// An error of [`crate::run`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum AnalysisError {
+    /// Figures were asked for, but the crate was built without its `plots`
+    /// feature (plotters and a bundled font).
+    #[error(
+        "figures were asked for, but this build has no plotting (the analysis crate's `plots` feature is off)"
+    )]
+    PlotsUnavailable,
+    /// The output directory could not be made.
+    #[error("cannot create {}", dir.display())]
+    CreateDir {
+        /// The directory.
+        dir: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A result file could not be written.
+    #[error("cannot write {}", file.display())]
+    Write {
+        /// The file.
+        file: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A figure could not be drawn.
+    #[error("drawing {}: {message}", file.display())]
+    Plot {
+        /// The figure's file.
+        file: PathBuf,
+        /// What the plotting library said.
+        message: String,
+    },
+    /// A synthetic scene's grid could not be made.
+    #[error("{what}: the grid cannot be built")]
+    Grid {
+        /// The scene and resolution.
+        what: String,
+        /// What grid-core said.
+        source: grid_core::GridError,
+    },
+    /// A grid an experiment cannot do without would not fit the memory
+    /// budget of a synthetic build.
+    #[error("{what}: over the memory budget of {budget} bytes")]
+    OverBudget {
+        /// The grid (or sweep) that did not fit.
+        what: String,
+        /// The budget.
+        budget: u64,
+    },
+    /// A shared scene could not be loaded, or its grid built.
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
+    /// A shared ray set could not be read.
+    #[error(transparent)]
+    Protocol(#[from] protocol::ProtocolError),
+    /// A calibration file cannot be read or is malformed.
+    #[error("{}: {message}", file.display())]
+    Calibration {
+        /// The file.
+        file: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+}

@@ -1,0 +1,169 @@
+//! Examples 2 and 3 of §IV: the spider's web (scaled and unscaled strips)
+//! and stellar dots (beam and inside rays), N swept over three decades;
+//! the exponents of the optimum n and of t − t₀ against N, measured and
+//! predicted.
+
+use std::fmt::Write as _;
+
+use crate::AnalysisError;
+use crate::calibration::Calibration;
+use crate::context::Ctx;
+use crate::figure::{Panel, Series};
+use crate::fit::exponent;
+use crate::scaling::{SWEEP_HEADER, ScaleRow, sweep_scene};
+use crate::synth::{RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, random_rays};
+
+/// Largest N of the Examples 2 and 3 sweeps (dots go to ten times this).
+const EXAMPLES_MAX_N: usize = 10_000;
+
+/// Runs the experiment: `examples.csv`, `examples_points.csv`,
+/// `examples_sweep.csv` and the figure.
+pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisError> {
+    ctx.log("examples: spider's web (scaled, unscaled) and stellar dots");
+    let beam = ctx.beam();
+    let inside = random_rays(ctx.rays, RAY_SEED);
+    let mut sweep = String::from(SWEEP_HEADER);
+    let max = if ctx.quick { 1_000 } else { EXAMPLES_MAX_N };
+    let mut rows: Vec<ScaleRow> = Vec::new();
+    let mut big_n = 100;
+    while big_n <= max {
+        let seed = SEED + big_n as u64;
+        let len = WEB_LENGTH * (SQUARES_MATCH_N as f32 / big_n as f32).cbrt();
+        let web_scaled = SynthScene::spiders_web(big_n, len.min(0.9), seed);
+        rows.push(sweep_scene(
+            ctx,
+            cal,
+            "web scaled",
+            &web_scaled,
+            &beam,
+            false,
+            &mut sweep,
+        )?);
+        let web = SynthScene::spiders_web(big_n, WEB_LENGTH, seed);
+        rows.push(sweep_scene(
+            ctx,
+            cal,
+            "web unscaled",
+            &web,
+            &beam,
+            false,
+            &mut sweep,
+        )?);
+        let dots = SynthScene::stellar_dots(big_n * 10, seed);
+        rows.push(sweep_scene(
+            ctx,
+            cal,
+            "dots beam",
+            &dots,
+            &beam,
+            false,
+            &mut sweep,
+        )?);
+        rows.push(sweep_scene(
+            ctx,
+            cal,
+            "dots inside",
+            &dots,
+            &inside,
+            true,
+            &mut sweep,
+        )?);
+        big_n *= 10;
+    }
+    ctx.write("examples_sweep.csv", &sweep)?;
+    // Predicted exponents: Example 2 and (12a)/(12b) vs Example 3.
+    let families: [(&str, &str, f64, f64); 4] = [
+        (
+            "web scaled",
+            "Example 2: n ∝ N^1/3, t−t0 ∝ N^1/3",
+            1.0 / 3.0,
+            1.0 / 3.0,
+        ),
+        (
+            "web unscaled",
+            "Example 2: n ∝ N^1/2, t−t0 ∝ N^1/2",
+            0.5,
+            0.5,
+        ),
+        (
+            "dots beam",
+            "(12a),(12b): n ∝ N^1/3, t−t0 ∝ N^1/3; Example 3: N^1/4",
+            1.0 / 3.0,
+            1.0 / 3.0,
+        ),
+        (
+            "dots inside",
+            "(12a),(12b): n ∝ N^1/3, t−t0 ∝ N^1/3; Example 3: N^1/4",
+            1.0 / 3.0,
+            1.0 / 3.0,
+        ),
+    ];
+    let mut csv = String::from(
+        "family,claim,n_exponent_pred,n_exponent_timed,n_exponent_counted,n_exponent_model,t_exponent_pred,t_exponent_measured,t_exponent_model\n",
+    );
+    let mut per_n = String::from("family,N,n_model,n_best,n_counted,ns_best,t0,overhead,ns_pred\n");
+    let mut ns_series = Vec::new();
+    let mut t_series = Vec::new();
+    for (c, (f, claim, pn, pt)) in families.iter().enumerate() {
+        let rs: Vec<&ScaleRow> = rows.iter().filter(|r| r.family == *f).collect();
+        let over = |r: &ScaleRow| r.best.ns - cal.t0_measured(r.best.hits);
+        let pts = |g: &dyn Fn(&ScaleRow) -> f64| -> Vec<(f64, f64)> {
+            rs.iter().map(|r| (r.big_n as f64, g(r))).collect()
+        };
+        let timed = pts(&|r| f64::from(r.n_best));
+        let counted = pts(&|r| f64::from(r.n_counted));
+        let model = pts(&|r| r.n_model);
+        let t = pts(&over);
+        let tm = pts(&|r| r.t_pred - cal.t0(r.setting.delta()));
+        for r in &rs {
+            let _ = writeln!(
+                per_n,
+                "{f},{},{:.2},{},{},{:.3},{:.3},{:.3},{:.3}",
+                r.big_n,
+                r.n_model,
+                r.n_best,
+                r.n_counted,
+                r.best.ns,
+                cal.t0_measured(r.best.hits),
+                over(r),
+                r.t_pred
+            );
+        }
+        let _ = writeln!(
+            csv,
+            "{f},\"{claim}\",{pn:.3},{:.3},{:.3},{:.3},{pt:.3},{:.3},{:.3}",
+            exponent(&timed),
+            exponent(&counted),
+            exponent(&model),
+            exponent(&t),
+            exponent(&tm)
+        );
+        ns_series.push(Series::points(&format!("{f}: best n (timed)"), timed, c));
+        ns_series.push(Series::line(&format!("{f}: model n_opt"), model, c));
+        t_series.push(Series::points(&format!("{f}: measured t − t0"), t, c));
+        t_series.push(Series::line(&format!("{f}: model t − t0"), tm, c));
+    }
+    ctx.write("examples.csv", &csv)?;
+    ctx.write("examples_points.csv", &per_n)?;
+    ctx.figure(
+        "examples",
+        &[
+            Panel::new(
+                "Examples 2, 3: optimum n",
+                "N (objects)",
+                "n",
+                true,
+                true,
+                ns_series,
+            ),
+            Panel::new(
+                "Examples 2, 3: time above t0",
+                "N (objects)",
+                "ns per ray",
+                true,
+                true,
+                t_series,
+            ),
+        ],
+    )
+}

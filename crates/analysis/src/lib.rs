@@ -1,0 +1,73 @@
+//! # analysis
+//!
+//! The paper's §III–IV analysis reproduced with this implementation
+//! (docs/analysis.md): calibrated unit costs, the counting laws (5a), (6),
+//! (7a), (7b), (8), the time and space models (10), (13), (15), (16),
+//! Figures 10–12, Examples 2 and 3, the polygon trick, and the check of
+//! `--resolution auto` against a sweep on the shared scenes. `gridtrace
+//! analyze` is its command line.
+//!
+//! Measurement rules (the machine is shared and has 2 cores):
+//! - one thread traces; each chunk of 256 rays is timed in every one of
+//!   the repeated passes, after a warm-up pass, and its fastest pass kept;
+//!   grids compared with each other are timed in turns;
+//! - counts come from a separate counted pass (`closest_hit_counted`), so
+//!   the timed passes run the uncounted, full-speed code;
+//! - results are ratios within one run; absolute nanoseconds move with the
+//!   load of the machine.
+//!
+//! Every experiment writes CSV into the output directory and, with the
+//! `plots` feature (plotters and a bundled font, off by default), its
+//! figures as PNG and SVG.
+//!
+//! | module | what |
+//! |---|---|
+//! | `run` | [`run`] an [`Experiment`] with [`Options`] |
+//! | `synth` | the synthetic scenes and rays ([`SynthScene`], [`parallel_rays`], [`random_rays`]) and their grids |
+//! | `measure` | one grid with one ray set: counted, then timed |
+//! | `fit` | the median, least squares, power-law exponents |
+//! | `calibration` | the unit costs and their `calibration.csv` |
+//! | `model` | the paper's predictions for a synthetic scene |
+//! | `calibrate`, `fig10`, `scaling` (Figures 11, 12), `examples`, `counts`, `polygons`, `auto` | one experiment each |
+//! | `figure`, `plot` | what a figure shows; drawing it (`plots` feature) |
+//! | `context` | an experiment's settings, log and output files |
+//!
+//! ```
+//! use analysis::{SynthScene, unit_cube_chord};
+//! use glam::Vec3;
+//!
+//! // Example 1's squares: deterministic for a seed, inside the unit cube.
+//! let squares = SynthScene::squares(100, 0.1, 7);
+//! assert_eq!(squares, SynthScene::squares(100, 0.1, 7));
+//! assert!((squares.mean_area() - 0.01).abs() < 1e-6);
+//! assert_eq!(unit_cube_chord(Vec3::new(0.5, 0.5, -1.0), Vec3::Z), Some((1.0, 2.0)));
+//! ```
+
+#![cfg_attr(test, allow(clippy::unwrap_used))]
+
+mod auto;
+mod calibrate;
+mod calibration;
+mod context;
+mod counts;
+mod error;
+mod examples;
+mod fig10;
+mod figure;
+mod fit;
+mod measure;
+mod model;
+#[cfg(feature = "plots")]
+mod plot;
+mod polygons;
+mod run;
+mod scaling;
+mod synth;
+
+pub use calibration::cost_model;
+pub use error::AnalysisError;
+pub use run::{Experiment, Options, PLOTS, run};
+pub use synth::{
+    BEAM_DIRECTION, DOT_SIDE, SQUARE_SIDE_AT_MATCH, SQUARES_MATCH_N, SynthScene, WEB_ASPECT,
+    parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,
+};

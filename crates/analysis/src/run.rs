@@ -1,0 +1,197 @@
+//! Which experiment to run, with what, and running it.
+
+use std::fmt;
+use std::path::PathBuf;
+use std::str::FromStr;
+
+use crate::AnalysisError;
+use crate::calibrate::{calibrate, load_or_calibrate};
+use crate::context::Ctx;
+use crate::{auto, counts, examples, fig10, polygons, scaling};
+
+/// Whether this build can draw figures (the crate's `plots` feature).
+pub const PLOTS: bool = cfg!(feature = "plots");
+
+/// The experiments of docs/analysis.md; [`Experiment::about`] says what
+/// each measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Experiment {
+    /// The unit costs.
+    Calibrate,
+    /// Figure 10.
+    Fig10,
+    /// Figure 11 (the same sweep as Figure 12).
+    Fig11,
+    /// Figure 12 (the same sweep as Figure 11).
+    Fig12,
+    /// Examples 2 and 3.
+    Examples,
+    /// The counting laws.
+    Counts,
+    /// Polygons against triangles, hashed against dense.
+    Polygons,
+    /// `--resolution auto` on the shared scenes.
+    Auto,
+    /// Every experiment.
+    All,
+}
+
+impl Experiment {
+    /// Every experiment, in the order the docs list them.
+    pub const ALL: [Experiment; 9] = [
+        Experiment::Calibrate,
+        Experiment::Fig10,
+        Experiment::Fig11,
+        Experiment::Fig12,
+        Experiment::Examples,
+        Experiment::Counts,
+        Experiment::Polygons,
+        Experiment::Auto,
+        Experiment::All,
+    ];
+
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Experiment::Calibrate => "calibrate",
+            Experiment::Fig10 => "fig10",
+            Experiment::Fig11 => "fig11",
+            Experiment::Fig12 => "fig12",
+            Experiment::Examples => "examples",
+            Experiment::Counts => "counts",
+            Experiment::Polygons => "polygons",
+            Experiment::Auto => "auto",
+            Experiment::All => "all",
+        }
+    }
+
+    /// What it measures, in a line.
+    pub fn about(self) -> &'static str {
+        match self {
+            Experiment::Calibrate => {
+                "Micro-measurements of t_x, t_i, t_r, t_s + t_e, t_s + t_l, fitted in situ"
+            }
+            Experiment::Fig10 => "Figure 10: time and space against n, 10,000 squares",
+            Experiment::Fig11 => {
+                "Figure 11: time, optimum n and space against N, scaled and unscaled"
+            }
+            Experiment::Fig12 => "Figure 12: irreducible time and overhead against N",
+            Experiment::Examples => {
+                "Examples 2 and 3: exponents for the spider's web and stellar dots"
+            }
+            Experiment::Counts => "The counting laws (5a), (6), (7a), (7b), (8), (15), (16)",
+            Experiment::Polygons => "Polygons against triangles, hashed against dense",
+            Experiment::Auto => "`--resolution auto` against a sweep of n on the shared scenes",
+            Experiment::All => "Every experiment, calibrating first",
+        }
+    }
+}
+
+impl FromStr for Experiment {
+    type Err = String;
+
+    /// An experiment by [`Experiment::name`].
+    fn from_str(s: &str) -> Result<Experiment, String> {
+        Experiment::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Experiment::ALL.iter().map(|e| e.name()).collect();
+                format!("no experiment {s:?}: expected one of {}", names.join(", "))
+            })
+    }
+}
+
+impl fmt::Display for Experiment {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How an experiment is run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// Directory for the CSV, PNG and SVG files (and `calibration.csv`,
+    /// reused if present).
+    pub out: PathBuf,
+    /// The shared data directory (`scenes/` and `bench/rays/`), for
+    /// [`Experiment::Auto`].
+    pub shared: PathBuf,
+    /// Rays per measurement (per ray set for [`Experiment::Auto`]).
+    pub rays: usize,
+    /// Timed passes per measurement (at least one).
+    pub repeats: usize,
+    /// Smaller scenes and fewer rays: a smoke run in seconds.
+    pub quick: bool,
+    /// Draw the figures as PNG and SVG besides the CSV (needs [`PLOTS`]).
+    pub figures: bool,
+}
+
+/// Runs one experiment (or all of them), writing its results into
+/// `options.out`; `log` gets one line per step and result.
+pub fn run(
+    experiment: Experiment,
+    options: &Options,
+    log: &dyn Fn(&str),
+) -> Result<(), AnalysisError> {
+    if options.figures && !PLOTS {
+        return Err(AnalysisError::PlotsUnavailable);
+    }
+    std::fs::create_dir_all(&options.out).map_err(|source| AnalysisError::CreateDir {
+        dir: options.out.clone(),
+        source,
+    })?;
+    let ctx = Ctx::new(options, log);
+    ctx.log(&format!(
+        "analyze {experiment}: {} rays, {} repeats, output in {}",
+        ctx.rays,
+        ctx.repeats,
+        options.out.display()
+    ));
+    match experiment {
+        Experiment::Calibrate => {
+            calibrate(&ctx)?;
+        }
+        // The counting laws need no unit costs.
+        Experiment::Counts => counts::counts(&ctx)?,
+        Experiment::Fig10 => fig10::fig10(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Fig11 | Experiment::Fig12 => {
+            // One sweep serves both figures.
+            let cal = load_or_calibrate(&ctx)?;
+            let rows = scaling::scaling(&ctx, &cal)?;
+            scaling::fig11(&ctx, &rows)?;
+            scaling::fig12(&ctx, &cal, &rows)?;
+        }
+        Experiment::Examples => examples::examples(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Polygons => polygons::polygons(&ctx)?,
+        Experiment::Auto => auto::auto(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::All => {
+            let cal = calibrate(&ctx)?;
+            // Quick, deterministic and most important first.
+            counts::counts(&ctx)?;
+            fig10::fig10(&ctx, &cal)?;
+            auto::auto(&ctx, &cal)?;
+            polygons::polygons(&ctx)?;
+            let rows = scaling::scaling(&ctx, &cal)?;
+            scaling::fig11(&ctx, &rows)?;
+            scaling::fig12(&ctx, &cal, &rows)?;
+            examples::examples(&ctx, &cal)?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for e in Experiment::ALL {
+            assert_eq!(e.name().parse::<Experiment>(), Ok(e));
+            assert_eq!(e.to_string(), e.name());
+        }
+        let e = "fig13".parse::<Experiment>().unwrap_err();
+        assert!(e.contains("calibrate, fig10"), "{e}");
+    }
+}
