@@ -9,7 +9,7 @@
 
 use analysis::{BEAM_DIRECTION, SynthScene, parallel_rays, random_rays};
 use glam::Vec3;
-use grid_build::{BuildOptions, build_grid};
+use grid_build::{BuildOptions, Geometry, RayStarts, build_grid};
 use grid_core::{GridSpec, Ray, Scratch};
 
 /// Per-ray means of one ray set through one grid.
@@ -99,7 +99,9 @@ fn next_cell_steps_follow_6() {
         within(
             "random steps vs 3/2·ρ·n",
             c.steps + c.ends,
-            1.5 * c.rho * f64::from(n),
+            Geometry::with_chord(1.0, 0.0, 0.0, 1.0)
+                .counts(f64::from(n), c.rho, RayStarts::Inside)
+                .steps,
             0.03,
         );
     }
@@ -121,12 +123,12 @@ fn references_follow_5a() {
     let s = SynthScene::squares(2000, side as f32, 7);
     for n in [8u32, 16, 32, 64] {
         let c = count(&s, n, &beam(10));
-        let nf = f64::from(n);
-        let predicted = 1.5 * side * side * nf * nf + 0.75 * 4.0 * side * nf + 1.0;
+        // The model's (5a), as `auto` uses it; ρ plays no part.
+        let model = Geometry::with_chord(2000.0, side * side, 4.0 * side, 1.0);
         within(
             "references per object",
             c.references_per_object,
-            predicted,
+            model.references_per_object(f64::from(n)),
             TOL_5A,
         );
     }
@@ -143,26 +145,22 @@ const TOL_5A: f64 = 0.05;
 fn checks_follow_7_and_8() {
     let side = 0.05f64;
     let s = SynthScene::squares(1000, side as f32, 9);
-    let (a, c_) = (side * side, 4.0 * side);
-    let big_n = 1000.0;
-    for (rays, inside) in [(beam(4000), false), (random_rays(4000, 6), true)] {
+    // The model's (7a), (7b) and (8), as `auto` uses them, at the measured ρ.
+    let model = Geometry::with_chord(1000.0, side * side, 4.0 * side, 1.0);
+    for (rays, starts) in [
+        (beam(4000), RayStarts::Outside),
+        (random_rays(4000, 6), RayStarts::Inside),
+    ] {
         for n in [16u32, 32] {
             let c = count(&s, n, &rays);
-            let nf = f64::from(n);
-            let entering = 1.5 * c.rho * (a / 2.0 + c_ / (2.0 * nf) + 1.0 / (nf * nf));
-            let starting = if inside {
-                1.5 * a / nf + 0.75 * c_ / (nf * nf) + 1.0 / (nf * nf * nf)
-            } else {
-                0.0
-            };
+            let predicted = model.counts(f64::from(n), c.rho, starts);
+            within("initial checks", c.initial, predicted.initial, TOL_CHECKS);
             within(
-                "initial checks",
-                c.initial,
-                big_n * (entering + starting),
+                "repeated checks",
+                c.repeated,
+                predicted.repeated,
                 TOL_CHECKS,
             );
-            let repeated = big_n * 1.5 * c.rho * (a + c_ / (4.0 * nf));
-            within("repeated checks", c.repeated, repeated, TOL_CHECKS);
             assert!(c.hits > 0.0 && c.hits < 1.0);
         }
     }

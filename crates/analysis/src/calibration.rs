@@ -85,8 +85,7 @@ impl Calibration {
 
     /// (15): t₀ = t_s + t_e·e^(−δ) + t_l·(1 − e^(−δ)), δ = αNρ₀/2.
     pub(crate) fn t0(&self, delta: f64) -> f64 {
-        let miss = (-delta).exp();
-        self.t_se * miss + self.t_sl * (1.0 - miss)
+        grid_build::ray_overhead(self.t_se, self.t_sl, delta)
     }
 
     /// t₀ for a measured hit fraction.

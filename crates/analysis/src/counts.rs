@@ -6,6 +6,7 @@
 
 use std::fmt::Write as _;
 
+use grid_build::{RayStarts, miss_probability};
 use grid_core::{Grid, Hit, Layout, Ray, Scratch};
 
 use crate::AnalysisError;
@@ -55,9 +56,12 @@ pub(crate) fn counts(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     ];
     let mut figure_points: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for (name, s) in &scenes {
-        for (rname, rays, is_inside) in [("beam", &beam, false), ("inside", &inside, true)] {
+        for (rname, rays, starts) in [
+            ("beam", &beam, RayStarts::Outside),
+            ("inside", &inside, RayStarts::Inside),
+        ] {
             let rho0 = measure_rho0(rays);
-            let set = Setting::of(s, rho0, is_inside);
+            let set = Setting::of(s, rho0, starts);
             for n in [8u32, 16, 32, 64, 128] {
                 let Some(g) = s.grid(n, Prims::Polygons, Layout::Hashed)? else {
                     continue;
@@ -94,7 +98,7 @@ pub(crate) fn counts(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
                 law(
                     "(5a) references per object",
                     set.refs(nf),
-                    g.references() as f64 / set.big_n,
+                    g.references() as f64 / set.big_n(),
                 );
                 law("(8)+(7b) initial checks", p.initial, me.initial);
                 law("(7a)-(8) repeated checks", p.repeated, me.repeated);
@@ -106,7 +110,7 @@ pub(crate) fn counts(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
                 law("(16) ray length ρ", set.rho(), me.rho);
                 law(
                     "(15) hit fraction 1−e^−δ",
-                    1.0 - (-set.delta()).exp(),
+                    1.0 - miss_probability(set.delta()),
                     me.hits,
                 );
                 if three.1 > 0 {

@@ -5,6 +5,8 @@
 
 use std::fmt::Write as _;
 
+use grid_build::RayStarts;
+
 use crate::AnalysisError;
 use crate::calibration::Calibration;
 use crate::context::Ctx;
@@ -36,7 +38,7 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
             "web scaled",
             &web_scaled,
             &beam,
-            false,
+            RayStarts::Outside,
             &mut sweep,
         )?);
         let web = SynthScene::spiders_web(big_n, WEB_LENGTH, seed);
@@ -46,7 +48,7 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
             "web unscaled",
             &web,
             &beam,
-            false,
+            RayStarts::Outside,
             &mut sweep,
         )?);
         let dots = SynthScene::stellar_dots(big_n * 10, seed);
@@ -56,7 +58,7 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
             "dots beam",
             &dots,
             &beam,
-            false,
+            RayStarts::Outside,
             &mut sweep,
         )?);
         rows.push(sweep_scene(
@@ -65,7 +67,7 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
             "dots inside",
             &dots,
             &inside,
-            true,
+            RayStarts::Inside,
             &mut sweep,
         )?);
         big_n *= 10;

@@ -1,6 +1,7 @@
 //! Figure 10: time and space per object against n for 10,000 random
 //! squares, measured and as (10) and (13) predict, term by term.
 
+use grid_build::RayStarts;
 use grid_core::Layout;
 
 use crate::AnalysisError;
@@ -8,7 +9,7 @@ use crate::calibration::Calibration;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::measure::{measure, measure_rho0};
-use crate::model::{Setting, Sizes, space_model};
+use crate::model::{Setting, Sizes};
 use crate::synth::{Prims, SEED, SQUARES_MATCH_N, SynthScene};
 
 /// Runs the experiment: `fig10.csv`, `fig10.png`, `fig10.svg`.
@@ -17,7 +18,7 @@ pub(crate) fn fig10(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisErro
     let s = SynthScene::unscaled_squares(SQUARES_MATCH_N, SEED);
     let rays = ctx.beam();
     let rho0 = measure_rho0(&rays);
-    let set = Setting::of(&s, rho0, false);
+    let set = Setting::of(&s, rho0, RayStarts::Outside);
     let m = cal.model(Prims::Polygons);
     let mut csv = String::from(
         "n,ns_per_ray,ns_median,ns_worst,pred_ns,t0_meas,t0_pred,x_meas,x_pred,i_meas,i_pred,r_meas,r_pred,steps,initial,repeated,edges,hits,rho,rho_pred,bytes_per_object,bits_b,hash_b,refs_b,objects_b,pred_bytes_per_object,refs_per_object,pred_refs_per_object\n",
@@ -44,8 +45,8 @@ pub(crate) fn fig10(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisErro
         let nf = f64::from(n);
         let p = set.counts(nf, set.rho());
         let mem = g.memory_bytes();
-        let pred_s: f64 = space_model(&set, nf, &sizes).iter().sum();
-        let per = |b: usize| b as f64 / set.big_n;
+        let pred_s = set.space(nf, &sizes).total();
+        let per = |b: usize| b as f64 / set.big_n();
         let row = [
             nf,
             me.ns,
@@ -73,7 +74,7 @@ pub(crate) fn fig10(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisErro
             per(mem.references),
             per(mem.objects),
             pred_s,
-            g.references() as f64 / set.big_n,
+            g.references() as f64 / set.big_n(),
             set.refs(nf),
         ];
         push_row(&mut csv, &row);

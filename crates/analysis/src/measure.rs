@@ -11,6 +11,7 @@
 use std::time::Instant;
 
 use glam::Vec3;
+use grid_build::OperationCounts;
 use grid_core::{Aabb, Grid, Hit, Polygon, Ray, Scratch};
 
 use crate::fit::median;
@@ -47,6 +48,17 @@ pub(crate) struct Measure {
     /// on it (leaving) lies on a wall there, which takes 1/2 off the
     /// expected count at that end.
     pub(crate) ends: f64,
+}
+
+impl Measure {
+    /// The counted operations (10) charges for.
+    pub(crate) fn counts(&self) -> OperationCounts {
+        OperationCounts {
+            steps: self.steps,
+            initial: self.initial,
+            repeated: self.repeated,
+        }
+    }
 }
 
 /// The chord of a ray through `b`, clipped to the ray's interval; in t.

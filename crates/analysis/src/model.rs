@@ -1,8 +1,9 @@
 //! The paper's model applied to a synthetic scene: the counts (5a), (6),
 //! (7a), (7b), (8) and the times (10), (15), (16) it predicts at n, and the
-//! space (13) with our structures' sizes.
+//! space (13) with our structures' sizes. The equations are grid-build's
+//! (`cost`), the ones `auto` uses; this module only feeds them a scene.
 
-use grid_build::CostModel;
+use grid_build::{CostModel, Geometry, OperationCounts, RayStarts, SpaceTerms, objects_crossed};
 use grid_core::Grid;
 
 use crate::calibration::Calibration;
@@ -14,75 +15,59 @@ pub(crate) const SWEEP_HALF_WIDTH: i32 = 4;
 /// Largest n the model's minimisation considers (the paper: 50–1000).
 const MODEL_MAX_N: f64 = 2000.0;
 
-/// A synthetic scene's Geometry and ray set, in the model's terms.
+/// A synthetic scene and a ray set, in the model's terms.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Setting {
-    pub(crate) big_n: f64,
-    pub(crate) alpha: f64,
-    pub(crate) chi: f64,
+    /// N, α, χ (the unit cube is the model's unit-volume box) and ρ by (16).
+    pub(crate) geometry: Geometry,
     /// ρ₀: mean length of the rays in the empty cube.
     pub(crate) rho0: f64,
-    /// Rays start inside the cube (adds (7b)).
-    pub(crate) inside: bool,
-}
-
-/// Counts the model predicts per ray at n, with ρ given.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Predicted {
-    pub(crate) steps: f64,
-    pub(crate) initial: f64,
-    pub(crate) repeated: f64,
+    /// Where the rays start ((7b) for rays inside).
+    pub(crate) starts: RayStarts,
 }
 
 impl Setting {
-    pub(crate) fn of(s: &SynthScene, rho0: f64, inside: bool) -> Setting {
+    pub(crate) fn of(s: &SynthScene, rho0: f64, starts: RayStarts) -> Setting {
         Setting {
-            big_n: s.len() as f64,
-            alpha: s.mean_area(),
-            chi: s.mean_circumference(),
+            geometry: Geometry::with_chord(
+                s.len() as f64,
+                s.mean_area(),
+                s.mean_circumference(),
+                rho0,
+            ),
             rho0,
-            inside,
+            starts,
         }
+    }
+
+    /// N.
+    pub(crate) fn big_n(&self) -> f64 {
+        self.geometry.objects
     }
 
     /// δ = αNρ₀/2 (§IV, t₀).
     pub(crate) fn delta(&self) -> f64 {
-        self.alpha * self.big_n * self.rho0 / 2.0
+        objects_crossed(self.geometry.objects, self.geometry.area, self.rho0)
     }
 
-    /// (16): ρ = ρ₀/δ·(1 − e^(−δ)).
+    /// (16): ρ.
     pub(crate) fn rho(&self) -> f64 {
-        let d = self.delta();
-        if d > 1e-9 {
-            self.rho0 / d * (1.0 - (-d).exp())
-        } else {
-            self.rho0
-        }
+        self.geometry.ray_length
     }
 
     /// (6), (8) (+ (7b) for rays starting inside) and (7a) − (8), at ρ.
-    pub(crate) fn counts(&self, n: f64, rho: f64) -> Predicted {
-        let (big_n, a, c) = (self.big_n, self.alpha, self.chi);
-        let entering = 1.5 * rho * (a / 2.0 + c / (2.0 * n) + 1.0 / (n * n));
-        let starting = if self.inside {
-            1.5 * a / n + 0.75 * c / (n * n) + 1.0 / (n * n * n)
-        } else {
-            0.0
-        };
-        Predicted {
-            steps: 1.5 * rho * n,
-            initial: big_n * (entering + starting),
-            repeated: big_n * 1.5 * rho * (a + c / (4.0 * n)),
-        }
+    pub(crate) fn counts(&self, n: f64, rho: f64) -> OperationCounts {
+        self.geometry.counts(n, rho, self.starts)
     }
 
     /// (10) with (15) and (16): predicted ns per ray at n.
     pub(crate) fn time(&self, cal: &Calibration, m: &CostModel, n: f64) -> f64 {
-        let p = self.counts(n, self.rho());
-        cal.t0(self.delta()) + m.t_x * p.steps + m.t_i * p.initial + m.t_r * p.repeated
+        cal.t0(self.delta()) + m.time_of(&self.counts(n, self.rho()))
     }
 
-    /// The n minimising (10), by scanning (the paper: "numerically minimizing (10)").
+    /// The n minimising (10), by scanning (the paper: "numerically
+    /// minimizing (10)"): finer than `auto`'s integer scan above n = 100,
+    /// and not limited by a memory budget.
     pub(crate) fn n_opt(&self, cal: &Calibration, m: &CostModel) -> f64 {
         let mut best = (f64::INFINITY, 1.0);
         let mut n = 1.0;
@@ -98,20 +83,20 @@ impl Setting {
 
     /// (5a): references per object.
     pub(crate) fn refs(&self, n: f64) -> f64 {
-        1.5 * self.alpha * n * n + 0.75 * self.chi * n + 1.0
+        self.geometry.references_per_object(n)
     }
-}
 
-/// (13) with our structures' sizes: bit table, hash entry per occupied
-/// voxel (bounded by one per reference), reference, object.
-pub(crate) fn space_model(s: &Setting, n: f64, sizes: &Sizes) -> [f64; 4] {
-    let refs = s.refs(n);
-    [
-        sizes.s_b * n * n * n / s.big_n,
-        sizes.s_h * refs,
-        sizes.s_r * refs,
-        sizes.s_o,
-    ]
+    /// (13) with our structures' sizes, read off a built grid.
+    pub(crate) fn space(&self, n: f64, sizes: &Sizes) -> SpaceTerms {
+        let model = CostModel {
+            s_b: sizes.s_b,
+            s_h_over_lambda: sizes.s_h,
+            s_r: sizes.s_r,
+            s_o: sizes.s_o,
+            ..CostModel::MEASURED
+        };
+        model.space_terms(&self.geometry, n)
+    }
 }
 
 /// Bytes of our structures, read off a built grid: (13)'s s_b, s_h/λ, s_r, s_o.

@@ -5,6 +5,7 @@
 
 use std::fmt::Write as _;
 
+use grid_build::RayStarts;
 use grid_core::{Layout, Ray};
 
 use crate::AnalysisError;
@@ -12,7 +13,7 @@ use crate::calibration::Calibration;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::measure::{Measure, measure, measure_rho0};
-use crate::model::{SWEEP_HALF_WIDTH, Setting, Sizes, space_model, sweep_around};
+use crate::model::{SWEEP_HALF_WIDTH, Setting, Sizes, sweep_around};
 use crate::synth::{Prims, SEED, SYNTH_BUDGET, SynthScene};
 
 /// Largest N of the scaled scenes of Figures 11 and 12, as in the paper
@@ -49,11 +50,11 @@ pub(crate) fn sweep_scene(
     family: &'static str,
     s: &SynthScene,
     rays: &[Ray],
-    inside: bool,
+    starts: RayStarts,
     sweep_csv: &mut String,
 ) -> Result<ScaleRow, AnalysisError> {
     let rho0 = measure_rho0(rays);
-    let set = Setting::of(s, rho0, inside);
+    let set = Setting::of(s, rho0, starts);
     let m = cal.model(Prims::Polygons);
     let n_model = set.n_opt(cal, &m);
     let mut best: Option<(u32, Measure, f64)> = None;
@@ -69,8 +70,7 @@ pub(crate) fn sweep_scene(
             continue;
         };
         let me = measure(&g, rays, ctx.repeats);
-        let cost =
-            cal.t0_measured(me.hits) + m.t_x * me.steps + m.t_i * me.initial + m.t_r * me.repeated;
+        let cost = cal.t0_measured(me.hits) + m.time_of(&me.counts());
         let mem = g.memory_bytes().total() as f64 / s.len() as f64;
         let _ = writeln!(
             sweep_csv,
@@ -125,7 +125,7 @@ pub(crate) fn sweep_scene(
         at_model,
         t_pred: set.time(cal, &m, n_model),
         bytes_per_object: mem,
-        bytes_pred: space_model(&set, n_model, &sizes).iter().sum(),
+        bytes_pred: set.space(n_model, &sizes).total(),
         setting: set,
     };
     ctx.log(&format!(
@@ -151,12 +151,24 @@ pub(crate) fn scaling(ctx: &Ctx<'_>, cal: &Calibration) -> Result<Vec<ScaleRow>,
     while big_n <= scaled_max {
         let s = SynthScene::scaled_squares(big_n, SEED + big_n as u64);
         rows.push(sweep_scene(
-            ctx, cal, "scaled", &s, &rays, false, &mut sweep,
+            ctx,
+            cal,
+            "scaled",
+            &s,
+            &rays,
+            RayStarts::Outside,
+            &mut sweep,
         )?);
         if big_n <= unscaled_max {
             let s = SynthScene::unscaled_squares(big_n, SEED + big_n as u64);
             rows.push(sweep_scene(
-                ctx, cal, "unscaled", &s, &rays, false, &mut sweep,
+                ctx,
+                cal,
+                "unscaled",
+                &s,
+                &rays,
+                RayStarts::Outside,
+                &mut sweep,
             )?);
         }
         big_n *= 10;
@@ -301,8 +313,10 @@ pub(crate) fn fig12(
             // ray that hits, the one successful intersection.
             let i = cal.t0_measured(r.best.hits) + r.best.hits * cal.t_i_polygon;
             let set = &r.setting;
+            // (8)'s one term that does not fall with n, 3/2·ρ·N·α/2: the
+            // initial checks of the objects a ray actually crosses.
             let pi = cal.t0(set.delta())
-                + cal.t_i_polygon * 1.5 * set.big_n * set.rho() * set.alpha / 2.0;
+                + cal.t_i_polygon * 1.5 * set.big_n() * set.rho() * set.geometry.area / 2.0;
             let x = r.big_n as f64;
             let _ = writeln!(
                 csv,

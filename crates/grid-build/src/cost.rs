@@ -18,6 +18,13 @@
 //! has about n³ voxels, as near cubic as the box allows
 //! ([`grid_core::GridSpec::cubic`]).
 //!
+//! (10) is computed term by term, as the paper derives it: the counts of
+//! [`Geometry::counts`] ((6), (7b), (8), (7a)) weighed by
+//! [`CostModel::time_of`]; its t₀ is (15) ([`ray_overhead`]) and its ρ
+//! (16) ([`mean_ray_length`]). The analysis crate checks these against
+//! counts and times measured on this implementation; it calls them, it
+//! does not restate them.
+//!
 //! `auto` minimises (10) over integer n (the paper: "Values for n were
 //! calculated by numerically minimizing (10)"), then checks the memory the
 //! build will need against the budget and takes the largest n that fits.
@@ -79,31 +86,84 @@ impl CostModel {
     };
 
     /// Equation (10) without the constant t₀ (which does not depend on n):
-    /// predicted ns per ray at `n` voxels per side.
+    /// predicted ns per ray at `n` voxels per side, for rays of the mean
+    /// length ρ of (16) that start anywhere in the box (the paper's (10)
+    /// includes (7b)).
     pub fn time_per_ray(&self, g: &Geometry, n: f64) -> f64 {
-        let (big_n, a, c, rho) = (g.objects, g.area, g.circumference, g.ray_length);
-        let (ti, tr) = (self.t_i, self.t_r);
-        1.5 * self.t_x * rho * n
-            + 1.5
-                * big_n
-                * ((tr + ti / 2.0) * rho * a
-                    + (rho * c * ti / 2.0 + a * ti + rho * c * tr / 4.0) / n
-                    + ti * (rho + c / 2.0) / (n * n)
-                    + 2.0 / 3.0 * ti / (n * n * n))
+        self.time_of(&g.counts(n, g.ray_length, RayStarts::Inside))
+    }
+
+    /// (10)'s weighting of a ray's operations, without t₀: t_x per step,
+    /// t_i per initial check, t_r per repeated check. For predicted counts
+    /// ([`Geometry::counts`]) or counted ones alike.
+    pub fn time_of(&self, counts: &OperationCounts) -> f64 {
+        self.t_x * counts.steps + self.t_i * counts.initial + self.t_r * counts.repeated
     }
 
     /// Equation (5a) summed over the scene: predicted references at `n`.
     pub fn references(&self, g: &Geometry, n: f64) -> f64 {
-        g.objects * (1.5 * g.area * n * n + 0.75 * g.circumference * n + 1.0)
+        g.objects * g.references_per_object(n)
+    }
+
+    /// Equation (13) term by term: predicted bytes per object at `n`.
+    pub fn space_terms(&self, g: &Geometry, n: f64) -> SpaceTerms {
+        let per_object = g.references_per_object(n);
+        SpaceTerms {
+            bit_table: self.s_b * n * n * n / g.objects.max(1.0),
+            voxel_table: self.s_h_over_lambda * per_object,
+            references: self.s_r * per_object,
+            objects: self.s_o,
+        }
     }
 
     /// Equation (13): predicted bytes per object at `n`.
     pub fn bytes_per_object(&self, g: &Geometry, n: f64) -> f64 {
-        let per_object = self.references(g, n) / g.objects.max(1.0);
-        self.s_b * n * n * n / g.objects.max(1.0)
-            + (self.s_h_over_lambda + self.s_r) * per_object
-            + self.s_o
+        self.space_terms(g, n).total()
     }
+}
+
+/// Equation (13)'s terms: bytes per object at n.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpaceTerms {
+    /// s_b·n³/N: the bit table's share.
+    pub bit_table: f64,
+    /// s_h/λ per reference: the voxel table's share.
+    pub voxel_table: f64,
+    /// s_r per reference: the voxel lists.
+    pub references: f64,
+    /// s_o: the object itself.
+    pub objects: f64,
+}
+
+impl SpaceTerms {
+    /// Their sum, (13)'s s.
+    pub fn total(&self) -> f64 {
+        self.bit_table + self.voxel_table + self.references + self.objects
+    }
+}
+
+/// The operations of one ray that (10) charges for: predicted by (6), (8),
+/// (7b) and (7a) ([`Geometry::counts`]), or counted by grid-core's `stats`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OperationCounts {
+    /// (6): next-cell steps.
+    pub steps: f64,
+    /// (8), plus (7b) for rays starting inside: initial intersection
+    /// checks.
+    pub initial: f64,
+    /// (7a) − (8): repeated checks, answered by the ray signature.
+    pub repeated: f64,
+}
+
+/// Where the rays of a set start, for (7b).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RayStarts {
+    /// Outside the box, as eye rays from a distant viewpoint: every voxel
+    /// is entered through a wall.
+    Outside,
+    /// At random points inside, as secondary rays: (7b) adds the checks of
+    /// the voxel each ray starts in.
+    Inside,
 }
 
 /// t_x in ns: in situ, a next-cell step with its bit test and its share of
@@ -132,28 +192,92 @@ impl Geometry {
     /// From a scene's N, mean area and mean circumference (in the scene's
     /// own units) and the grid box. ρ₀ is the mean length of a random chord
     /// of the box, 4·volume/surface (Cauchy's formula; 2/3 for the unit
-    /// cube), and ρ follows (16): ρ = ρ₀/δ·(1 − e^−δ) with δ = αNρ₀/2.
+    /// cube), and ρ follows (16).
     pub fn new(objects: usize, mean_area: f64, mean_circumference: f64, bounds: &Aabb) -> Geometry {
         let e = bounds.extent().as_dvec3();
         let volume = e.x * e.y * e.z;
         let l = volume.cbrt();
         let surface = 2.0 * (e.x * e.y + e.y * e.z + e.z * e.x);
         let rho0 = 4.0 * volume / surface / l;
-        let objects = objects as f64;
-        let area = mean_area / (l * l);
-        let delta = area * objects * rho0 / 2.0;
-        let ray_length = if delta > 1e-9 {
-            rho0 / delta * (1.0 - (-delta).exp())
-        } else {
-            rho0
-        };
+        Geometry::with_chord(
+            objects as f64,
+            mean_area / (l * l),
+            mean_circumference / l,
+            rho0,
+        )
+    }
+
+    /// From quantities already in the model's units (a box of unit
+    /// volume, such as the analysis's unit cube), for rays whose mean chord
+    /// through the empty box is ρ₀ = `chord`; ρ follows (16).
+    pub fn with_chord(objects: f64, area: f64, circumference: f64, chord: f64) -> Geometry {
+        let delta = objects_crossed(objects, area, chord);
         Geometry {
             objects,
             area,
-            circumference: mean_circumference / l,
-            ray_length,
+            circumference,
+            ray_length: mean_ray_length(chord, delta),
         }
     }
+
+    /// Equation (5a): references per object at `n`, 3/2·α·n² + 3/4·χ·n + 1
+    /// (the voxels an object's augmented volume overlaps).
+    pub fn references_per_object(&self, n: f64) -> f64 {
+        1.5 * self.area * n * n + 0.75 * self.circumference * n + 1.0
+    }
+
+    /// The operations (10) charges for, per ray at `n`, for rays of mean
+    /// length `ray_length` inside the box up to their hit or exit (ρ: this
+    /// geometry's own, from (16), or one measured): (6) 3/2·ρ·n steps;
+    /// (8) 3/2·ρ·N·(α/2 + χ/(2n) + 1/n²) initial checks, plus (7b)
+    /// N·(3/2·α/n + 3/4·χ/n² + 1/n³) for rays starting inside; (7a) − (8)
+    /// 3/2·ρ·N·(α + χ/(4n)) repeated ones.
+    pub fn counts(&self, n: f64, ray_length: f64, starts: RayStarts) -> OperationCounts {
+        let (big_n, a, c, rho) = (self.objects, self.area, self.circumference, ray_length);
+        let entering = 1.5 * rho * (a / 2.0 + c / (2.0 * n) + 1.0 / (n * n));
+        let starting = match starts {
+            RayStarts::Inside => 1.5 * a / n + 0.75 * c / (n * n) + 1.0 / (n * n * n),
+            RayStarts::Outside => 0.0,
+        };
+        OperationCounts {
+            steps: 1.5 * rho * n,
+            initial: big_n * (entering + starting),
+            repeated: big_n * 1.5 * rho * (a + c / (4.0 * n)),
+        }
+    }
+}
+
+/// δ = αNρ₀/2 (§IV, after (15)): the mean number of objects a chord of
+/// length ρ₀ = `chord` crosses (a randomly oriented flat object of area α
+/// shows α/2 on average).
+pub fn objects_crossed(objects: f64, area: f64, chord: f64) -> f64 {
+    area * objects * chord / 2.0
+}
+
+/// Equation (16): ρ = ρ₀/δ·(1 − e^−δ), the mean length of a ray up to its
+/// first hit or its exit, for chords of mean length ρ₀ = `chord` that cross
+/// δ objects on average ([`objects_crossed`]).
+pub fn mean_ray_length(chord: f64, delta: f64) -> f64 {
+    // Below this δ, 1 − e^−δ cancels to nothing and ρ is ρ₀.
+    const NEGLIGIBLE_DELTA: f64 = 1e-9;
+    if delta > NEGLIGIBLE_DELTA {
+        chord / delta * (1.0 - (-delta).exp())
+    } else {
+        chord
+    }
+}
+
+/// Equation (15)'s chance that a ray hits nothing: e^−δ.
+pub fn miss_probability(delta: f64) -> f64 {
+    (-delta).exp()
+}
+
+/// Equation (15): t₀ = t_s + t_e·e^−δ + t_l·(1 − e^−δ), from the cost of a
+/// ray that misses (`t_miss` = t_s + t_e) and of one that ends on an
+/// object (`t_hit` = t_s + t_l).
+pub fn ray_overhead(t_miss: f64, t_hit: f64, delta: f64) -> f64 {
+    let miss = miss_probability(delta);
+    t_miss * miss + t_hit * (1.0 - miss)
 }
 
 /// How the grid resolution is chosen.
@@ -319,6 +443,83 @@ mod tests {
         for bad in ["", "0", "-1", "a", "1,2", "1,2,3,4", "99999999"] {
             assert!(bad.parse::<Resolution>().is_err(), "{bad}");
         }
+    }
+
+    /// (10) as the paper prints it, expanded, against the sum of its terms.
+    #[test]
+    fn time_per_ray_is_the_papers_10() {
+        let m = CostModel {
+            t_x: 3.0,
+            t_i: 7.0,
+            t_r: 2.0,
+            ..CostModel::MEASURED
+        };
+        for g in [
+            Geometry::new(1000, 1e-4, 0.05, &unit()),
+            Geometry::new(1_000_000, 1e-6, 0.005, &unit()),
+            Geometry::with_chord(10.0, 0.3, 2.0, 0.5),
+        ] {
+            for n in [1.0, 7.0, 64.0, 1000.0] {
+                let (big_n, a, c, rho) = (g.objects, g.area, g.circumference, g.ray_length);
+                let (ti, tr) = (m.t_i, m.t_r);
+                let paper = 1.5 * m.t_x * rho * n
+                    + 1.5
+                        * big_n
+                        * ((tr + ti / 2.0) * rho * a
+                            + (rho * c * ti / 2.0 + a * ti + rho * c * tr / 4.0) / n
+                            + ti * (rho + c / 2.0) / (n * n)
+                            + 2.0 / 3.0 * ti / (n * n * n));
+                let ours = m.time_per_ray(&g, n);
+                assert!(
+                    (ours - paper).abs() <= 1e-12 * paper,
+                    "n = {n}: {ours} vs {paper}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn rays_from_outside_skip_7b() {
+        let g = Geometry::with_chord(100.0, 0.01, 0.4, 0.6);
+        let (inside, outside) = (
+            g.counts(8.0, 0.5, RayStarts::Inside),
+            g.counts(8.0, 0.5, RayStarts::Outside),
+        );
+        assert_eq!(
+            (inside.steps, inside.repeated),
+            (outside.steps, outside.repeated)
+        );
+        let b7 = 100.0 * (1.5 * 0.01 / 8.0 + 0.75 * 0.4 / 64.0 + 1.0 / 512.0);
+        assert!((inside.initial - outside.initial - b7).abs() < 1e-12);
+        assert_eq!(outside.steps, 1.5 * 0.5 * 8.0);
+    }
+
+    #[test]
+    fn space_terms_add_up_to_13() {
+        let m = CostModel::MEASURED;
+        let g = Geometry::new(5000, 1e-4, 0.04, &unit());
+        let t = m.space_terms(&g, 20.0);
+        let refs = g.references_per_object(20.0);
+        assert!((refs - (1.5 * 1e-4 * 400.0 + 0.75 * 0.04 * 20.0 + 1.0)).abs() < 1e-12);
+        assert!((m.references(&g, 20.0) - 5000.0 * refs).abs() < 1e-9);
+        assert_eq!(t.bit_table, m.s_b * 8000.0 / 5000.0);
+        assert_eq!(t.total(), m.bytes_per_object(&g, 20.0));
+        let expect = m.s_b * 8000.0 / 5000.0 + (m.s_h_over_lambda + m.s_r) * refs + m.s_o;
+        assert!((t.total() - expect).abs() < 1e-9 * expect);
+    }
+
+    #[test]
+    fn overhead_and_ray_length_follow_15_and_16() {
+        assert_eq!(objects_crossed(1e4, 4e-4, 0.5), 1.0);
+        assert_eq!(miss_probability(0.0), 1.0);
+        assert_eq!(ray_overhead(80.0, 90.0, 0.0), 80.0);
+        assert!((ray_overhead(80.0, 90.0, 50.0) - 90.0).abs() < 1e-12);
+        let d = 2.0f64;
+        let t0 = ray_overhead(80.0, 90.0, d);
+        assert!((t0 - (80.0 * (-d).exp() + 90.0 * (1.0 - (-d).exp()))).abs() < 1e-12);
+        // No objects: the whole chord; many: ρ → 2/(αN) = ρ₀/δ.
+        assert_eq!(mean_ray_length(0.7, 0.0), 0.7);
+        assert!((mean_ray_length(0.7, 1e3) - 0.7 / 1e3).abs() < 1e-15);
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! |---|---|
 //! | `build` | [`build_grid`]: the paper's "each voxel has a list of the objects which intersect with it", by exact overlap tests in two parallel passes, within a memory budget, with progress and cancellation |
 //! | `order` | [`morton_order`]: the order triangles are stored in (locality) |
-//! | `cost` | [`choose_resolution`] by the paper's cost model, equations (10) and (13) of §III |
+//! | `cost` | the paper's cost model, the one implementation of its equations (5a), (6)–(8), (10), (13), (15) and (16) that `auto` and the analysis share; [`choose_resolution`] by (10) and (13) |
 //!
 //! ```
 //! use glam::Vec3;
@@ -36,5 +36,9 @@ pub use build::{
     BOUNDS_PADDING, BuildObserver, BuildOptions, BuildPhase, BuildProgress, DEFAULT_MEMORY_BUDGET,
     build_grid, build_grid_with_progress, empty_bounds, grid_bounds,
 };
-pub use cost::{CostModel, Geometry, Resolution, ResolutionChoice, build_bytes, choose_resolution};
+pub use cost::{
+    CostModel, Geometry, OperationCounts, RayStarts, Resolution, ResolutionChoice, SpaceTerms,
+    build_bytes, choose_resolution, mean_ray_length, miss_probability, objects_crossed,
+    ray_overhead,
+};
 pub use order::{morton_order, permuted};
