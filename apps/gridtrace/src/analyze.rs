@@ -7,15 +7,16 @@ use crate::cli::{AnalyzeArgs, Figures, Global};
 
 /// Runs one experiment (or all of them).
 pub fn run(global: &Global, args: &AnalyzeArgs) -> Result<()> {
+    let drawn = args.experiment.has_figures();
     let figures = match args.figures {
-        Figures::Always if !analysis::PLOTS => bail!(
+        Figures::Always if !analysis::PLOTS && drawn => bail!(
             "figures were asked for (--figures always), but this gridtrace was built without its \
              `plots` feature: build it with `--features plots`, or pass --figures never for CSV only"
         ),
-        Figures::Always => true,
+        Figures::Always => analysis::PLOTS,
         Figures::Never => false,
         Figures::Auto => {
-            if !analysis::PLOTS && !global.quiet {
+            if !analysis::PLOTS && drawn && !global.quiet {
                 eprintln!(
                     "note: CSV only, no figures: this gridtrace was built without its `plots` \
                      feature (build it with `--features plots` for the PNG and SVG figures)"

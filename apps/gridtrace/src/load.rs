@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use grid_build::CostModel;
+use grid_build::{Calibration, CostModel};
 use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
 
 use crate::cli::GridArgs;
@@ -43,7 +43,8 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
     }
     let start = Instant::now();
     let model = match &grid.calibration {
-        Some(csv) => analysis::cost_model(csv, polygons)?,
+        Some(csv) if polygons => Calibration::read(csv)?.polygon_model(),
+        Some(csv) => Calibration::read(csv)?.triangle_model(),
         None => CostModel::MEASURED,
     };
     let grid_options = GridOptions {

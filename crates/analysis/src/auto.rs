@@ -5,17 +5,15 @@
 
 use std::fmt::Write as _;
 
-use grid_build::Resolution;
+use grid_build::{Calibration, Resolution};
 use grid_core::Grid;
 use protocol::{SCENES, SharedDir};
 use scene::{GridOptions, LoadOptions, MeshGrid, load_obj};
 
 use crate::AnalysisError;
-use crate::calibration::Calibration;
 use crate::context::Ctx;
 use crate::measure::{Measure, measure_interleaved};
 use crate::model::{SWEEP_HALF_WIDTH, sweep_around};
-use crate::synth::Prims;
 
 /// Auto must come within this factor of the best time of the sweep.
 const AUTO_TOLERANCE: f64 = 1.10;
@@ -23,7 +21,7 @@ const AUTO_TOLERANCE: f64 = 1.10;
 /// Runs the experiment: `auto.csv` and `auto_sweep.csv`.
 pub(crate) fn auto(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisError> {
     ctx.log("auto: --resolution auto against a sweep of n on the shared scenes");
-    let model = cal.model(Prims::Triangles);
+    let model = cal.triangle_model();
     let mut csv = String::from(
         "scene,triangles,auto_n,auto_voxels,auto_ns,best_n,best_ns,ratio,within_10pct,model_pred_ns\n",
     );

@@ -6,10 +6,10 @@
 use std::fmt::Write as _;
 
 use glam::Vec3;
+use grid_build::{Calibration, CalibrationError};
 use grid_core::{Grid, Layout, Ray};
 
 use crate::AnalysisError;
-use crate::calibration::{CALIBRATION_CSV, Calibration, parse_calibration};
 use crate::context::Ctx;
 use crate::fit::{fit_line, fit_two, median};
 use crate::measure::{Measure, measure_interleaved};
@@ -17,19 +17,29 @@ use crate::synth::{
     BEAM_DIRECTION, Prims, RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, parallel_rays,
 };
 
+/// The calibration's file name in an output directory.
+const CALIBRATION_CSV: &str = "calibration.csv";
+
 /// Largest n of the t_x fit: its bit table (n³/8 bytes) still fits the caches.
 const T_X_FIT_MAX_N: u32 = 128;
 
-/// The calibration in the output directory, or a new one.
+/// The calibration in the output directory, or, when there is none, a new
+/// one. A file that is there but malformed is an error: it is never
+/// silently measured over.
 pub(crate) fn load_or_calibrate(ctx: &Ctx<'_>) -> Result<Calibration, AnalysisError> {
     let p = ctx.path(CALIBRATION_CSV);
-    if let Ok(text) = std::fs::read_to_string(&p)
-        && let Ok(cal) = parse_calibration(&text)
-    {
-        ctx.log(&format!("using the calibration in {}", p.display()));
-        return Ok(cal);
+    match Calibration::read(&p) {
+        Ok(cal) => {
+            ctx.log(&format!("using the calibration in {}", p.display()));
+            Ok(cal)
+        }
+        Err(CalibrationError::Read { source, .. })
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            calibrate(ctx)
+        }
+        Err(e) => Err(e.into()),
     }
-    calibrate(ctx)
 }
 
 /// A far-corner speck: a grid needs one object, and no calibration ray
@@ -303,11 +313,18 @@ pub(crate) fn calibrate(ctx: &Ctx<'_>) -> Result<Calibration, AnalysisError> {
         "micro: (ns/ray − empty ns/ray − t_i·Δinitial)/Δrepeated, rays in a big square's voxel layer, median of n = 32, 64, 128",
         "micro: the same with the square as two triangles",
     ];
-    let mut csv = String::from("constant,ns,how\n");
-    for ((name, v), h) in Calibration::NAMES.iter().zip(cal.values()).zip(how) {
-        let _ = writeln!(csv, "{name},{v:.4},\"{h}\"");
+    for (name, v) in Calibration::NAMES.iter().zip(cal.values()) {
         ctx.log(&format!("  {name:14} {v:8.3} ns"));
     }
+    if let Some((constant, value)) = Calibration::NAMES
+        .into_iter()
+        .zip(cal.values())
+        .find(|(_, v)| !(v.is_finite() && *v > 0.0))
+    {
+        return Err(AnalysisError::Unmeasurable { constant, value });
+    }
+    // The micro-measurements follow as notes, which the reader passes over.
+    let mut csv = cal.to_csv(&how);
     for ((name, v), h) in Calibration::NAMES.iter().zip(micro.values()).zip(micro_how) {
         let _ = writeln!(csv, "micro {name},{v:.4},\"{h}\"");
         ctx.log(&format!("  micro {name:14} {v:8.3} ns"));

@@ -63,12 +63,19 @@ pub enum AnalysisError {
     /// A shared ray set could not be read.
     #[error(transparent)]
     Protocol(#[from] protocol::ProtocolError),
-    /// A calibration file cannot be read or is malformed.
-    #[error("{}: {message}", file.display())]
-    Calibration {
-        /// The file.
-        file: PathBuf,
-        /// What is wrong with it.
-        message: String,
+    /// The output directory's `calibration.csv` cannot be read or is
+    /// malformed (delete it to calibrate afresh).
+    #[error(transparent)]
+    Calibration(#[from] grid_build::CalibrationError),
+    /// A calibration measured a constant that is no cost: the machine was
+    /// too busy for the fits (nothing is written; run it again).
+    #[error(
+        "calibrate measured {constant} = {value} ns, which is not a positive cost; nothing written, run it again on a quieter machine"
+    )]
+    Unmeasurable {
+        /// The constant's name.
+        constant: &'static str,
+        /// What came out.
+        value: f64,
     },
 }

@@ -5,10 +5,9 @@
 
 use std::fmt::Write as _;
 
-use grid_build::RayStarts;
+use grid_build::{Calibration, RayStarts};
 
 use crate::AnalysisError;
-use crate::calibration::Calibration;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::fit::exponent;

@@ -1,11 +1,10 @@
 //! Figure 10: time and space per object against n for 10,000 random
 //! squares, measured and as (10) and (13) predict, term by term.
 
-use grid_build::RayStarts;
+use grid_build::{Calibration, RayStarts};
 use grid_core::Layout;
 
 use crate::AnalysisError;
-use crate::calibration::Calibration;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::measure::{measure, measure_rho0};
@@ -19,7 +18,7 @@ pub(crate) fn fig10(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisErro
     let rays = ctx.beam();
     let rho0 = measure_rho0(&rays);
     let set = Setting::of(&s, rho0, RayStarts::Outside);
-    let m = cal.model(Prims::Polygons);
+    let m = cal.polygon_model();
     let mut csv = String::from(
         "n,ns_per_ray,ns_median,ns_worst,pred_ns,t0_meas,t0_pred,x_meas,x_pred,i_meas,i_pred,r_meas,r_pred,steps,initial,repeated,edges,hits,rho,rho_pred,bytes_per_object,bits_b,hash_b,refs_b,objects_b,pred_bytes_per_object,refs_per_object,pred_refs_per_object\n",
     );

@@ -26,7 +26,6 @@
 //! | `synth` | the synthetic scenes and rays ([`SynthScene`], [`parallel_rays`], [`random_rays`]) and their grids |
 //! | `measure` | one grid with one ray set: counted, then timed |
 //! | `fit` | the median, least squares, power-law exponents |
-//! | `calibration` | the unit costs and their `calibration.csv` |
 //! | `model` | the paper's predictions for a synthetic scene |
 //! | `calibrate`, `fig10`, `scaling` (Figures 11, 12), `examples`, `counts`, `polygons`, `auto` | one experiment each |
 //! | `figure`, `plot` | what a figure shows; drawing it (`plots` feature) |
@@ -47,7 +46,6 @@
 
 mod auto;
 mod calibrate;
-mod calibration;
 mod context;
 mod counts;
 mod error;
@@ -64,7 +62,6 @@ mod run;
 mod scaling;
 mod synth;
 
-pub use calibration::cost_model;
 pub use error::AnalysisError;
 pub use run::{Experiment, Options, PLOTS, run};
 pub use synth::{

@@ -3,10 +3,11 @@
 //! space (13) with our structures' sizes. The equations are grid-build's
 //! (`cost`), the ones `auto` uses; this module only feeds them a scene.
 
-use grid_build::{CostModel, Geometry, OperationCounts, RayStarts, SpaceTerms, objects_crossed};
+use grid_build::{
+    Calibration, CostModel, Geometry, OperationCounts, RayStarts, SpaceTerms, objects_crossed,
+};
 use grid_core::Grid;
 
-use crate::calibration::Calibration;
 use crate::synth::SynthScene;
 
 /// Sweep points either side of the model's optimum, a factor √2 apart.

@@ -65,6 +65,12 @@ impl Experiment {
         }
     }
 
+    /// It draws figures besides its CSV (`calibrate` and `auto` write only
+    /// CSV).
+    pub fn has_figures(self) -> bool {
+        !matches!(self, Experiment::Calibrate | Experiment::Auto)
+    }
+
     /// What it measures, in a line.
     pub fn about(self) -> &'static str {
         match self {
@@ -134,7 +140,7 @@ pub fn run(
     options: &Options,
     log: &dyn Fn(&str),
 ) -> Result<(), AnalysisError> {
-    if options.figures && !PLOTS {
+    if options.figures && !PLOTS && experiment.has_figures() {
         return Err(AnalysisError::PlotsUnavailable);
     }
     std::fs::create_dir_all(&options.out).map_err(|source| AnalysisError::CreateDir {
@@ -185,6 +191,18 @@ pub fn run(
 mod tests {
     use super::*;
 
+    /// Options for a run that stops before measuring anything.
+    fn tiny(out: PathBuf, figures: bool) -> Options {
+        Options {
+            out,
+            shared: PathBuf::from("."),
+            rays: 10,
+            repeats: 1,
+            quick: true,
+            figures,
+        }
+    }
+
     #[test]
     fn names_round_trip() {
         for e in Experiment::ALL {
@@ -193,5 +211,34 @@ mod tests {
         }
         let e = "fig13".parse::<Experiment>().unwrap_err();
         assert!(e.contains("calibrate, fig10"), "{e}");
+    }
+
+    /// A malformed `calibration.csv` in the output directory stops the
+    /// experiment with an error naming it; it is not measured over.
+    #[test]
+    fn a_bad_calibration_file_is_an_error() {
+        let out = std::env::temp_dir().join(format!("analysis-cal-{}", std::process::id()));
+        std::fs::create_dir_all(&out).unwrap();
+        let file = out.join("calibration.csv");
+        std::fs::write(&file, "constant,ns,how\nt_x,-1,broken\n").unwrap();
+        let e = run(Experiment::Fig10, &tiny(out.clone(), false), &|_| {}).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}: line 2: t_x must be a positive number of ns, not `-1`",
+                file.display()
+            )
+        );
+        assert!(!out.join("fig10.csv").exists());
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[cfg(not(feature = "plots"))]
+    #[test]
+    fn figures_without_the_feature_are_refused_before_any_work() {
+        let out = std::env::temp_dir().join(format!("analysis-plots-{}", std::process::id()));
+        let e = run(Experiment::Counts, &tiny(out.clone(), true), &|_| {}).unwrap_err();
+        assert!(matches!(e, AnalysisError::PlotsUnavailable), "{e}");
+        assert!(!out.exists());
     }
 }

@@ -5,11 +5,10 @@
 
 use std::fmt::Write as _;
 
-use grid_build::RayStarts;
+use grid_build::{Calibration, RayStarts};
 use grid_core::{Layout, Ray};
 
 use crate::AnalysisError;
-use crate::calibration::Calibration;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::measure::{Measure, measure, measure_rho0};
@@ -55,7 +54,7 @@ pub(crate) fn sweep_scene(
 ) -> Result<ScaleRow, AnalysisError> {
     let rho0 = measure_rho0(rays);
     let set = Setting::of(s, rho0, starts);
-    let m = cal.model(Prims::Polygons);
+    let m = cal.polygon_model();
     let n_model = set.n_opt(cal, &m);
     let mut best: Option<(u32, Measure, f64)> = None;
     let mut counted: Option<(u32, f64)> = None;

@@ -31,8 +31,10 @@
 //!
 //! The unit costs t_x, t_i, t_r are [`CostModel::MEASURED`]: calibrated on
 //! this project's machine by `gridtrace analyze calibrate` (docs/analysis.md),
-//! once, and kept here; rerun it on another machine and pass the result as
-//! the `scene` crate's `GridOptions::model`.
+//! once, and kept here. On another machine rerun it and read its
+//! `calibration.csv` with [`crate::Calibration::read`], whose
+//! `triangle_model` (or `polygon_model`) goes into the `scene` crate's
+//! `GridOptions::model`.
 
 use std::fmt;
 use std::str::FromStr;

@@ -8,6 +8,7 @@
 //! | module | what |
 //! |---|---|
 //! | `build` | [`build_grid`]: the paper's "each voxel has a list of the objects which intersect with it", by exact overlap tests in two parallel passes, within a memory budget, with progress and cancellation |
+//! | `calibration` | [`Calibration`]: the unit costs measured on a machine, read from (and written as) `calibration.csv` |
 //! | `order` | [`morton_order`]: the order triangles are stored in (locality) |
 //! | `cost` | the paper's cost model, the one implementation of its equations (5a), (6)–(8), (10), (13), (15) and (16) that `auto` and the analysis share; [`choose_resolution`] by (10) and (13) |
 //!
@@ -29,6 +30,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod build;
+mod calibration;
 mod cost;
 mod order;
 
@@ -36,6 +38,7 @@ pub use build::{
     BOUNDS_PADDING, BuildObserver, BuildOptions, BuildPhase, BuildProgress, DEFAULT_MEMORY_BUDGET,
     build_grid, build_grid_with_progress, empty_bounds, grid_bounds,
 };
+pub use calibration::{CALIBRATION_HEADER, Calibration, CalibrationError};
 pub use cost::{
     CostModel, Geometry, OperationCounts, RayStarts, Resolution, ResolutionChoice, SpaceTerms,
     build_bytes, choose_resolution, mean_ray_length, miss_probability, objects_crossed,
