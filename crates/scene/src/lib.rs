@@ -1,7 +1,8 @@
 //! # scene
 //!
 //! Everything between a model file and a traceable grid: OBJ/MTL loading
-//! (`obj`, `mesh`, `material`), the step from a loaded mesh to a grid at the
+//! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `mesh` and
+//! `material` are what they produce), the step from a loaded mesh to a grid at the
 //! resolution the cost model picks (`prepare`, which calls `grid-build`),
 //! and what a renderer needs besides: cameras (`camera`) and point lights
 //! (`light`). Depends on `grid-core` and `grid-build`; never on egui, image
@@ -33,9 +34,11 @@
 mod camera;
 mod default_scene;
 mod error;
+mod lexer;
 mod light;
 mod material;
 mod mesh;
+mod mtl;
 mod obj;
 mod prepare;
 
