@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use grid_build::{Calibration, CostModel};
 use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
 
@@ -69,15 +69,4 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         load_ms,
         build_ms,
     })
-}
-
-/// Runs `f` on a rayon pool of `threads` worker threads (default: all
-/// cores), passing it the thread count.
-pub fn in_pool(threads: Option<usize>, f: impl FnOnce(usize) -> Result<()> + Send) -> Result<()> {
-    let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("starting the worker threads")?;
-    pool.install(|| f(threads))
 }

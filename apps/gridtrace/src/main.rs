@@ -1,11 +1,18 @@
 //! `gridtrace`: the headless command line. One module per subcommand;
 //! this file only parses the arguments and reports errors.
+//!
+//! The modules' imports point one way: `cli` (the arguments) <- `load`
+//! (scene and grid) <- `summary` (what is printed) <- the subcommands
+//! `render`, `trace`, `info`, `bake`, which also use `pool` (threads);
+//! `analyze` needs only `cli` and the analysis crate. No subcommand imports
+//! another.
 
 mod analyze;
 mod bake;
 mod cli;
 mod info;
 mod load;
+mod pool;
 mod render;
 mod summary;
 mod trace;

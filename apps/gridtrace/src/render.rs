@@ -34,7 +34,7 @@ struct RenderSummary {
 }
 
 pub fn run(global: &Global, args: &RenderArgs) -> Result<()> {
-    crate::load::in_pool(args.threads, |threads| run_in_pool(global, args, threads))
+    crate::pool::in_pool(args.threads, |threads| run_in_pool(global, args, threads))
 }
 
 fn camera(args: &RenderArgs, bounds: grid_core::Aabb, built_in: bool) -> Result<Camera> {

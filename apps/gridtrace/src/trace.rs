@@ -31,7 +31,7 @@ struct TraceSummary {
 }
 
 pub fn run(global: &Global, args: &TraceArgs) -> Result<()> {
-    crate::load::in_pool(args.threads, |threads| trace(global, args, threads))
+    crate::pool::in_pool(args.threads, |threads| trace(global, args, threads))
 }
 
 fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
