@@ -107,7 +107,7 @@ impl MeshGrid {
     }
 
     /// [`MeshGrid::build`], telling `observer` how far it has got (see
-    /// [`build_grid_with_progress`](crate::build_grid_with_progress)). A
+    /// [`build_grid_with_progress`](grid_build::build_grid_with_progress)). A
     /// retry at a coarser resolution after a budget refusal continues the
     /// bar from where the refused attempt left it, with `attempt` counting
     /// up; `done` never decreases and is 1 exactly once, at the end. The
