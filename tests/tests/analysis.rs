@@ -1,9 +1,9 @@
 //! The counting laws of the paper's §III on small seeded scenes
-//! (docs/analysis.md, experiment 5). Counts are deterministic for a seed,
-//! so these are exact regression checks of the analysis; no timing.
+//! (docs/analysis.md, experiment 5): counts, deterministic for a seed,
+//! against the predictions of the model `auto` uses (grid-build's `cost`),
+//! within the tolerances measured there; no timing.
 //!
-//! Needs grid-core's `stats` feature (on whenever the workspace is built
-//! together, since the CLI enables it).
+//! Needs grid-core's `stats` feature, which tests/Cargo.toml turns on.
 
 #![allow(clippy::unwrap_used)]
 

@@ -257,7 +257,7 @@ const BOUNDS_CHUNK: usize = 16384;
 
 /// Bounds for an empty scene: the unit cube around the origin.
 pub fn empty_bounds() -> Aabb {
-    Aabb::new(Vec3::splat(-0.5), Vec3::splat(0.5)).unwrap_or_else(|_| unreachable!())
+    Aabb::new(Vec3::splat(-0.5), Vec3::splat(0.5)).expect("constant, finite, ordered corners")
 }
 
 /// One primitive's voxel candidates and exact overlap test; `emit` gets

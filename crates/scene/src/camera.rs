@@ -168,9 +168,10 @@ impl Camera {
         let half_h = (half_v.tan() * aspect).atan();
         let distance = radius * FRAMING_MARGIN / half_v.min(half_h).sin();
         let eye = centre + FRAMING_DIRECTION.as_dvec3().normalize() * distance;
+        // Constant, finite, distinct eye and target, an up not along the view.
         let fallback = || {
             Camera::new(Vec3::Z, Vec3::ZERO, Vec3::Y, DEFAULT_VFOV_DEG)
-                .unwrap_or_else(|_| unreachable!("a valid constant camera"))
+                .expect("a constant camera that Camera::new accepts")
         };
         Camera::new(eye.as_vec3(), centre.as_vec3(), Vec3::Y, DEFAULT_VFOV_DEG)
             .unwrap_or_else(|_| fallback())
@@ -192,7 +193,7 @@ impl Camera {
         // The eye is finite and the direction a finite unit vector, which is
         // all `Ray::new` checks.
         Ray::new(self.eye, direction, 0.0, f32::INFINITY)
-            .unwrap_or_else(|_| unreachable!("a camera ray is always valid"))
+            .expect("a finite eye and a finite unit direction make a valid ray")
     }
 
     /// Turns the eye around the target: by `yaw` radians about `up` (right

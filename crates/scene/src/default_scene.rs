@@ -41,7 +41,7 @@ pub fn default_camera() -> Camera {
         Vec3::Y,
         39.0,
     )
-    .unwrap_or_else(|_| unreachable!("a fixed, valid camera"))
+    .expect("a constant camera that Camera::new accepts")
 }
 
 #[cfg(test)]
