@@ -3,8 +3,8 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
-use grid_build::CostModel;
+use anyhow::Result;
+use grid_build::{Calibration, CostModel};
 use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
 
 use crate::cli::GridArgs;
@@ -43,7 +43,8 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
     }
     let start = Instant::now();
     let model = match &grid.calibration {
-        Some(csv) => crate::analyze::cost_model(csv, polygons)?,
+        Some(csv) if polygons => Calibration::read(csv)?.polygon_model(),
+        Some(csv) => Calibration::read(csv)?.triangle_model(),
         None => CostModel::MEASURED,
     };
     let grid_options = GridOptions {
@@ -52,6 +53,7 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         layout: grid.layout(),
         memory_budget: grid.memory_budget,
         model,
+        ..GridOptions::default()
     };
     // The error names the scene and says the grid could not be built.
     let built = MeshGrid::build(&mesh, &name, &grid_options)?;
@@ -69,15 +71,4 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         load_ms,
         build_ms,
     })
-}
-
-/// Runs `f` on a rayon pool of `threads` worker threads (default: all
-/// cores), passing it the thread count.
-pub fn in_pool(threads: Option<usize>, f: impl FnOnce(usize) -> Result<()> + Send) -> Result<()> {
-    let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("starting the worker threads")?;
-    pool.install(|| f(threads))
 }

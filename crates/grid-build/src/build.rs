@@ -34,6 +34,7 @@ use glam::Vec3;
 use grid_core::{Aabb, Grid, GridError, GridSpec, Layout, Polygon, Structure, VoxelLists};
 
 use crate::cost::CostModel;
+use crate::subdivision::NestedOptions;
 
 #[cfg(not(target_arch = "wasm32"))]
 use rayon::prelude::*;
@@ -232,6 +233,8 @@ pub struct BuildOptions {
     pub memory_budget: u64,
     /// The unit costs a nested grid's subdivisions are chosen by.
     pub model: CostModel,
+    /// How a nested grid is shaped.
+    pub nested: NestedOptions,
 }
 
 impl Default for BuildOptions {
@@ -241,6 +244,7 @@ impl Default for BuildOptions {
             layout: Layout::Hashed,
             memory_budget: DEFAULT_MEMORY_BUDGET,
             model: CostModel::MEASURED,
+            nested: NestedOptions::default(),
         }
     }
 }
@@ -310,7 +314,7 @@ const BOUNDS_CHUNK: usize = 16384;
 
 /// Bounds for an empty scene: the unit cube around the origin.
 pub fn empty_bounds() -> Aabb {
-    Aabb::new(Vec3::splat(-0.5), Vec3::splat(0.5)).unwrap_or_else(|_| unreachable!())
+    Aabb::new(Vec3::splat(-0.5), Vec3::splat(0.5)).expect("constant, finite, ordered corners")
 }
 
 /// Builds a grid over `triangles` (numbered `0..T` in the order given) and

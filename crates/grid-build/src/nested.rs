@@ -86,8 +86,14 @@ pub(crate) fn subdivide<S: Send>(
                 area += a;
                 circumference += c;
             }
-            let log2 =
-                subdivision::choose(&options.model, extent, items.len(), area, circumference);
+            let log2 = subdivision::choose(
+                &options.model,
+                &options.nested,
+                extent,
+                items.len(),
+                area,
+                circumference,
+            );
             let Some(sub) = spec.subgrid(voxel, log2) else {
                 continue;
             };

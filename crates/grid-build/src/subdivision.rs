@@ -7,7 +7,8 @@
 //! circumference χ (in units of the voxel's side, each clipped to what can
 //! lie inside a voxel), (10) gives the expected time of a ray through it at
 //! n sub-voxels per side; n = 2^l, l = 0..=4, plus for n > 1 the cost of
-//! setting up the sub-walk ([`T_SUB_NS`]). The cheapest n wins. A voxel
+//! setting up the sub-walk ([`NestedOptions::t_sub`]), and within a cap
+//! on the sub-voxels per reference (memory). The cheapest n wins. A voxel
 //! that is not a cube (the top grid of a flat scene) is cut so that its
 //! sub-voxels are as near cubes as powers of two allow.
 
@@ -16,31 +17,41 @@ use grid_core::{Aabb, GridError, GridSpec, MAX_SUBDIVISION_LOG2, Polygon};
 
 use crate::cost::{CostModel, Geometry};
 
-/// The set-up of one sub-walk in ns: the entry distances of three axes
-/// (an integer division each) and the first list lookup. Calibrated by
-/// `gridtrace analyze calibrate` alongside t_x, t_i and t_r.
-pub const T_SUB_NS: f64 = 12.0;
-
-/// Top voxels of a nested grid per voxel of the uniform grid the cost
-/// model would choose for the same scene: the top level is this many
-/// times coarser (a factor 2 per axis), and its dense voxels are cut.
-pub const TOP_COARSENING: u64 = 8;
-
-/// The top level of a nested grid for a scene whose best uniform grid
-/// (by the cost model) is `uniform`: [`TOP_COARSENING`] times fewer
-/// voxels over the same box.
-pub fn nested_top(uniform: &GridSpec) -> Result<GridSpec, GridError> {
-    GridSpec::cubic(
-        uniform.bounds(),
-        (uniform.voxel_count() as u64 / TOP_COARSENING).max(1),
-    )
+/// How a nested grid is shaped: how much coarser its top level is than
+/// the uniform grid the cost model would choose, and what the per-voxel
+/// choice of sub-grids weighs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NestedOptions {
+    /// Top voxels per voxel of the best uniform grid (by the cost model) of
+    /// the same scene, as a divisor: 8 halves the resolution per axis.
+    pub top_coarsening: f64,
+    /// The set-up of one sub-walk in ns (the entry distances of three axes
+    /// and the first list lookup), added to (10) for every n > 1.
+    pub t_sub: f64,
+    /// Most sub-voxels a top voxel may be cut into per primitive it lists:
+    /// a nested grid's memory is its sub-voxels' offsets and the references
+    /// the finer cells add (equation (13)'s terms, per voxel), and this
+    /// bounds both.
+    pub sub_voxels_per_reference: f64,
 }
 
-/// Most sub-voxels a top voxel may be cut into per primitive it lists:
-/// the memory of a nested grid is its sub-voxels' offsets and the
-/// references the finer cells add (equation (13)'s terms, per cell), and
-/// this keeps both within the uniform grid's order of bytes per triangle.
-pub const SUB_VOXELS_PER_REFERENCE: f64 = 2.0;
+impl Default for NestedOptions {
+    fn default() -> Self {
+        NestedOptions {
+            top_coarsening: 8.0,
+            t_sub: 12.0,
+            sub_voxels_per_reference: 2.0,
+        }
+    }
+}
+
+/// The top level of a nested grid for a scene whose best uniform grid
+/// (by the cost model) is `uniform`: `options.top_coarsening` times fewer
+/// voxels over the same box.
+pub fn nested_top(uniform: &GridSpec, options: &NestedOptions) -> Result<GridSpec, GridError> {
+    let voxels = uniform.voxel_count() as f64 / options.top_coarsening.max(1.0);
+    GridSpec::cubic(uniform.bounds(), voxels.max(1.0) as u64)
+}
 
 /// A primitive's area and circumference (a triangle's or a polygon's).
 pub(crate) fn measures(triangles: &[[Vec3; 3]], polygons: &[Polygon], id: usize) -> (f64, f64) {
@@ -66,6 +77,7 @@ pub(crate) fn measures(triangles: &[[Vec3; 3]], polygons: &[Polygon], id: usize)
 /// areas and circumferences.
 pub(crate) fn choose(
     model: &CostModel,
+    options: &NestedOptions,
     extent: DVec3,
     count: usize,
     area_sum: f64,
@@ -86,13 +98,13 @@ pub(crate) fn choose(
         &cube,
     );
     let mut best = (f64::INFINITY, 0u8);
-    let cap = SUB_VOXELS_PER_REFERENCE * n;
+    let cap = options.sub_voxels_per_reference * n;
     for l in 0..=MAX_SUBDIVISION_LOG2 {
         let cuts = f64::from(1u32 << l);
         if l > 0 && cuts * cuts * cuts > cap {
             break;
         }
-        let setup = if l == 0 { 0.0 } else { T_SUB_NS };
+        let setup = if l == 0 { 0.0 } else { options.t_sub };
         let t = model.time_per_ray(&g, cuts) + setup;
         if t < best.0 {
             best = (t, l);
@@ -122,15 +134,24 @@ mod tests {
     #[test]
     fn dense_voxels_are_cut_and_sparse_ones_not() {
         let model = CostModel::MEASURED;
+        let o = NestedOptions::default();
         let e = DVec3::ONE;
         // One small triangle: not worth a sub-walk.
-        assert_eq!(choose(&model, e, 1, 0.001, 0.1), [0; 3]);
+        assert_eq!(choose(&model, &o, e, 1, 0.001, 0.1), [0; 3]);
         // Hundreds of small triangles: cut.
-        let l = choose(&model, e, 400, 400.0 * 0.0005, 400.0 * 0.1);
+        let l = choose(&model, &o, e, 400, 400.0 * 0.0005, 400.0 * 0.1);
         assert!(l[0] >= 2 && l == [l[0]; 3], "{l:?}");
+        // But never into more sub-voxels than the cap allows.
+        let capped = NestedOptions {
+            sub_voxels_per_reference: 0.1,
+            ..o
+        };
+        let c = choose(&model, &capped, e, 400, 400.0 * 0.0005, 400.0 * 0.1);
+        assert_eq!(c, [1; 3]);
         // A flat voxel is cut more along its long axes.
         let flat = choose(
             &model,
+            &o,
             DVec3::new(4.0, 4.0, 1.0),
             400,
             400.0 * 0.0005,

@@ -1,7 +1,8 @@
 //! # scene
 //!
 //! Everything between a model file and a traceable grid: OBJ/MTL loading
-//! (`obj`, `mesh`, `material`), the step from a loaded mesh to a grid at the
+//! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `mesh` and
+//! `material` are what they produce), the step from a loaded mesh to a grid at the
 //! resolution the cost model picks (`prepare`, which calls `grid-build`),
 //! and what a renderer needs besides: cameras (`camera`) and point lights
 //! (`light`). Depends on `grid-core` and `grid-build`; never on egui, image
@@ -33,12 +34,13 @@
 mod camera;
 mod default_scene;
 mod error;
+mod lexer;
 mod light;
 mod material;
 mod mesh;
+mod mtl;
 mod obj;
 mod prepare;
-mod synth;
 
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
@@ -48,7 +50,3 @@ pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, MeshPrimitive, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
 pub use prepare::{GridOptions, MeshGrid};
-pub use synth::{
-    BEAM_DIRECTION, DOT_SIDE, SQUARE_SIDE_AT_MATCH, SQUARES_MATCH_N, SynthScene, WEB_ASPECT,
-    parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,
-};

@@ -32,7 +32,9 @@ use grid_build::{
     BuildError, BuildObserver, BuildOptions, BuildProgress, DEFAULT_MEMORY_BUDGET,
     build_grid_with_progress, empty_bounds, grid_bounds,
 };
-use grid_build::{CostModel, Geometry, Resolution, ResolutionChoice, choose_resolution};
+use grid_build::{
+    CostModel, Geometry, NestedOptions, Resolution, ResolutionChoice, choose_resolution,
+};
 
 /// How to turn a mesh into a grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,8 +48,10 @@ pub struct GridOptions {
     pub layout: Layout,
     /// Largest number of bytes the build may use.
     pub memory_budget: u64,
-    /// Unit costs for `auto`.
+    /// Unit costs for `auto` (and a nested grid's sub-grids).
     pub model: CostModel,
+    /// How a nested grid is shaped.
+    pub nested: NestedOptions,
 }
 
 impl Default for GridOptions {
@@ -58,6 +62,7 @@ impl Default for GridOptions {
             layout: Layout::Hashed,
             memory_budget: DEFAULT_MEMORY_BUDGET,
             model: CostModel::MEASURED,
+            nested: NestedOptions::default(),
         }
     }
 }
@@ -180,7 +185,8 @@ impl MeshGrid {
         if options.structure == Structure::Nested && options.resolution == Resolution::Auto {
             // The top level of a nested grid is coarser than the uniform
             // optimum; the cost model then cuts each of its voxels.
-            choice.spec = grid_build::nested_top(&choice.spec).map_err(grid_error)?;
+            choice.spec =
+                grid_build::nested_top(&choice.spec, &options.nested).map_err(grid_error)?;
             choice.n = (choice.spec.voxel_count() as f64).cbrt();
         }
         let build = BuildOptions {
@@ -188,6 +194,7 @@ impl MeshGrid {
             layout: options.layout,
             memory_budget: options.memory_budget,
             model: options.model,
+            nested: options.nested,
         };
         if let Some(wanted) = choice.reduced_from {
             notes.push(format!(
