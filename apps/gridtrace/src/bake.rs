@@ -23,7 +23,7 @@ pub fn run(global: &Global, args: &BakeArgs) -> Result<()> {
         &args.grid,
         global.quiet,
     )?;
-    let bytes = loaded.grid.grid.to_bytes();
+    let bytes = loaded.grid.to_bytes();
     std::fs::write(&args.output, &bytes)
         .with_context(|| format!("writing {}", args.output.display()))?;
     let bake = Bake {

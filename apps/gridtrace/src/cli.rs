@@ -198,7 +198,8 @@ fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
 
 #[derive(Args, Debug)]
 pub struct TraceArgs {
-    /// The scene (Wavefront OBJ).
+    /// The scene: a Wavefront OBJ, or a grid baked by `gridtrace bake`
+    /// (told apart by its contents), traced exactly as a device would.
     pub scene: PathBuf,
     /// The ray file: 32-byte little-endian records (origin, tmin, direction, tmax).
     pub rays: PathBuf,
@@ -217,7 +218,8 @@ pub struct TraceArgs {
 
 #[derive(Args, Debug)]
 pub struct InfoArgs {
-    /// The scene (Wavefront OBJ); the built-in Cornell box if omitted.
+    /// The scene: a Wavefront OBJ or a grid baked by `gridtrace bake`
+    /// (told apart by its contents); the built-in Cornell box if omitted.
     pub scene: Option<PathBuf>,
     /// Load faces with more than three corners as polygons (the paper's polygon path).
     #[arg(long)]

@@ -5,7 +5,7 @@ use anyhow::Result;
 use serde::Serialize;
 
 use crate::cli::{Global, InfoArgs};
-use crate::load::load;
+use crate::load::{load, load_traceable};
 use crate::summary::{GridSummary, emit};
 
 #[derive(Serialize)]
@@ -13,48 +13,75 @@ struct Info {
     #[serde(flatten)]
     grid: GridSummary,
     n: usize,
-    degenerate: usize,
-    mean_area: f64,
-    mean_circumference: f64,
+    degenerate: Option<usize>,
+    mean_area: Option<f64>,
+    mean_circumference: Option<f64>,
     bounds_min: [f32; 3],
     bounds_max: [f32; 3],
-    model_n: f64,
+    model_n: Option<f64>,
 }
 
 pub fn run(global: &Global, args: &InfoArgs) -> Result<()> {
-    let loaded = load(
-        args.scene.as_deref(),
-        args.polygons,
-        &args.grid,
-        global.quiet,
-    )?;
-    let stats = loaded.mesh.stats();
-    let (lo, hi) = stats.bounds.map_or(([0.0; 3], [0.0; 3]), |b| {
-        (b.min().to_array(), b.max().to_array())
-    });
-    let info = Info {
-        grid: GridSummary::of(&loaded),
-        n: stats.count,
-        degenerate: stats.total - stats.count,
-        mean_area: stats.mean_area,
-        mean_circumference: stats.mean_circumference,
-        bounds_min: lo,
-        bounds_max: hi,
-        model_n: loaded.grid.choice.n,
+    let loaded = match args.scene.as_deref() {
+        Some(path) => load_traceable(path, args.polygons, &args.grid, global.quiet)?,
+        None => load(None, args.polygons, &args.grid, global.quiet)?,
     };
-    let mut lines = vec![
-        format!(
-            "N            {} primitives ({} degenerate, kept but never hit)",
-            info.n, info.degenerate
-        ),
-        format!("mean area    α = {:.6e}", info.mean_area),
-        format!("mean circ.   χ = {:.6e}", info.mean_circumference),
-        format!("bounds       {lo:?} .. {hi:?}"),
-        format!(
-            "model        n = {:.1} voxels per side (unit-volume box), {:.1} ns/ray predicted (without t0), {:.0} bytes predicted",
-            info.model_n, info.grid.predicted_ns_per_ray, info.grid.predicted_bytes
-        ),
-    ];
+    let info = match &loaded.mesh {
+        Some(mesh) => {
+            let stats = mesh.stats();
+            let (lo, hi) = stats.bounds.map_or(([0.0; 3], [0.0; 3]), |b| {
+                (b.min().to_array(), b.max().to_array())
+            });
+            Info {
+                grid: GridSummary::of(&loaded),
+                n: stats.count,
+                degenerate: Some(stats.total - stats.count),
+                mean_area: Some(stats.mean_area),
+                mean_circumference: Some(stats.mean_circumference),
+                bounds_min: lo,
+                bounds_max: hi,
+                model_n: loaded.choice.as_ref().map(|c| c.n),
+            }
+        }
+        None => {
+            // A baked grid: its own primitives and box.
+            let b = loaded.grid.spec().bounds();
+            Info {
+                grid: GridSummary::of(&loaded),
+                n: loaded.grid.primitive_count(),
+                degenerate: None,
+                mean_area: None,
+                mean_circumference: None,
+                bounds_min: b.min().to_array(),
+                bounds_max: b.max().to_array(),
+                model_n: None,
+            }
+        }
+    };
+    let (lo, hi) = (info.bounds_min, info.bounds_max);
+    let mut lines = Vec::new();
+    if let (Some(degenerate), Some(area), Some(circumference), Some(model_n)) = (
+        info.degenerate,
+        info.mean_area,
+        info.mean_circumference,
+        info.model_n,
+    ) {
+        lines.push(format!(
+            "N            {} primitives ({degenerate} degenerate, kept but never hit)",
+            info.n
+        ));
+        lines.push(format!("mean area    α = {area:.6e}"));
+        lines.push(format!("mean circ.   χ = {circumference:.6e}"));
+        lines.push(format!("bounds       {lo:?} .. {hi:?}"));
+        lines.push(format!(
+            "model        n = {model_n:.1} voxels per side (unit-volume box), {:.1} ns/ray predicted (without t0), {:.0} bytes predicted",
+            info.grid.predicted_ns_per_ray.unwrap_or(f64::NAN),
+            info.grid.predicted_bytes.unwrap_or(f64::NAN)
+        ));
+    } else {
+        lines.push(format!("N            {} primitives (a baked grid)", info.n));
+        lines.push(format!("grid box     {lo:?} .. {hi:?}"));
+    }
     lines.extend(info.grid.lines());
     emit(global, &info, &lines)
 }

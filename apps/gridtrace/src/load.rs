@@ -3,8 +3,9 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::Result;
-use grid_build::{Calibration, CostModel};
+use anyhow::{Context, Result};
+use grid_build::{Calibration, CostModel, ResolutionChoice};
+use grid_core::Grid;
 use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, default_scene, load_obj};
 
 use crate::cli::GridArgs;
@@ -14,10 +15,51 @@ pub struct Loaded {
     pub name: String,
     /// The built-in Cornell box (no file was given).
     pub built_in: bool,
-    pub mesh: Mesh,
-    pub grid: MeshGrid,
+    /// The model; `None` for a baked grid file, which holds only the grid.
+    pub mesh: Option<Mesh>,
+    pub grid: Grid,
+    /// The resolution chosen and the cost model's predictions (models only).
+    pub choice: Option<ResolutionChoice>,
+    /// What the user should know about the grid.
+    pub notes: Vec<String>,
     pub load_ms: f64,
     pub build_ms: f64,
+}
+
+impl Loaded {
+    /// The model and its grid, for the subcommands that need both.
+    pub fn into_mesh_grid(self) -> Result<(Mesh, Grid)> {
+        match self.mesh {
+            Some(mesh) => Ok((mesh, self.grid)),
+            None => anyhow::bail!(
+                "{}: a baked grid holds no materials or normals; give the model (OBJ) instead",
+                self.name
+            ),
+        }
+    }
+}
+
+/// Loads `path` as a baked grid (`gridtrace bake`'s output, told apart by
+/// its contents) or as a model, for the subcommands that only trace.
+pub fn load_traceable(path: &Path, polygons: bool, grid: &GridArgs, quiet: bool) -> Result<Loaded> {
+    let name = path.display().to_string();
+    let start = Instant::now();
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {name}"))?;
+    if !Grid::is_grid_bytes(&bytes) {
+        return load(Some(path), polygons, grid, quiet);
+    }
+    let grid =
+        Grid::from_bytes(&bytes).with_context(|| format!("{name}: not a valid baked grid"))?;
+    Ok(Loaded {
+        name,
+        built_in: false,
+        mesh: None,
+        grid,
+        choice: None,
+        notes: Vec::new(),
+        load_ms: start.elapsed().as_secs_f64() * 1e3,
+        build_ms: 0.0,
+    })
 }
 
 /// Loads `path` (or the built-in scene) and builds its grid.
@@ -66,8 +108,10 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
     Ok(Loaded {
         name,
         built_in: path.is_none(),
-        mesh,
-        grid: built,
+        mesh: Some(mesh),
+        grid: built.grid,
+        choice: Some(built.choice),
+        notes: built.notes,
         load_ms,
         build_ms,
     })

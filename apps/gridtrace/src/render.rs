@@ -66,11 +66,13 @@ fn run_in_pool(global: &Global, args: &RenderArgs, threads: usize) -> Result<()>
         global.quiet,
     )?;
     let grid_summary = GridSummary::of(&loaded);
-    let bounds = loaded.grid.grid.spec().bounds();
+    let bounds = loaded.grid.spec().bounds();
     let camera = camera(args, bounds, loaded.built_in)?;
     let name = loaded.name.clone();
-    let scene =
-        Scene::from_mesh_grid(loaded.grid, loaded.mesh).map_err(|e| anyhow!("{name}: {e}"))?;
+    let scene = {
+        let (mesh, grid) = loaded.into_mesh_grid()?;
+        Scene::new(grid, mesh).map_err(|e| anyhow!("{name}: {e}"))?
+    };
     let settings = RenderSettings {
         width: args.width,
         height: args.height,

@@ -35,43 +35,55 @@ impl From<MemoryBytes> for Memory {
 #[derive(Serialize, Debug, Clone)]
 pub struct GridSummary {
     pub scene: String,
+    /// Whether the scene was a baked grid file (no model, no predictions).
+    pub baked: bool,
     pub triangles: usize,
     pub primitives: usize,
     pub load_ms: f64,
     pub build_ms: f64,
+    pub structure: String,
     pub resolution: [u32; 3],
     pub layout: String,
     pub occupied_voxels: usize,
+    /// A nested grid's sub-voxels over all its sub-grids (0 for uniform).
+    pub sub_voxels: usize,
     pub references: usize,
     pub memory_bytes: Memory,
     pub bytes_per_triangle: f64,
-    pub predicted_references: f64,
-    pub predicted_bytes: f64,
-    pub predicted_ns_per_ray: f64,
+    pub predicted_references: Option<f64>,
+    pub predicted_bytes: Option<f64>,
+    pub predicted_ns_per_ray: Option<f64>,
     pub notes: Vec<String>,
 }
 
 impl GridSummary {
     pub fn of(l: &Loaded) -> GridSummary {
-        let g = &l.grid.grid;
+        let g = &l.grid;
         let memory = Memory::from(g.memory_bytes());
-        let triangles = l.mesh.triangle_count();
+        // A baked grid knows its primitives, not the model's triangles.
+        let triangles = l
+            .mesh
+            .as_ref()
+            .map_or(g.primitive_count(), |m| m.triangle_count());
         GridSummary {
             scene: l.name.clone(),
+            baked: l.mesh.is_none(),
             triangles,
-            primitives: g.triangles().len() + g.polygons().len(),
+            primitives: g.primitive_count(),
             load_ms: l.load_ms,
             build_ms: l.build_ms,
+            structure: g.structure().name().to_string(),
             resolution: g.spec().resolution(),
             layout: format!("{:?}", g.layout()).to_lowercase(),
             occupied_voxels: g.occupied_voxels(),
+            sub_voxels: g.sub_voxels(),
             references: g.references(),
             memory_bytes: memory,
             bytes_per_triangle: memory.total as f64 / triangles.max(1) as f64,
-            predicted_references: l.grid.choice.predicted_references,
-            predicted_bytes: l.grid.choice.predicted_bytes,
-            predicted_ns_per_ray: l.grid.choice.predicted_ns_per_ray,
-            notes: l.grid.notes.clone(),
+            predicted_references: l.choice.as_ref().map(|c| c.predicted_references),
+            predicted_bytes: l.choice.as_ref().map(|c| c.predicted_bytes),
+            predicted_ns_per_ray: l.choice.as_ref().map(|c| c.predicted_ns_per_ray),
+            notes: l.notes.clone(),
         }
     }
 
@@ -79,23 +91,38 @@ impl GridSummary {
     pub fn lines(&self) -> Vec<String> {
         let m = &self.memory_bytes;
         let [nx, ny, nz] = self.resolution;
-        vec![
+        let what = if self.baked {
+            "a baked grid"
+        } else {
+            "in the grid"
+        };
+        let grid = if self.structure == "nested" {
             format!(
-                "scene        {} ({} triangles, {} primitives in the grid)",
-                self.scene, self.triangles, self.primitives
-            ),
-            format!("load         {:.1} ms", self.load_ms),
-            format!("build        {:.1} ms", self.build_ms),
+                "grid         nested: top level {nx} x {ny} x {nz} = {} voxels, {} with a sub-grid, {} sub-voxels",
+                u64::from(nx) * u64::from(ny) * u64::from(nz),
+                self.occupied_voxels,
+                self.sub_voxels
+            )
+        } else {
             format!(
                 "grid         {nx} x {ny} x {nz} = {} voxels ({}), {} occupied",
                 u64::from(nx) * u64::from(ny) * u64::from(nz),
                 self.layout,
                 self.occupied_voxels
-            ),
+            )
+        };
+        let predicted = self
+            .predicted_references
+            .map_or(String::new(), |p| format!(" (model predicted {p:.0})"));
+        vec![
             format!(
-                "references   {} (model predicted {:.0})",
-                self.references, self.predicted_references
+                "scene        {} ({} triangles, {} primitives {what})",
+                self.scene, self.triangles, self.primitives
             ),
+            format!("load         {:.1} ms", self.load_ms),
+            format!("build        {:.1} ms", self.build_ms),
+            grid,
+            format!("references   {}{predicted}", self.references),
             format!(
                 "memory       {} bytes = bit table {} + voxel table {} + references {} + objects {} + numbers {} ({:.1} bytes/triangle)",
                 m.total,

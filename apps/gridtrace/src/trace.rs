@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::cli::{Global, TraceArgs};
-use crate::load::load;
+use crate::load::load_traceable;
 use crate::summary::{GridSummary, emit};
 
 /// Rays per parallel work item: large enough to amortise scheduling.
@@ -35,9 +35,9 @@ pub fn run(global: &Global, args: &TraceArgs) -> Result<()> {
 }
 
 fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
-    let loaded = load(Some(&args.scene), false, &args.grid, global.quiet)?;
+    let loaded = load_traceable(&args.scene, false, &args.grid, global.quiet)?;
     let rays = protocol::read_rays(&args.rays)?;
-    let grid = &loaded.grid.grid;
+    let grid = &loaded.grid;
 
     // One Scratch per worker thread, sized (its mailboxes zeroed) before the
     // clock starts: the records are never cleared between rays.

@@ -170,6 +170,98 @@ fn info_and_bake() {
     assert_eq!(grid.triangles().len(), 36);
 }
 
+/// A baked grid traces on the host exactly as a device would, and its hits
+/// name the OBJ's triangles (the grid's own storage order never leaks out):
+/// bake the bunny, trace the baked file, compare with Embree's hit file;
+/// `info` reads the baked file too. Both structures.
+#[test]
+fn baked_grids_trace_with_the_models_triangle_numbers() {
+    let scene = shared().scene("bunny_lowres");
+    let rays = shared().rays("bunny_lowres", "primary");
+    let embree = hits(&shared().embree_hits("bunny_lowres", "primary"));
+    for structure in ["uniform", "nested"] {
+        let baked = tmp(&format!("bunny-{structure}.grid"));
+        let run = gridtrace(&[
+            "-q",
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            baked.to_str().unwrap(),
+            "--structure",
+            structure,
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let out = tmp(&format!("baked-{structure}.hits"));
+        let run = gridtrace(&[
+            "-q",
+            "trace",
+            baked.to_str().unwrap(),
+            rays.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let ours = hits(&out);
+        assert!(Agreement::of(&ours, &embree).is_correct());
+        let hit: Vec<_> = ours
+            .iter()
+            .zip(&embree)
+            .filter(|(a, _)| !a.is_miss())
+            .collect();
+        let same = hit.iter().filter(|(a, b)| a.triangle == b.triangle).count();
+        assert!(
+            same as f64 >= 0.999 * hit.len() as f64,
+            "{structure}: {same} of {} the same triangle",
+            hit.len()
+        );
+        // The same hits as tracing the OBJ itself.
+        let direct = tmp(&format!("direct-{structure}.hits"));
+        let run = gridtrace(&[
+            "-q",
+            "trace",
+            scene.to_str().unwrap(),
+            rays.to_str().unwrap(),
+            "-o",
+            direct.to_str().unwrap(),
+            "--structure",
+            structure,
+        ]);
+        assert!(run.status.success());
+        assert_eq!(hits(&direct), ours, "{structure}");
+        let run = gridtrace(&["info", "--json", baked.to_str().unwrap()]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
+        assert_eq!(json["baked"], true);
+        assert_eq!(json["structure"], structure);
+    }
+    // A file that starts like a grid but is not one is an error naming it.
+    let broken = tmp("broken.grid");
+    std::fs::write(&broken, b"GRIDTRC\0 not really").unwrap();
+    let err = one_line_error(&gridtrace(&[
+        "trace",
+        broken.to_str().unwrap(),
+        rays.to_str().unwrap(),
+        "-o",
+        tmp("x.hits").to_str().unwrap(),
+    ]));
+    assert!(
+        err.contains("broken.grid") && err.contains("not a valid baked grid"),
+        "{err}"
+    );
+}
+
 #[test]
 fn bad_input_is_a_one_line_error() {
     let scene = shared().scene("teapot");

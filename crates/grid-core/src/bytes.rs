@@ -51,6 +51,11 @@ const NESTED: u32 = 2;
 /// default memory budget the builder uses.
 pub const DEFAULT_LOAD_LIMIT: u64 = 2 << 30;
 
+/// Whether `bytes` begin with the format's magic number.
+pub(crate) fn has_magic(bytes: &[u8]) -> bool {
+    bytes.starts_with(MAGIC)
+}
+
 /// FNV-1a, 64-bit: enough to catch truncation and bit rot, no dependency.
 fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

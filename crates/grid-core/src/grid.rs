@@ -403,6 +403,13 @@ impl Grid {
         crate::bytes::read(bytes, crate::bytes::DEFAULT_LOAD_LIMIT)
     }
 
+    /// Whether `bytes` start as [`Grid::to_bytes`] output does (its magic
+    /// number): for telling a baked grid file from a model file by its
+    /// contents, before reading it whole with [`Grid::from_bytes`].
+    pub fn is_grid_bytes(bytes: &[u8]) -> bool {
+        crate::bytes::has_magic(bytes)
+    }
+
     /// [`Grid::from_bytes`] with a memory limit in bytes.
     pub fn from_bytes_with_limit(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         crate::bytes::read(bytes, limit)
