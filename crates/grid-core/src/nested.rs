@@ -336,27 +336,25 @@ impl SubRay {
                 // quotient is estimated with the ray's 1/∂ (sub-walls are
                 // ∂/2^l apart to within 2^-36 of a wall's distance, so the
                 // estimate is off by at most one) and corrected exactly:
-                // a multiplication instead of a division per axis.
+                // a multiplication instead of a division per axis. All
+                // values are below 2^63 (`fixed`), so they convert through
+                // i64 in one instruction each.
                 let sub = (self.delta[a].0 >> l[a]).max(1);
-                let remaining = next[a].0.saturating_sub(enter.0);
-                let m = if remaining == 0 {
-                    0
-                } else {
-                    let ahead = remaining - 1;
-                    let r = (1u64 << l[a]) as f64;
-                    let mut m = ((ahead as f64 * self.inv_delta[a] * r) as u64).min(last);
-                    if m > 0 && m * sub > ahead {
-                        m -= 1;
-                    }
-                    if m < last && (m + 1) * sub <= ahead {
-                        m += 1;
-                    }
-                    m
-                };
+                let ahead = next[a].0.saturating_sub(enter.0).saturating_sub(1);
+                let r = (1u64 << l[a]) as f64;
+                let mut m = ((ahead as i64 as f64 * self.inv_delta[a] * r) as i64 as u64).min(last);
+                if m * sub > ahead {
+                    m -= 1;
+                }
+                if m < last && (m + 1) * sub <= ahead {
+                    m += 1;
+                }
                 Axis {
                     d: Fixed(next[a].0 - m * sub),
                     delta: Fixed(sub),
                     ahead: m,
+                    // d + m·sub: the top wall itself, exactly.
+                    limit: next[a],
                 }
             } else {
                 self.axis_by_geometry(a, p, l[a], enter)
@@ -372,10 +370,7 @@ impl SubRay {
             ds[a] = axis.delta;
             // The paper's termination: the distance at which the axis has
             // crossed all its sub-walls (the top wall), or the span's end.
-            lim[a] = axis
-                .d
-                .plus_steps(axis.ahead as u32, axis.delta)
-                .min(Fixed::ONE);
+            lim[a] = axis.limit.min(Fixed::ONE);
             step[a] = if self.positive[a] {
                 strides[a]
             } else {
@@ -431,6 +426,8 @@ struct Axis {
     d: Fixed,
     delta: Fixed,
     ahead: u64,
+    /// `d + ahead·delta`: where the axis has crossed all its sub-walls.
+    limit: Fixed,
 }
 
 impl SubRay {
@@ -455,15 +452,20 @@ impl SubRay {
                 d: Fixed::NEVER,
                 delta: Fixed::NEVER,
                 ahead: if self.positive[a] { r - 1 - k } else { k },
+                limit: Fixed::NEVER,
             };
         }
         let wall = if self.positive[a] { k + 1 } else { k };
         let at = i as f64 + wall as f64 / r as f64;
         let inv_c = 1.0 / self.c[a];
+        let d = self.span.fixed_at_f64((at - self.o[a]) * inv_c).max(enter);
+        let delta = Fixed::increment_from_spans(self.span.spans(inv_c.abs() / r as f64));
+        let ahead = if self.positive[a] { r - 1 - k } else { k };
         Axis {
-            d: self.span.fixed_at_f64((at - self.o[a]) * inv_c).max(enter),
-            delta: Fixed::increment_from_spans(self.span.spans(inv_c.abs() / r as f64)),
-            ahead: if self.positive[a] { r - 1 - k } else { k },
+            d,
+            delta,
+            ahead,
+            limit: d.plus_steps(ahead as u32, delta),
         }
     }
 }
