@@ -1,7 +1,10 @@
 //! What the integration tests in `tests/` share: where the shared data
-//! lives. Its files are read with the `protocol` crate.
+//! lives (its files are read with the `protocol` crate), and the exact
+//! ray/triangle oracle ([`exact::exact_hit`]).
 
 use std::path::PathBuf;
+
+pub mod exact;
 
 use protocol::SharedDir;
 

@@ -583,17 +583,15 @@ fn a_box_whose_f32_extent_rounds_off_its_face() {
     assert_agrees(&grid, &[ray], "f32 extent");
 }
 
-/// A known limit of the f32 triangle test (docs/robustness.md, "The f32
-/// triangle test from far away"), asserted as it is, so that a change to
-/// it shows here. Found by the build_trace fuzzer. From 1e12 away the
-/// watertight test's f32 vertices-minus-origin are off by up to ulp(1e12)
-/// = 65536, and it accepts this ray, which in exact rational arithmetic
-/// passes outside the triangle (barycentric v = -4.3e-5, about 16000 units
-/// beyond the edge) at t = 1 - 6.5e-13. Brute force reports that false
-/// hit; the grid, whose walk never reaches a voxel listing the triangle,
-/// does not.
 #[test]
-fn the_f32_triangle_test_accepts_a_near_miss_from_far_away_and_the_grid_does_not() {
+fn the_triangle_test_reports_no_hit_that_exact_arithmetic_rejects() {
+    // Found by the build_trace fuzzer. From 1e12 away the watertight test's
+    // f32 vertices-minus-origin are off by up to ulp(1e12) = 65536, and the
+    // f32 edge functions alone accepted this ray, which in exact rational
+    // arithmetic passes outside the triangle (barycentric v = -4.3e-5,
+    // about 16000 units beyond the edge) at t = 1 - 6.5e-13. Their error
+    // bound is larger than that here, so the exact predicate decides
+    // (issue 19): no hit.
     let ray = Ray::from_origin(
         Vec3::new(-452112420000.0, -910465960000.0, 326149080000.0),
         Vec3::new(451575550000.0, 909929100000.0, -326149080000.0),
@@ -604,26 +602,5 @@ fn the_f32_triangle_test_accepts_a_near_miss_from_far_away_and_the_grid_does_not
         Vec3::new(0.0, 0.0, 16384.0),
         Vec3::new(0.0, -377470980.0, 0.0),
     ];
-    // The f32 test's false hit, at t ≈ 1.
-    let hit = intersect_triangle(&ray, &tri).expect("the known false hit");
-    assert!((hit.t - 1.0).abs() < 1e-6, "{hit:?}");
-    // In f64 the ray passes beside the triangle: its point at t = 1, within
-    // a unit of where it crosses the triangle's plane, is outside it
-    // (barycentric v < 0).
-    let [a, b, c] = tri.map(Vec3::as_dvec3);
-    let p = ray.origin().as_dvec3() + ray.direction().as_dvec3();
-    let (e1, e2, q) = (b - a, c - a, p - a);
-    let n = e1.cross(e2);
-    let v = e1.cross(q).dot(n) / n.dot(n);
-    assert!(v < -1e-5, "v = {v}");
-    // The grid, at any resolution, reports no hit.
-    let tris = vec![tri];
-    let bounds = grid_bounds(&tris, &[]).expect("bounds");
-    for n in [1, 8, 64] {
-        let spec = GridSpec::cubic(bounds, n * n * n).expect("spec");
-        let grid = build_grid(tris.clone(), vec![], spec, &BuildOptions::default()).expect("grid");
-        let mut scratch = Scratch::new();
-        assert_eq!(grid.closest_hit(&ray, &mut scratch), None, "n = {n}");
-        assert!(!grid.any_hit(&ray, &mut scratch), "n = {n}");
-    }
+    assert_eq!(intersect_triangle(&ray, &tri), None);
 }

@@ -72,6 +72,7 @@ mod bits;
 mod bytes;
 mod diagnostic;
 mod error;
+mod exact;
 mod fixed;
 mod grid;
 mod hash;

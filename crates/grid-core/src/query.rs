@@ -15,6 +15,7 @@ use crate::mailbox::Mailbox;
 use crate::polygon::{PlaneHit, Polygon};
 use crate::ray::Ray;
 use crate::refs::{POLYGON_REF, References};
+use crate::spec::Aabb;
 use crate::stats::{Stats, count};
 use crate::traverse::{CellSpan, Span};
 use crate::triangle::{self, ShearedRay};
@@ -72,13 +73,15 @@ pub(crate) struct Records<'a> {
 }
 
 impl<'a> Query<'a> {
-    /// A query of `ray` over these primitives and references; `span` is the
-    /// walk's, in whose units the voxels' distances are given.
+    /// A query of `ray` over these primitives and references, all inside
+    /// `bounds` (the grid's box); `span` is the walk's, in whose units the
+    /// voxels' distances are given.
     #[inline(always)]
     pub(crate) fn new(
         triangles: &'a [[Vec3; 3]],
         polygons: &'a [Polygon],
         refs: &'a References,
+        bounds: Aabb,
         ray: &'a Ray,
         span: Span,
         records: Records<'a>,
@@ -89,7 +92,7 @@ impl<'a> Query<'a> {
             refs,
             ray,
             span,
-            sheared: ShearedRay::new(ray.origin(), ray.direction()),
+            sheared: ShearedRay::within(ray.origin(), ray.direction(), bounds.min(), bounds.max()),
             triangle_box: records.triangles,
             polygon_box: records.polygons,
             stats: records.stats,

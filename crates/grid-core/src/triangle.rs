@@ -1,6 +1,7 @@
 //! Watertight ray/triangle intersection after Woop, Benthin & Wald,
 //! "Watertight Ray/Triangle Intersection", JCGT 2(1), 2013: the object test
-//! the paper's traversal (§II) runs on each triangle a voxel lists.
+//! the paper's traversal (§II) runs on each triangle a voxel lists, with
+//! its inside/outside decision made exact.
 //!
 //! The vertices are moved into a ray space where the ray starts at the
 //! origin and runs along +z: translate by the ray origin, permute the axes so
@@ -8,33 +9,188 @@
 //! (0, 0, 1). The 2D edge functions U, V, W of the sheared triangle then tell
 //! on which side of each edge the ray passes.
 //!
-//! Invariants that make the test watertight:
-//! - A vertex's sheared coordinates depend only on the vertex and the ray, so
-//!   two triangles that share an edge see the very same sheared edge.
-//! - Each edge function is `a·b − c·d` of sheared coordinates. Rounding is
-//!   monotone, so in f32 it either has the exact sign or is 0.0; on 0.0 it is
-//!   recomputed in f64, where the products of f32 values are exact and the
-//!   sign is exact. Reversing an edge negates its function exactly. A ray
-//!   through a shared edge or vertex therefore sees consistent signs in all
-//!   triangles around it and cannot slip between them.
-//! - A hit counts when `tmin <= t <= tmax`, decided on the returned `t`; the
-//!   early-out before the division never rejects a `t` that would pass.
+//! The shear rounds, so near an edge or a vertex the f32 edge functions can
+//! have another sign than the same functions of the exact, unrounded
+//! shear. Each comes with a forward error bound ([`EDGE_ERROR`] gives the
+//! bound and its proof); beyond its bound an f32 sign is certainly the
+//! exact one. Only when an edge function is within its bound of zero are
+//! the three signs decided again, exactly, by `exact::edge_side`
+//! (Shewchuk's expansion arithmetic on the f32 inputs). So for every ray:
+//!
+//! - The decision is that of exact arithmetic on the f32 ray and triangle:
+//!   the ray's line passes through the closed triangle (edges and vertices
+//!   included, both faces), and the triangle is not parallel to the ray or
+//!   of zero area. Then `tmin <= t <= tmax` decides, on the returned `t`.
+//! - Watertight: the exact predicate of an edge is negated exactly when
+//!   the edge is reversed, so a ray through a shared edge or vertex of a
+//!   closed mesh sees consistent signs in every triangle around it and
+//!   cannot slip between them. The fast path and the exact path never
+//!   disagree on a sign: the fast path only uses signs that are the exact
+//!   ones.
+//! - Away from edges the f32 path decides alone, as before: on the shared
+//!   ray sets all but 5 to 190 of every million triangle tests
+//!   (docs/robustness.md, with the bound's cost).
 //! - Zero-area triangles (see [`is_degenerate`]) never hit.
 
+use core::cmp::Ordering;
+
 use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
+
+use crate::exact::{self, Side};
+
+/// The constant K of the edge functions' error bound: the f32 edge
+/// functions of a triangle have the exact signs of their predicates where
+/// they exceed, in magnitude,
+///
+/// ```text
+/// T = fl(R·N)·K,   N = fl(fl(ρ + fl(Σ·Z)) + F),   R = fl(ρ + C·N),
+/// ```
+///
+/// computed once per triangle: `ρ` is the largest `fl(|x| + |y|)` of its
+/// sheared vertices (small for a triangle near the ray), `Z` the largest
+/// `|az|` (its distance along the ray's dominant axis), `Σ = 2·fl(|Sx| +
+/// |Sy|)` per ray; K = 2^-20 = 16u, C = 2^-22 = 4u ([`SHEAR_ERROR`]), F =
+/// 2^-40 ([`MAGNITUDE_FLOOR`]), u = 2^-24 (f32's unit roundoff). N bounds
+/// how large a vertex's coordinates were before the shear cancelled them,
+/// and so the shear's rounding (about 4u·N in each coordinate); the
+/// coordinates themselves are at most ρ; the edge function's error is
+/// about their product. The proof follows.
+///
+/// # The exact predicate
+/// Let `o`, `d` be the f32 ray, `kx, ky, kz` the axes of ray space, `σx =
+/// d[kx]/d[kz]`, `σy = d[ky]/d[kz]` (exact), and for a vertex `P` let `a =
+/// P − o` (exact). Its exact sheared coordinates are `X = a[kx] − σx·a[kz]`
+/// and `Y = a[ky] − σy·a[kz]`, and the exact edge function of edge `p → q`
+/// is `E = X_q·Y_p − Y_q·X_p`. The shear `a' = a − (a[kz]/d[kz])·d` keeps
+/// determinants with `d` and puts `a'` in the plane z = 0 of ray space, so
+/// `E·d[kz] = det_k[q', p', d] = det_k[q − o, p − o, d]`, the determinant
+/// taken on the axes in the order kx, ky, kz. That order is a cyclic
+/// permutation of x, y, z unless `d[kz] < 0`, when x and y are swapped:
+/// an odd permutation, which negates the determinant. So
+///
+/// ```text
+/// E = det[q − o, p − o, d] / |d[kz]|,
+/// ```
+///
+/// with the determinant in world coordinates: E has the sign of
+/// `det[q − o, p − o, d]`, which `exact::edge_side` evaluates exactly.
+///
+/// # The computed values
+/// IEEE 754 f32 with rounding to nearest and gradual underflow (no
+/// flush-to-zero: the default on every target grid-core builds for). Each
+/// f32 operation is `fl(x ∘ y) = (x ∘ y)(1 + δ) + η`, `|δ| ≤ u`,
+/// where `η` is non-zero only for a product or quotient that underflows,
+/// `|η| ≤ 2^-150`; sums and differences never need it (an underflowing
+/// one is exact), and neither do max, abs and scalings by powers of two
+/// with normal results. The test computes, per vertex (y alike, with Sy):
+///
+/// ```text
+/// az = fl(P[kz] − o[kz])   ax = fl(P[kx] − o[kx])   Sx = fl(d[kx] / d[kz])
+/// px = fl(Sx · az)          x  = fl(ax − px)        e  = fl(fl(x_q·y_p) − fl(y_q·x_p))
+/// ```
+///
+/// and T as above. The bound is only used when `det = eu + ev + ew` is
+/// finite; see "Overflow".
+///
+/// # The shear's error
+/// `|σx| ≤ 1` (kz is the dominant axis). Sx is exact when `d[kx] = 0`; a
+/// ray whose Sx or Sy underflowed (is subnormal, or zero with `d[kx] ≠
+/// 0`) is set up with Σ = +∞, which makes T +∞ (or NaN where Z = 0):
+/// no sign is certain, every decision exact. Otherwise `Sx = σx(1 +
+/// δ3)`, `ax = a[kx](1 + δ1)`, `az = a[kz](1 + δ2)`, `px = Sx·az(1 + δ4) +
+/// η4`, `x = (ax − px)(1 + δ5)`, and
+///
+/// ```text
+/// |px − σx·a[kz]| ≤ γ'·(|px| + 2^-150) + 2^-150,   γ' = ((1 + u)³ − 1) / (1 − u)³
+/// |x − X| ≤ u·|ax − px| + u/(1 − u)·|ax| + |px − σx·a[kz]|
+///         ≤ c1·m_x + t1,     c1 = u + γ' ≈ 4u,   t1 = (1 + γ')·2^-150,
+/// ```
+///
+/// with `m_x = |ax| + |px|` (exact). Let `G = m_x + m_y + F` and `ρ_P =
+/// |x| + |y|` (exact), so `ρ_P ≤ (1 + u)·G` (monotone rounding gives `|x|
+/// ≤ fl(m_x)`). Since `t1 ≤ c1·F`, `|x − X| ≤ c1·G`, and likewise for y.
+///
+/// # The edge function's error
+/// With `P1 = x_q·y_p`, `P2 = y_q·x_p` (exact products of the computed
+/// coordinates), `|P1| + |P2| ≤ ρ_q·ρ_p ≤ (1 + u)·ρ_q·G_p`, and
+///
+/// ```text
+/// |e − (P1 − P2)| ≤ (2u + u²)·(|P1| + |P2|) + (1 + u)·2^-149
+/// |P1 − P2 − E|   ≤ |x_q|·|y_p − Y_p| + |Y_p|·|x_q − X_q| + |y_q|·|x_p − X_p| + |X_p|·|y_q − Y_q|
+///                 ≤ c1·(ρ_q·G_p + ρ_p·G_q) + 2c1²·G_q·G_p.
+/// ```
+///
+/// The underflow constant is below `u²·F² = 2^-128 ≤ u²·G_q·G_p`. In all,
+///
+/// ```text
+/// |e − E| ≤ c2·(ρ_q·G_p + ρ_p·G_q) + c3·G_q·G_p,
+///   c2 = c1 + (2u + u²)(1 + u) ≈ 6u,   c3 = 2c1² + u² ≈ 33u².
+/// ```
+///
+/// # N and R cover G and ρ
+/// From `x = (ax − px)(1 + δ5)`, `|ax| ≤ |px| + |x|/(1 − u)`, and `|px| ≤
+/// (1 + u)·|Sx|·|az| + 2^-150`, so `m_x + m_y ≤ (1 + u)/(1 − u)·(Σ·|az| +
+/// ρ_P) + 2^-148` (as `2(|Sx| + |Sy|) ≤ Σ/(1 − u)`), and with the 2^-148
+/// below `u·F`, `G ≤ λ1·(ρ + Σ·Z + F)`, `λ1 = (1 + u)²/(1 − u)`, writing
+/// ρ here for the largest exact `ρ_P` (`≤ ρ_computed/(1 − u)`). Each
+/// rounding of non-negative values loses at most a factor `1 − u`, and the
+/// product Σ·Z at most 2^-150 besides (below `u·F`), so `N ≥ (1 − u)⁴·(ρ
+/// + Σ·Z + F)`: every vertex has `G ≤ λ2·N`, `λ2 = λ1/(1 − u)⁴`. Then
+///
+/// ```text
+/// |e − E| ≤ 2c2·λ2·N·(ρ + c3·λ2/(2c2)·N) ≤ 2c2·λ2/(1 − u)²·N·R,
+/// ```
+///
+/// since `c3·λ2·(1 − u)/(2c2) ≈ 2.75u ≤ C` and `R ≥ (1 − u)·(ρ_computed
+/// + C·N)`.
+///
+/// # T covers it
+/// `T ≥ (1 − u)·K·R·N`, and `(1 − u)³·K = 16u·(1 − u)³ > 2c2·λ2 ≈ 12u`
+/// (the test `the_edge_error_constant_covers_the_bound` checks every
+/// constant in f64). Every value is normal: `N ≥ (1 − u)·F > 2^-41`, `C·N >
+/// 2^-63`, `R·N > 2^-104`, `T > 2^-124`. Hence `e > T` implies `E ≥ e − |e
+/// − E| > T − T = 0`, and `e < −T` implies `E < 0`. A T that overflows is
+/// +∞ and decides nothing.
+///
+/// # Overflow
+/// A finite `det` means `eu`, `ev`, `ew` are finite, so none of their
+/// products overflowed, so every sheared coordinate, `ax`, `px`, `az` (and
+/// so every value above) is finite: an infinite or NaN input to a product
+/// or difference gives a non-finite result, except `x·0`, which cannot
+/// come from an infinite `x` (∞·0 is NaN). A non-finite `det` sends the
+/// triangle to the exact path.
+const EDGE_ERROR: f32 = 1.0 / 1_048_576.0;
+
+/// C of [`EDGE_ERROR`]'s proof, 2^-22: the weight of N in R, for the
+/// second-order term of the error (which matters only for an edge within
+/// rounding of the ray).
+const SHEAR_ERROR: f32 = 1.0 / 4_194_304.0;
+
+/// F of [`EDGE_ERROR`]'s proof, 2^-40: a floor added to N so that the
+/// bound covers the few absolute (underflow) errors of the shear and of
+/// the products, and never itself underflows. It widens the exact band
+/// only for triangles within about 1e-12 of the ray's origin.
+const MAGNITUDE_FLOOR: f32 = 1.0 / 1_099_511_627_776.0;
 
 /// Per-ray constants of the watertight test (axis permutation kx,ky,kz and
 /// shear Sx,Sy,Sz), computed once per ray.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ShearedRay {
+    /// The origin's coordinates on the permuted axes, each in all lanes.
+    o: [Vec4; 3],
+    /// The shear `Sx = d[kx]/d[kz]`, `Sy = d[ky]/d[kz]`, in all lanes.
+    s: [Vec4; 2],
+    /// Σ = 2·(|Sx| + |Sy|) of [`EDGE_ERROR`]'s bound in all lanes, or +∞
+    /// (the bound is then +∞ or NaN: every decision exact) when the shear
+    /// underflowed and its rounding is not relative.
+    sigma: Vec4,
+    /// The error bound T of every triangle inside the box the ray was set
+    /// up for ([`ShearedRay::within`]), in all lanes; +∞ without a box.
+    box_bound: Vec4,
     origin: Vec3,
     dir: Vec3,
     /// The permutation: ray-space x, y, z are these world axes.
     k: [usize; 3],
-    /// The origin's coordinates on the permuted axes, each in all lanes.
-    o: [Vec4; 3],
-    /// The shear Sx = d[kx]/d[kz], Sy = d[ky]/d[kz], in all lanes.
-    s: [Vec4; 2],
 }
 
 impl ShearedRay {
@@ -60,35 +216,93 @@ impl ShearedRay {
             core::mem::swap(&mut kx, &mut ky);
         }
         let dz = d[kz];
+        let (sx, sy) = (d[kx] / dz, d[ky] / dz);
+        // The error bound needs Sx = σx(1 + δ): a normal quotient, or an
+        // exact zero.
+        let relative = |s: f32, dk: f32| s.is_normal() || dk == 0.0;
+        let sigma = if relative(sx, d[kx]) && relative(sy, d[ky]) {
+            (sx.abs() + sy.abs()) * 2.0
+        } else {
+            f32::INFINITY
+        };
         ShearedRay {
+            o: [kx, ky, kz].map(|k| Vec4::splat(o[k])),
+            s: [Vec4::splat(sx), Vec4::splat(sy)],
+            sigma: Vec4::splat(sigma),
+            box_bound: Vec4::INFINITY,
             origin,
             dir,
             k: [kx, ky, kz],
-            o: [kx, ky, kz].map(|k| Vec4::splat(o[k])),
-            s: [Vec4::splat(d[kx] / dz), Vec4::splat(d[ky] / dz)],
         }
     }
 
-    /// The three vertices in ray space, sheared so the ray runs along +z
-    /// through the origin: their x in the lanes of the first vector, their y
-    /// in the second (z is not needed, see `accept`). Lane i is vertex i;
-    /// the fourth lane is unused.
+    /// [`ShearedRay::new`] for triangles that all lie in the closed box
+    /// `[min, max]` (a grid's): with one error bound that covers them all,
+    /// so that most tests need not compute their own.
     ///
-    /// This is Woop et al.'s `A = V − O; Ax = A[kx] − Sx·A[kz]` with the
-    /// three vertices side by side in SIMD lanes: the same operations in the
-    /// same order as the one-vertex-at-a-time form, so the same bits, and
-    /// shared edges stay shared.
+    /// Why it covers them: [`EDGE_ERROR`]'s bound T grows with the
+    /// triangle's largest computed `|x| + |y|` and `|A[kz]|`, and rounding
+    /// is monotone. A vertex in the box has `A[k] = fl(v[k] − o[k])` between
+    /// `fl(min[k] − o[k])` and `fl(max[k] − o[k])`, so `|A[k]|` is at most
+    /// the larger of their magnitudes, `reach[k]`; `|fl(Sx·A[kz])| ≤
+    /// fl(|Sx|·reach[kz])`; `|x| = |fl(ax − px)| ≤ fl(|ax| + |px|) ≤
+    /// fl(reach[kx] + fl(|Sx|·reach[kz]))`, likewise y; and `|x| + |y|` is at
+    /// most the f32 sum of those two. T from these upper bounds, computed by
+    /// the same operations, is at least every such triangle's own T.
     #[inline]
-    fn shear(&self, v: &[Vec3; 3]) -> (Vec4, Vec4) {
+    pub(crate) fn within(origin: Vec3, dir: Vec3, min: Vec3, max: Vec3) -> Self {
+        let mut ray = ShearedRay::new(origin, dir);
+        let [kx, ky, kz] = ray.k;
+        let (lo, hi, o) = (min.to_array(), max.to_array(), origin.to_array());
+        let reach = |k: usize| (lo[k] - o[k]).abs().max((hi[k] - o[k]).abs());
+        let z = reach(kz);
+        let x = reach(kx) + ray.s[0].x.abs() * z;
+        let y = reach(ky) + ray.s[1].x.abs() * z;
+        ray.box_bound = ray.bound(Vec4::splat(x + y), Vec4::splat(z));
+        ray
+    }
+
+    /// Woop et al.'s `A = V − O; Ax = A[kx] − Sx·A[kz]` (and y) for four
+    /// points side by side in SIMD lanes, given their coordinates on the
+    /// ray-space axes kx, ky, kz: the sheared x and y, and for the error
+    /// bound `|x| + |y|` and `|A[kz]|` ([`EDGE_ERROR`]). Every form of the
+    /// test shears through this one function, so a vertex gets the same
+    /// bits wherever it is sheared, and shared edges stay shared.
+    #[inline]
+    fn shear_lanes(&self, along_x: Vec4, along_y: Vec4, along_z: Vec4) -> [Vec4; 4] {
+        let az = along_z - self.o[2];
+        let x = (along_x - self.o[0]) - self.s[0] * az;
+        let y = (along_y - self.o[1]) - self.s[1] * az;
+        [x, y, x.abs() + y.abs(), az.abs()]
+    }
+
+    /// The three vertices in ray space (lane i is vertex i; the fourth
+    /// lane is unused): sheared x, y and the error bound's `|x| + |y|` and
+    /// `|az|` (z is not needed, see `accept`).
+    #[inline]
+    fn shear(&self, v: &[Vec3; 3]) -> [Vec4; 4] {
         let [kx, ky, kz] = self.k;
         // Indexing the arrays, not `Vec3` (whose `Index` is a `match`).
         let [a, b, c]: [&[f32; 3]; 3] = [v[0].as_ref(), v[1].as_ref(), v[2].as_ref()];
         let lanes = |k: usize| Vec4::new(a[k], b[k], c[k], 0.0);
-        let az = lanes(kz) - self.o[2];
-        let x = (lanes(kx) - self.o[0]) - self.s[0] * az;
-        let y = (lanes(ky) - self.o[1]) - self.s[1] * az;
-        (x, y)
+        self.shear_lanes(lanes(kx), lanes(ky), lanes(kz))
     }
+
+    /// The error bound T of [`EDGE_ERROR`] from a triangle's largest
+    /// `|x| + |y|` and `|az|` over its vertices (per lane).
+    #[inline]
+    fn bound(&self, rho: Vec4, z: Vec4) -> Vec4 {
+        let n = (rho + self.sigma * z) + Vec4::splat(MAGNITUDE_FLOOR);
+        let r = rho + n * SHEAR_ERROR;
+        (r * n) * EDGE_ERROR
+    }
+}
+
+/// The largest of lanes 0, 1 and 2, in each of them (lane 3 is not used):
+/// `max(max(v0, v1), v2)` in lane 0, as [`candidates4`] computes it.
+#[inline]
+fn max3(v: Vec4) -> Vec4 {
+    v.max(v.yzxw()).max(v.zxyw())
 }
 
 /// A hit: ray parameter t (in units of the ray direction, point = origin +
@@ -105,53 +319,52 @@ pub(crate) struct TriHit {
 }
 
 /// Both faces count. Returns Some only when tmin <= t <= tmax (inclusive).
-/// Zero-area triangles never hit.
+/// Zero-area triangles never hit. The inside/outside decision is exact
+/// (see the module doc).
 #[inline]
 pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -> Option<TriHit> {
-    let (x, y) = ray.shear(v);
+    let [x, y, rho, z] = ray.shear(v);
     // The edge functions, one per lane: U of edge v1→v2 (the weight of v0),
     // V of v2→v0, W of v0→v1; each is q.x·p.y − q.y·p.x for edge p→q, so
     // lane i pairs vertex i+2 (q) with vertex i+1 (p).
     let (x1, y1, x2, y2) = (x.yzxw(), y.yzxw(), x.zxyw(), y.zxyw());
     let e = x2 * y1 - y2 * x1;
-    let [eu, ev, ew, _] = e.to_array();
-    let det = eu + ev + ew;
-    // 0.0 hides the sign of an edge function (the paper's fallback); a
-    // non-finite det means a product overflowed f32.
-    let zero = e.cmpeq(Vec4::ZERO).bitmask() & 0b111;
-    if zero != 0 || !det.is_finite() {
-        let (x, y) = (x.to_array(), y.to_array());
-        return intersect_f64(
-            [[x[0], y[0]], [x[1], y[1]], [x[2], y[2]]],
-            ray,
-            v,
-            tmin,
-            tmax,
-        );
+    let [_, ev, ew, _] = e.to_array();
+    let det = e.x + ev + ew;
+    if det.is_finite() {
+        // Signs beyond an error bound are the exact ones: first the ray's
+        // bound for its whole box (free), then the triangle's own (tighter).
+        for bound in [ray.box_bound, ray.bound(max3(rho), max3(z))] {
+            let positive = e.cmpgt(bound).bitmask() & 0b111;
+            let negative = e.cmplt(-bound).bitmask() & 0b111;
+            // Certainly on both sides of some edge: outside.
+            if positive != 0 && negative != 0 {
+                return None;
+            }
+            // Certainly inside every edge: U, V and W share a sign, so det
+            // is non-zero. t comes from the plane in f64 (see `accept`),
+            // so no f32 T is needed here.
+            if positive == 0b111 || negative == 0b111 {
+                let rcp = 1.0 / det;
+                return accept(ray, v, ev * rcp, ew * rcp, tmin, tmax);
+            }
+        }
     }
-    // Mixed signs: the ray passes outside an edge.
-    let negative = e.cmplt(Vec4::ZERO).bitmask() & 0b111;
-    if negative != 0 && negative != 0b111 {
-        return None;
-    }
-    // Here U, V and W are non-zero and share a sign, so det is non-zero.
-
-    // The edge functions decided inside or outside, watertight; t comes
-    // from the plane in f64 (see `accept`), so no f32 T is needed here.
-    let rcp = 1.0 / det;
-    accept(ray, v, ev * rcp, ew * rcp, tmin, tmax)
+    intersect_exact(ray, v, [x, y], e, tmin, tmax)
 }
 
 /// The first half of [`intersect`] for four triangles at once, one per
 /// SIMD lane (a voxel's list is tested four at a time): a bit per lane,
 /// set when [`intersect`] could hit that triangle and clear when it
-/// certainly rejects it (its three edge functions are non-zero, det is
-/// finite and the signs are mixed).
+/// certainly rejects it (det is finite and two edge functions lie beyond
+/// the error bound on opposite sides of zero).
 ///
 /// Lane i computes exactly the f32 operations, in the same order, that
-/// [`intersect`] computes for triangle i, so the two decide every triangle
-/// alike; the few candidates are then given to [`intersect`] itself, which
-/// keeps the whole test watertight and the hits bit-identical.
+/// [`intersect`] computes for triangle i, and rejects on its first rule
+/// (the ray's bound for its whole box, [`ShearedRay::within`]), so it
+/// clears a bit only when [`intersect`] would return None without the
+/// exact path; every other lane goes to [`intersect`] itself, which keeps
+/// the whole test exact and the hits bit-identical.
 #[inline]
 pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     let [kx, ky, kz] = ray.k;
@@ -161,53 +374,79 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     let at = |v: &Vec3, k: usize| -> f32 { AsRef::<[f32; 3]>::as_ref(v)[k] };
     let lanes =
         |j: usize, k: usize| Vec4::new(at(&a[j], k), at(&b[j], k), at(&c[j], k), at(&d[j], k));
-    let sheared = |j: usize| {
-        let az = lanes(j, kz) - ray.o[2];
-        let x = (lanes(j, kx) - ray.o[0]) - ray.s[0] * az;
-        let y = (lanes(j, ky) - ray.o[1]) - ray.s[1] * az;
-        (x, y)
-    };
-    let [(x0, y0), (x1, y1), (x2, y2)] = [sheared(0), sheared(1), sheared(2)];
+    let sheared = |j: usize| ray.shear_lanes(lanes(j, kx), lanes(j, ky), lanes(j, kz));
+    let [[x0, y0, ..], [x1, y1, ..], [x2, y2, ..]] = [sheared(0), sheared(1), sheared(2)];
     // U, V, W as in `intersect`: edge p→q gives q.x·p.y − q.y·p.x.
     let eu = x2 * y1 - y2 * x1;
     let ev = x0 * y2 - y0 * x2;
     let ew = x1 * y0 - y1 * x0;
     let det = eu + ev + ew;
-    let zero = eu.cmpeq(Vec4::ZERO) | ev.cmpeq(Vec4::ZERO) | ew.cmpeq(Vec4::ZERO);
     let finite = det.abs().cmplt(Vec4::INFINITY);
-    let (nu, nv, nw) = (
-        eu.cmplt(Vec4::ZERO),
-        ev.cmplt(Vec4::ZERO),
-        ew.cmplt(Vec4::ZERO),
-    );
-    let mixed = (nu | nv | nw) & !(nu & nv & nw);
-    let rejected = !zero & finite & mixed;
+    // The ray's bound for its whole box: looser than a triangle's own, so
+    // a few certain misses more go on to `intersect`, but free here.
+    let bound = ray.box_bound;
+    let below = -bound;
+    let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
+    let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
+    let rejected = finite & positive & negative;
     !rejected.bitmask() & 0b1111
 }
 
-/// The paper's double-precision fallback. It works on the same f32 sheared
-/// coordinates as the fast path, so both paths agree on every sign they both
-/// see: f32 products are exact in f64, and so is the sign of their difference.
+/// The exact decision, for a triangle some edge function of which lies
+/// within its error bound of zero (or det is not finite): all three signs
+/// from `exact::edge_side`, then t, u and v as the fast path gives them.
 #[cold]
-fn intersect_f64(
-    sheared: [[f32; 2]; 3],
+#[inline(never)]
+fn intersect_exact(
     ray: &ShearedRay,
     v: &[Vec3; 3],
+    sheared: [Vec4; 2],
+    e: Vec4,
     tmin: f32,
     tmax: f32,
 ) -> Option<TriHit> {
-    let [[ax, ay], [bx, by], [cx, cy]] = sheared.map(|p| p.map(f64::from));
-    let eu = cx * by - cy * bx;
-    let ev = ax * cy - ay * cx;
-    let ew = bx * ay - by * ax;
-    if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
+    // U, V, W: edges v1→v2, v2→v0, v0→v1 (see `intersect`).
+    let side = |p: usize, q: usize| exact::edge_side(ray.origin, ray.dir, v[p], v[q]);
+    let sides = [side(1, 2), side(2, 0), side(0, 1)];
+    let positive = sides.iter().any(|s| s.sign == Ordering::Greater);
+    let negative = sides.iter().any(|s| s.sign == Ordering::Less);
+    // Both: outside an edge. Neither: all three are zero, so the ray lies
+    // in the triangle's plane or the triangle has zero area; no hit.
+    if positive == negative {
         return None;
     }
+    let (u, w) = barycentrics(sheared, e, &sides);
+    accept(ray, v, u, w, tmin, tmax)
+}
+
+/// u and v of a hit the exact signs put inside, computed as they were
+/// before the decision was exact, so a hit both decide alike keeps its
+/// bits: from the f32 edge functions when they share a sign (the fast
+/// path's values), else from the f64 recomputation on the same sheared
+/// coordinates (the watertight paper's fallback: f32 products are exact in
+/// f64) when those share a sign; else (rounding put the ray outside an
+/// edge it exactly touches or crosses) from the exact determinants.
+/// All three share a sign here, so u, v and 1 − u − v lie in [0, 1] up to
+/// rounding.
+fn barycentrics(sheared: [Vec4; 2], e: Vec4, sides: &[Side; 3]) -> (f32, f32) {
+    let [eu, ev, ew, _] = e.to_array();
     let det = eu + ev + ew;
-    if det == 0.0 {
-        return None;
+    let positive = e.cmpgt(Vec4::ZERO).bitmask() & 0b111;
+    let negative = e.cmplt(Vec4::ZERO).bitmask() & 0b111;
+    if det.is_finite() && (positive == 0b111 || negative == 0b111) {
+        let rcp = 1.0 / det;
+        return (ev * rcp, ew * rcp);
     }
-    accept(ray, v, (ev / det) as f32, (ew / det) as f32, tmin, tmax)
+    let [x, y] = sheared.map(|c| c.to_array().map(f64::from));
+    let [eu, ev, ew] = [(1, 2), (2, 0), (0, 1)].map(|(p, q)| x[q] * y[p] - y[q] * x[p]);
+    let det = eu + ev + ew;
+    let mixed = (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0);
+    if !mixed && det != 0.0 && det.is_finite() {
+        return ((ev / det) as f32, (ew / det) as f32);
+    }
+    let [su, sv, sw] = sides.map(|s| s.estimate);
+    let sum = su + sv + sw;
+    ((sv / sum) as f32, (sw / sum) as f32)
 }
 
 /// The final, authoritative checks on a candidate the edge functions put
@@ -271,18 +510,33 @@ pub fn intersect_triangle(ray: &crate::Ray, vertices: &[Vec3; 3]) -> Option<crat
 mod tests {
     use super::*;
 
-    /// The edge functions as the one-vertex-at-a-time scalar form computes
-    /// them (`a − origin`, then `a[kx] − Sx·a[kz]`), for checking that the
-    /// SIMD form gives the same bits.
-    fn scalar_edges(ray: &ShearedRay, v: &[Vec3; 3]) -> [f32; 3] {
+    /// The edge functions and their error bound as the one-vertex-at-a-
+    /// time scalar form computes them (`a − origin`, then `a[kx] −
+    /// Sx·a[kz]`; [`EDGE_ERROR`]'s T), for checking that the SIMD forms
+    /// give the same bits.
+    fn scalar_edges(ray: &ShearedRay, v: &[Vec3; 3]) -> ([f32; 3], f32) {
         let [kx, ky, kz] = ray.k;
         let (sx, sy) = (ray.s[0].x, ray.s[1].x);
-        let [[ax, ay], [bx, by], [cx, cy]] = v.map(|p| {
+        let [[ax, ay, arho, az], [bx, by, brho, bz], [cx, cy, crho, cz]] = v.map(|p| {
             let a = p - ray.origin;
-            [a[kx] - sx * a[kz], a[ky] - sy * a[kz]]
+            let (x, y) = (a[kx] - sx * a[kz], a[ky] - sy * a[kz]);
+            [x, y, x.abs() + y.abs(), a[kz].abs()]
         });
-        [cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax]
+        let (rho, z) = (arho.max(brho).max(crho), az.max(bz).max(cz));
+        let n = (rho + ray.sigma.x * z) + MAGNITUDE_FLOOR;
+        let r = rho + n * SHEAR_ERROR;
+        (
+            [cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax],
+            (r * n) * EDGE_ERROR,
+        )
     }
+
+    /// The exact signs of U, V, W.
+    fn exact_signs(ray: &ShearedRay, v: &[Vec3; 3]) -> [Ordering; 3] {
+        [(1, 2), (2, 0), (0, 1)]
+            .map(|(p, q)| exact::edge_side(ray.origin, ray.dir, v[p], v[q]).sign)
+    }
+
     use alloc::vec::Vec;
     use glam::Mat3;
     use proptest::prelude::*;
@@ -354,15 +608,21 @@ mod tests {
             let (d, _) = aimed_ray(o, &v, b1, b2, scale);
             prop_assume!(d.abs().max_element() >= f32::MIN_POSITIVE);
             let ray = ShearedRay::new(o, d);
-            let (x, y) = ray.shear(&v);
+            let [x, y, rho, z] = ray.shear(&v);
             let (x1, y1, x2, y2) = (x.yzxw(), y.yzxw(), x.zxyw(), y.zxyw());
             let e = (x2 * y1 - y2 * x1).to_array();
-            prop_assert_eq!([e[0], e[1], e[2]], scalar_edges(&ray, &v));
+            let b = ray.bound(max3(rho), max3(z)).to_array();
+            let (scalar_e, scalar_b) = scalar_edges(&ray, &v);
+            prop_assert_eq!([e[0], e[1], e[2]], scalar_e);
+            prop_assert_eq!([b[0], b[1], b[2]], [scalar_b; 3]);
         }
 
-        /// The four-lane prefilter never rejects a triangle the one-lane
-        /// test hits, and keeps every lane whose edge functions that test
-        /// does not reject on (same operations, same bits).
+        /// The four-lane prefilter rejects exactly the lanes whose edge
+        /// functions are beyond the ray's box bound on both sides of zero
+        /// (same operations, same bits as the one-lane test), the box bound
+        /// covers every triangle in the box (it is at least each one's own
+        /// bound), and what it rejects are exact misses: it never rejects a
+        /// triangle the one-lane test hits or sends to the exact path.
         #[test]
         fn candidates4_agree_with_intersect(
             tris in prop::array::uniform4(triangle_in(10.0)),
@@ -371,20 +631,33 @@ mod tests {
             b1 in -0.25f64..1.25,
             b2 in prop_oneof![Just(0.0f64), -0.25f64..1.25],
             scale in prop_oneof![Just(1.0f64), Just(1e-3), Just(-1.0)],
+            pad in prop_oneof![Just(0.0f32), 0.0f32..30.0],
         ) {
             let (d, _) = aimed_ray(o, &tris[pick], b1, b2, scale);
             prop_assume!(d.abs().max_element() >= f32::MIN_POSITIVE);
-            let ray = ShearedRay::new(o, d);
+            // A box holding the four triangles (tight, or padded).
+            let all = tris.iter().flatten();
+            let lo = all.clone().fold(Vec3::INFINITY, |m, v| m.min(*v)) - pad;
+            let hi = all.fold(Vec3::NEG_INFINITY, |m, v| m.max(*v)) + pad;
+            let ray = ShearedRay::within(o, d, lo, hi);
+            let b = ray.box_bound.x;
             let mask = candidates4(&ray, [&tris[0], &tris[1], &tris[2], &tris[3]]);
             for (i, t) in tris.iter().enumerate() {
-                let e = scalar_edges(&ray, t);
+                let (e, own) = scalar_edges(&ray, t);
+                prop_assert!(b >= own || b.is_nan() || own.is_nan(), "box bound {} below {}", b, own);
                 let det = e[0] + e[1] + e[2];
-                let neg = e.iter().filter(|x| **x < 0.0).count();
-                let rejected = !e.contains(&0.0) && det.is_finite() && neg != 0 && neg != 3;
+                let positive = e.iter().any(|&x| x > b);
+                let negative = e.iter().any(|&x| x < -b);
+                let rejected = det.is_finite() && positive && negative;
                 prop_assert_eq!(mask >> i & 1 == 0, rejected, "lane {}", i);
                 if rejected {
                     prop_assert!(intersect(&ray, t, -INF, INF).is_none());
+                    let signs = exact_signs(&ray, t);
+                    prop_assert!(signs.contains(&Ordering::Less) && signs.contains(&Ordering::Greater));
                 }
+                // The box changes no decision of the one-lane test.
+                let alone = ShearedRay::new(o, d);
+                prop_assert_eq!(intersect(&ray, t, -INF, INF), intersect(&alone, t, -INF, INF));
             }
         }
 
@@ -499,6 +772,148 @@ mod tests {
             prop_assume!(dir.abs().max_element() >= f32::MIN_POSITIVE);
             let hits = [t1, t2].iter().filter(|t| hit(o, dir, t).is_some()).count();
             prop_assert!(hits >= 1, "ray from {o} at {target} slipped through the edge");
+        }
+    }
+
+    /// The constants of [`EDGE_ERROR`]'s proof, evaluated in f64 (each
+    /// step here rounds by at most 2^-53 relative, far below the margins).
+    #[test]
+    fn the_edge_error_constant_covers_the_bound() {
+        let u = 2f64.powi(-24);
+        let k = f64::from(EDGE_ERROR);
+        let (c, f) = (f64::from(SHEAR_ERROR), f64::from(MAGNITUDE_FLOOR));
+        assert_eq!((k, c, f), (2f64.powi(-20), 2f64.powi(-22), 2f64.powi(-40)));
+        let gamma = ((1.0 + u).powi(3) - 1.0) / (1.0 - u).powi(3);
+        let c1 = u + gamma;
+        assert!(c1 < 4.001 * u);
+        // The shear's underflow term is covered by the floor.
+        assert!((1.0 + gamma) * 2f64.powi(-150) <= c1 * f);
+        // The products' underflow term is covered by u²·F², and the
+        // absolute terms of N by u·F.
+        assert!((1.0 + u) * 2f64.powi(-149) <= u * u * f * f);
+        assert!(2f64.powi(-148) <= u * f && 2f64.powi(-150) <= u * f * (1.0 - u).powi(3));
+        let c2 = c1 + (2.0 * u + u * u) * (1.0 + u);
+        let c3 = 2.0 * c1 * c1 + u * u;
+        assert!(c2 < 6.001 * u && c3 < 33.01 * u * u);
+        let lambda2 = (1.0 + u).powi(2) / (1.0 - u).powi(5);
+        assert!(c3 * lambda2 * (1.0 - u) / (2.0 * c2) <= c);
+        assert!((1.0 - u).powi(3) * k > 2.0 * c2 * lambda2);
+        // No value of the bound is subnormal.
+        let n = (1.0 - u) * f;
+        assert!(n > 2f64.powi(-41) && c * n > 2f64.powi(-63));
+        let t = (1.0 - u).powi(2) * (c * n) * n * k;
+        assert!(t > 2f64.powi(-124) && 2f64.powi(-124) > f64::from(f32::MIN_POSITIVE));
+    }
+
+    /// A vertex of the triangle at each of these magnitudes relative to
+    /// the others, so that the error bound is tested on lopsided edges.
+    fn lopsided(v: [Vec3; 3], which: usize, scale: f32) -> [Vec3; 3] {
+        let mut v = v;
+        v[which] = v[(which + 1) % 3] + (v[which] - v[(which + 1) % 3]) * scale;
+        v
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(3000))]
+
+        /// Wherever an f32 edge function lies beyond its error bound (and
+        /// det is finite) its sign is the exact one: on rays aimed exactly
+        /// at edges and vertices, from near and far, at several scales.
+        /// And the bound is not vacuous: a ray aimed at a point well inside
+        /// or outside is decided by the f32 signs alone.
+        #[test]
+        fn signs_beyond_the_bound_are_exact(
+            v in triangle_in(10.0),
+            o in vec3_in(10.0),
+            b1 in prop_oneof![Just(0.0f64), Just(1.0), Just(0.5), -0.25f64..1.25],
+            b2 in prop_oneof![Just(0.0f64), Just(0.5), -0.25f64..1.25],
+            scale in prop_oneof![Just(1.0f64), Just(1e-3), Just(1e3), Just(-1.0)],
+            world in prop_oneof![Just(1.0f32), Just(1e-20), Just(1e20), Just(2f32.powi(-130))],
+            shift in prop_oneof![Just(Vec3::ZERO), vec3_in(1e4)],
+            (which, squash) in (0usize..3, prop_oneof![Just(1.0f32), Just(1e-6), Just(1e6)]),
+        ) {
+            let v = lopsided(v, which, squash).map(|p| (p + shift) * world);
+            let o = (o + shift) * world;
+            let (d, _) = aimed_ray(o, &v, b1, b2, scale);
+            // Not a reject: tiny worlds make subnormal directions often
+            // enough to trip proptest's reject limit on long runs.
+            if !(d.is_finite() && d.abs().max_element() >= f32::MIN_POSITIVE) {
+                return Ok(());
+            }
+            let ray = ShearedRay::new(o, d);
+            let (e, b) = scalar_edges(&ray, &v);
+            let exact = exact_signs(&ray, &v);
+            if (e[0] + e[1] + e[2]).is_finite() {
+                for k in 0..3 {
+                    if e[k] > b {
+                        prop_assert_eq!(exact[k], Ordering::Greater, "edge {} of {:?}", k, v);
+                    }
+                    if e[k] < -b {
+                        prop_assert_eq!(exact[k], Ordering::Less, "edge {} of {:?}", k, v);
+                    }
+                }
+            }
+            let w = 1.0 - b1 - b2;
+            let clear = |x: f64| x.abs() > 1e-3;
+            let well_placed = clear(b1) && clear(b2) && clear(w);
+            let (reference, _) = (reference(o, d, &v), ());
+            let not_grazing = reference.is_some_and(|r| r.3 > MIN_COS);
+            if world == 1.0 && squash == 1.0 && shift == Vec3::ZERO && well_placed && not_grazing {
+                prop_assert!(e.iter().all(|x| x.abs() > b), "{:?} {:?}", e, b);
+            }
+        }
+    }
+
+    #[test]
+    fn a_shear_that_underflows_decides_everything_exactly() {
+        // d[kx]/d[kz] = 1e-40: subnormal, its rounding is not relative.
+        let ray = ShearedRay::new(Vec3::new(0.0, 0.0, 1.0), Vec3::new(1e-40, 0.0, -1.0));
+        assert_eq!(ray.sigma, Vec4::INFINITY);
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        assert_eq!(candidates4(&ray, [&v; 4]), 0b1111);
+        assert!(intersect(&ray, &v, 0.0, INF).is_some());
+        // The vertex at the origin is hit exactly; a hair beside it is not.
+        let beside = [
+            Vec3::new(1e-40, 0.0, 0.0),
+            Vec3::X,
+            Vec3::new(1e-40, 1.0, 0.0),
+        ];
+        let straight = ShearedRay::new(Vec3::new(0.0, 0.5, 1.0), Vec3::new(0.0, 0.0, -1.0));
+        assert_eq!(straight.sigma, Vec4::ZERO);
+        assert!(intersect(&straight, &beside, 0.0, INF).is_none());
+        assert!(intersect(&straight, &v, 0.0, INF).is_some());
+        // Zero components are exact shears.
+        assert_eq!(ShearedRay::new(Vec3::ZERO, Vec3::NEG_Z).sigma, Vec4::ZERO);
+    }
+
+    /// Rays exactly through a vertex or an edge point of the triangle (the
+    /// direction dyadic, so that the origin one direction back is exact):
+    /// a hit, on both faces, though the shear rounds (d[kx]/d[kz] = 6/17).
+    #[test]
+    fn exact_edges_and_vertices_are_hit() {
+        let v = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.5),
+        ];
+        let d = Vec3::new(0.375, -0.8125, 1.0625);
+        for target in [
+            v[0],
+            v[1],
+            v[2],
+            Vec3::new(0.5, 0.0, 0.0),
+            Vec3::new(0.0, 0.5, 0.25),
+        ] {
+            for sign in [1.0, -1.0] {
+                let o = target - d * sign;
+                assert_eq!(o.as_dvec3(), target.as_dvec3() - (d * sign).as_dvec3());
+                let ray = ShearedRay::new(o, d * sign);
+                let signs = exact_signs(&ray, &v);
+                assert!(signs.contains(&Ordering::Equal), "{signs:?}");
+                assert!(!(signs.contains(&Ordering::Less) && signs.contains(&Ordering::Greater)));
+                assert!(intersect(&ray, &v, 0.0, INF).is_some(), "{target} from {o}");
+                assert!(intersect(&ray, &[v[0], v[2], v[1]], 0.0, INF).is_some());
+            }
         }
     }
 
@@ -731,7 +1146,7 @@ mod tests {
             assert_eq!(mesh.escapes(o), Vec::<Vec3>::new(), "moved from {o}");
         }
         // So small that every f32 edge product underflows to 0.0: only the
-        // f64 fallback sees any sign at all.
+        // exact path sees any sign at all.
         const TINY: f32 = 1e-24;
         let tiny = |l: [i32; 3]| tilt() * (lattice(l) * (TINY / N as f32));
         let mesh = Mesh::octahedron(N, &tiny);
