@@ -6,6 +6,7 @@ use analysis::Experiment;
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use grid_build::Resolution;
+use grid_build::{NestedOptions, SubdivisionRule};
 use grid_core::{Layout, Structure};
 
 /// Ray tracing on a uniform grid (Cleary & Wyvill 1988).
@@ -51,6 +52,13 @@ pub struct GridArgs {
     /// into sub-grids of their own resolution).
     #[arg(long, value_enum, default_value_t = StructureArg::Uniform)]
     pub structure: StructureArg,
+    /// How a nested grid's levels are sized: cost (the paper's model, (10),
+    /// applied to each top voxel alone; the top level 8× coarser than the
+    /// best uniform grid) or density (Kalojanov et al.'s two-level grid at
+    /// hagrid's defaults: 0.12 top voxels per primitive, 2.4 sub-voxels per
+    /// primitive a top voxel lists).
+    #[arg(long, value_enum, default_value_t = NestedRuleArg::Cost)]
+    pub nested_rule: NestedRuleArg,
     /// Grid resolution: auto (the paper's cost model), n (about n³ cubic voxels) or nx,ny,nz
     /// (a nested grid's top level).
     #[arg(long, default_value = "auto")]
@@ -76,6 +84,18 @@ impl GridArgs {
         }
     }
 
+    /// The nested grid's shape for `--nested-rule`.
+    pub fn nested(&self) -> NestedOptions {
+        let rule = match self.nested_rule {
+            NestedRuleArg::Cost => SubdivisionRule::CostModel,
+            NestedRuleArg::Density => SubdivisionRule::HAGRID_DENSITY,
+        };
+        NestedOptions {
+            rule,
+            ..NestedOptions::default()
+        }
+    }
+
     pub fn layout(&self) -> Layout {
         match self.layout {
             LayoutArg::Hashed => Layout::Hashed,
@@ -88,6 +108,12 @@ impl GridArgs {
 pub enum StructureArg {
     Uniform,
     Nested,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NestedRuleArg {
+    Cost,
+    Density,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]

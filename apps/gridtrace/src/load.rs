@@ -95,7 +95,7 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         layout: grid.layout(),
         memory_budget: grid.memory_budget,
         model,
-        ..GridOptions::default()
+        nested: grid.nested(),
     };
     // The error names the scene and says the grid could not be built.
     let built = MeshGrid::build(&mesh, &name, &grid_options)?;

@@ -48,4 +48,4 @@ pub use cost::{
     ray_overhead,
 };
 pub use order::morton_order;
-pub use subdivision::{NestedOptions, nested_top};
+pub use subdivision::{NestedOptions, SubdivisionRule, nested_top};

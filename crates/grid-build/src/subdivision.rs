@@ -17,11 +17,43 @@ use grid_core::{Aabb, GridError, GridSpec, MAX_SUBDIVISION_LOG2, Polygon};
 
 use crate::cost::{CostModel, Geometry};
 
-/// How a nested grid is shaped: how much coarser its top level is than
-/// the uniform grid the cost model would choose, and what the per-voxel
-/// choice of sub-grids weighs.
+/// How a nested grid's top level and its sub-grids are sized.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SubdivisionRule {
+    /// The paper's cost model: the top level `top_coarsening` times coarser
+    /// than the best uniform grid by (10), each top voxel cut at the n that
+    /// (10) applied to the voxel alone (plus the sub-walk's set-up) says is
+    /// cheapest (Jevans and Wyvill's question, answered by the paper's model).
+    CostModel,
+    /// Kalojanov, Billeter and Slusallek's two-level grid (2011), as
+    /// hagrid's defaults size it: `top` top voxels per primitive over the
+    /// scene, and `leaf` sub-voxels per primitive a top voxel lists (each
+    /// axis rounded to a power of two), with no cost model at all.
+    Density {
+        /// Top voxels per primitive (hagrid: 0.12).
+        top: f64,
+        /// Sub-voxels per listed primitive in each top voxel (hagrid: 2.4).
+        leaf: f64,
+    },
+}
+
+impl SubdivisionRule {
+    /// Kalojanov et al.'s densities as hagrid's defaults give them.
+    pub const HAGRID_DENSITY: SubdivisionRule = SubdivisionRule::Density {
+        top: 0.12,
+        leaf: 2.4,
+    };
+}
+
+/// How a nested grid is shaped: by which rule, how much coarser its top
+/// level is than the uniform grid the cost model would choose, and what
+/// the per-voxel choice of sub-grids weighs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NestedOptions {
+    /// The rule that sizes both levels; the fields below are the cost
+    /// model's ([`SubdivisionRule::CostModel`]), except the memory cap,
+    /// which binds either rule.
+    pub rule: SubdivisionRule,
     /// Top voxels per voxel of the best uniform grid (by the cost model) of
     /// the same scene, as a divisor: 8 halves the resolution per axis.
     pub top_coarsening: f64,
@@ -38,6 +70,7 @@ pub struct NestedOptions {
 impl Default for NestedOptions {
     fn default() -> Self {
         NestedOptions {
+            rule: SubdivisionRule::CostModel,
             top_coarsening: 8.0,
             t_sub: 12.0,
             sub_voxels_per_reference: 2.0,
@@ -45,11 +78,21 @@ impl Default for NestedOptions {
     }
 }
 
-/// The top level of a nested grid for a scene whose best uniform grid
-/// (by the cost model) is `uniform`: `options.top_coarsening` times fewer
-/// voxels over the same box.
-pub fn nested_top(uniform: &GridSpec, options: &NestedOptions) -> Result<GridSpec, GridError> {
-    let voxels = uniform.voxel_count() as f64 / options.top_coarsening.max(1.0);
+/// The top level of a nested grid over `primitives` primitives for a
+/// scene whose best uniform grid (by the cost model) is `uniform`: by the
+/// cost model, `options.top_coarsening` times fewer voxels over the same
+/// box; by density, `top` voxels per primitive.
+pub fn nested_top(
+    uniform: &GridSpec,
+    primitives: usize,
+    options: &NestedOptions,
+) -> Result<GridSpec, GridError> {
+    let voxels = match options.rule {
+        SubdivisionRule::CostModel => {
+            uniform.voxel_count() as f64 / options.top_coarsening.max(1.0)
+        }
+        SubdivisionRule::Density { top, .. } => top * primitives as f64,
+    };
     GridSpec::cubic(uniform.bounds(), voxels.max(1.0) as u64)
 }
 
@@ -97,27 +140,43 @@ pub(crate) fn choose(
         circumference_sum / n / side,
         &cube,
     );
-    let mut best = (f64::INFINITY, 0u8);
     let cap = options.sub_voxels_per_reference * n;
-    for l in 0..=MAX_SUBDIVISION_LOG2 {
-        let cuts = f64::from(1u32 << l);
-        if l > 0 && cuts * cuts * cuts > cap {
-            break;
+    let best_l = match options.rule {
+        SubdivisionRule::CostModel => cheapest(model, options, &g, cap),
+        SubdivisionRule::Density { leaf, .. } => {
+            // Cubic sub-voxels, leaf·N of them (at least one), under the cap.
+            let wanted = (leaf * n).min(cap.max(1.0)).max(1.0);
+            (wanted.log2() / 3.0)
+                .round()
+                .clamp(0.0, f64::from(MAX_SUBDIVISION_LOG2)) as u8
         }
-        let setup = if l == 0 { 0.0 } else { options.t_sub };
-        let t = model.time_per_ray(&g, cuts) + setup;
-        if t < best.0 {
-            best = (t, l);
-        }
-    }
+    };
     // Per axis: as near cubic sub-voxels as powers of two allow.
-    let l = f64::from(best.1);
+    let l = f64::from(best_l);
     let per_axis = |e: f64| {
         (l + (e / side).log2())
             .round()
             .clamp(0.0, f64::from(MAX_SUBDIVISION_LOG2)) as u8
     };
     [per_axis(extent.x), per_axis(extent.y), per_axis(extent.z)]
+}
+
+/// log2 of the cheapest cuts per side by (10) for a voxel of geometry `g`
+/// (in its own units), within `cap` sub-voxels.
+fn cheapest(model: &CostModel, options: &NestedOptions, g: &Geometry, cap: f64) -> u8 {
+    let mut best = (f64::INFINITY, 0u8);
+    for l in 0..=MAX_SUBDIVISION_LOG2 {
+        let cuts = f64::from(1u32 << l);
+        if l > 0 && cuts * cuts * cuts > cap {
+            break;
+        }
+        let setup = if l == 0 { 0.0 } else { options.t_sub };
+        let t = model.time_per_ray(g, cuts) + setup;
+        if t < best.0 {
+            best = (t, l);
+        }
+    }
+    best.1
 }
 
 /// A primitive's area and circumference clipped to what can lie inside a
@@ -159,5 +218,24 @@ mod tests {
         );
         assert!(flat[0] > flat[2], "{flat:?}");
         assert!(flat.iter().all(|&l| l <= MAX_SUBDIVISION_LOG2));
+    }
+
+    #[test]
+    fn the_density_rule_gives_leaf_sub_voxels_per_primitive() {
+        let model = CostModel::MEASURED;
+        let o = NestedOptions {
+            rule: SubdivisionRule::HAGRID_DENSITY,
+            ..NestedOptions::default()
+        };
+        let e = DVec3::ONE;
+        // 2.4 · 1 rounds to one sub-voxel; 2.4 · 400 = 960 to 8³ = 512
+        // (log2 960 / 3 = 3.3), within the cap of 2 · 400.
+        assert_eq!(choose(&model, &o, e, 1, 0.001, 0.1), [0; 3]);
+        assert_eq!(choose(&model, &o, e, 400, 0.2, 40.0), [3; 3]);
+        // The density rule's top level: 0.12 voxels per primitive.
+        let bounds = Aabb::new(Vec3::ZERO, Vec3::ONE).expect("a unit box");
+        let uniform = GridSpec::cubic(bounds, 1000).expect("a grid");
+        let top = nested_top(&uniform, 10_000, &o).expect("a grid");
+        assert!((1000..=1331).contains(&top.voxel_count()), "{top:?}");
     }
 }

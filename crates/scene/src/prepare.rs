@@ -185,8 +185,8 @@ impl MeshGrid {
         if options.structure == Structure::Nested && options.resolution == Resolution::Auto {
             // The top level of a nested grid is coarser than the uniform
             // optimum; the cost model then cuts each of its voxels.
-            choice.spec =
-                grid_build::nested_top(&choice.spec, &options.nested).map_err(grid_error)?;
+            choice.spec = grid_build::nested_top(&choice.spec, stats.count, &options.nested)
+                .map_err(grid_error)?;
             choice.n = (choice.spec.voxel_count() as f64).cbrt();
         }
         let build = BuildOptions {
