@@ -360,11 +360,13 @@ pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -
 /// the error bound on opposite sides of zero).
 ///
 /// Lane i computes exactly the f32 operations, in the same order, that
-/// [`intersect`] computes for triangle i, and rejects on its first rule
-/// (the ray's bound for its whole box, [`ShearedRay::within`]), so it
-/// clears a bit only when [`intersect`] would return None without the
-/// exact path; every other lane goes to [`intersect`] itself, which keeps
-/// the whole test exact and the hits bit-identical.
+/// [`intersect`] computes for triangle i, and rejects by its two rules
+/// (the ray's bound for its whole box, then for the lanes that leaves the
+/// triangle's own bound, which the box bound never contradicts: it is at
+/// least as large), so it clears a bit only when
+/// [`intersect`] would return None without the exact path; every other
+/// lane goes to [`intersect`] itself, which keeps the whole test exact and
+/// the hits bit-identical.
 #[inline]
 pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     let [kx, ky, kz] = ray.k;
@@ -375,21 +377,37 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     let lanes =
         |j: usize, k: usize| Vec4::new(at(&a[j], k), at(&b[j], k), at(&c[j], k), at(&d[j], k));
     let sheared = |j: usize| ray.shear_lanes(lanes(j, kx), lanes(j, ky), lanes(j, kz));
-    let [[x0, y0, ..], [x1, y1, ..], [x2, y2, ..]] = [sheared(0), sheared(1), sheared(2)];
+    let [[x0, y0, r0, z0], [x1, y1, r1, z1], [x2, y2, r2, z2]] =
+        [sheared(0), sheared(1), sheared(2)];
     // U, V, W as in `intersect`: edge p→q gives q.x·p.y − q.y·p.x.
     let eu = x2 * y1 - y2 * x1;
     let ev = x0 * y2 - y0 * x2;
     let ew = x1 * y0 - y1 * x0;
     let det = eu + ev + ew;
     let finite = det.abs().cmplt(Vec4::INFINITY);
-    // The ray's bound for its whole box: looser than a triangle's own, so
-    // a few certain misses more go on to `intersect`, but free here.
-    let bound = ray.box_bound;
-    let below = -bound;
-    let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
-    let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
-    let rejected = finite & positive & negative;
-    !rejected.bitmask() & 0b1111
+    let rejected_by = |bound: Vec4| {
+        let below = -bound;
+        let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
+        let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
+        (finite & positive & negative).bitmask() & 0b1111
+    };
+    // First the ray's bound for its whole box ([`ShearedRay::within`]),
+    // which costs nothing here and rejects most lists of a ray that starts
+    // near the mesh (a bounce or shadow ray).
+    let rejected = rejected_by(ray.box_bound);
+    if rejected == 0b1111 {
+        return 0;
+    }
+    // Then each triangle's own bound, exactly as `intersect` computes it
+    // (max is exact, so the order of the three does not matter). The box
+    // bound grows with the box's distance from the origin, a triangle's
+    // own with its distance from the ray: from a camera far from a fine
+    // mesh, the box bound alone would send most certain misses on to
+    // `intersect` (bunny primary rays: 32.1M instructions, against 23.1M
+    // before the exact decisions; 26.1M with this second rule, bounce
+    // rays 91.3M → 92.4M, shadow rays unchanged at 75.8M).
+    let own = ray.bound(r0.max(r1).max(r2), z0.max(z1).max(z2));
+    !(rejected | rejected_by(own)) & 0b1111
 }
 
 /// The exact decision, for a triangle some edge function of which lies
