@@ -636,8 +636,8 @@ mod tests {
         }
 
         /// The four-lane prefilter rejects exactly the lanes whose edge
-        /// functions are beyond the ray's box bound on both sides of zero
-        /// (same operations, same bits as the one-lane test), the box bound
+        /// functions are beyond the triangle's own bound on both sides of
+        /// zero (same operations, same bits as the one-lane test), the box bound
         /// covers every triangle in the box (it is at least each one's own
         /// bound), and what it rejects are exact misses: it never rejects a
         /// triangle the one-lane test hits or sends to the exact path.
@@ -663,9 +663,12 @@ mod tests {
             for (i, t) in tris.iter().enumerate() {
                 let (e, own) = scalar_edges(&ray, t);
                 prop_assert!(b >= own || b.is_nan() || own.is_nan(), "box bound {} below {}", b, own);
+                // The box bound is a shortcut: it is at least the own
+                // bound, so what it rejects the own bound rejects too, and
+                // the lanes rejected are exactly the own bound's.
                 let det = e[0] + e[1] + e[2];
-                let positive = e.iter().any(|&x| x > b);
-                let negative = e.iter().any(|&x| x < -b);
+                let positive = e.iter().any(|&x| x > own);
+                let negative = e.iter().any(|&x| x < -own);
                 let rejected = det.is_finite() && positive && negative;
                 prop_assert_eq!(mask >> i & 1 == 0, rejected, "lane {}", i);
                 if rejected {
