@@ -1,7 +1,7 @@
 //! Serialising a built grid to bytes and back, so a grid baked on a host
 //! can ship to a device that links only grid-core.
 //!
-//! Format (little-endian, version 2):
+//! Format (little-endian, version 3):
 //! ```text
 //! magic "GRIDTRC\0" | version u32 | structure u32 (0 uniform hashed,
 //!             1 uniform dense, 2 nested)
@@ -16,8 +16,27 @@
 //!             (the VoxelLists form)
 //! nested:  cells u32×C | subdivisions u32×C (log2 per axis, x | y<<8 | z<<16)
 //!             | offsets u32×(S+1) | references u32×R (the NestedLists form)
+//! the traced tables, as the grid holds them (N voxels of the top level):
+//!   bit table u32×⌈N/32⌉ (bit p is bit p%32 of word p/32)
+//!   uniform hashed: hash slots [voxel u32, list u32]×H (H = the table
+//!             size for C cells, `hash::slots_for`; empty slots 0xFFFFFFFF)
+//!   uniform dense:  per-voxel offsets u32×(N+1)
+//!   nested:         per-top-voxel records [first sub-voxel u32,
+//!             subdivision u32]×N (zero for an empty top voxel)
 //! checksum u64 (FNV-1a of every byte before it)
 //! ```
+//! Every section starts at a multiple of 4 bytes, so a grid whose bytes
+//! start 4-byte aligned is read in place ([`crate::GridView::in_place`]) on
+//! a little-endian target: each array of the traced grid is a slice of
+//! the bytes, nothing is copied. The tables are what a loaded grid derives
+//! from its lists; reading checks them against the lists (both readers,
+//! with the same functions: `bits::bit_words`, `VoxelHash::borrowed`,
+//! `DenseIndex::borrowed`, `nested::tops_of`), so a byte string is traced
+//! the same whichever way it is read.
+//!
+//! Version 2 had no tables (a device had to rebuild them in its heap);
+//! [`Grid::from_bytes`] still reads it, the in-place reader asks for the
+//! grid to be baked again.
 //! Version 1 had no primitive numbers: its grids name triangles in the
 //! order the grid stored them, which since the Morton order is not the
 //! order of the model file, so a device would report numbers that name no
@@ -32,14 +51,21 @@ use alloc::vec::Vec;
 
 use glam::Vec3;
 
+use crate::bits::{BitTable, bit_words, words_for};
 use crate::error::GridError;
-use crate::grid::{Grid, Voxels};
-use crate::lists::{Layout, NestedLists, VoxelLists};
+use crate::grid::{Grid, GridView, Voxels, check_primitives};
+use crate::hash::{DenseIndex, VoxelHash, slots_for};
+use crate::lists::{Layout, NestedLists, VoxelLists, check_nested_lists, check_voxel_lists};
+use crate::nested::{Nested, Top, tops_of};
 use crate::polygon::Polygon;
+use crate::refs::POLYGON_REF;
 use crate::spec::{Aabb, GridSpec};
+use crate::uniform::{Index, Uniform, check_in_range};
 
 const MAGIC: &[u8; 8] = b"GRIDTRC\0";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
+/// The last version without the traced tables.
+const VERSION_WITHOUT_TABLES: u32 = 2;
 /// Fixed-size part: magic, version, structure, bounds, resolution, seven counts.
 const HEADER_BYTES: usize = 8 + 4 + 4 + 24 + 12 + 28;
 /// The structure codes.
@@ -87,7 +113,7 @@ struct Body {
     subs: usize,
 }
 
-fn body(grid: &Grid) -> Body {
+fn body(grid: &GridView<'_>) -> Body {
     let triangles = grid.triangles().len();
     match grid.voxels() {
         Voxels::Uniform(u) => {
@@ -120,7 +146,7 @@ fn body(grid: &Grid) -> Body {
     }
 }
 
-pub(crate) fn write(grid: &Grid) -> Vec<u8> {
+pub(crate) fn write(grid: &GridView<'_>) -> Vec<u8> {
     let spec = grid.spec();
     let body = body(grid);
     let mut out = Vec::new();
@@ -182,6 +208,22 @@ pub(crate) fn write(grid: &Grid) -> Vec<u8> {
     for part in [&body.cells, &body.log2, &body.offsets, &body.refs] {
         u32s(&mut out, &mut part.iter().copied());
     }
+    match grid.voxels() {
+        Voxels::Uniform(u) => {
+            u32s(&mut out, &mut u.bits().raw().iter().copied());
+            match u.index() {
+                Index::Hashed { hash, .. } => {
+                    u32s(&mut out, &mut hash.raw().iter().flatten().copied());
+                }
+                Index::Dense(dense) => u32s(&mut out, &mut dense.raw().iter().copied()),
+            }
+        }
+        Voxels::Nested(n) => {
+            u32s(&mut out, &mut n.bits().raw().iter().copied());
+            let tops = n.tops().iter();
+            u32s(&mut out, &mut tops.flat_map(|t| [t.first, pack(t.log2)]));
+        }
+    }
     let sum = fnv1a(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
@@ -219,14 +261,37 @@ impl Reader<'_> {
     }
 }
 
-pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
-    let bad = |reason, offset| GridError::BadBytes { reason, offset };
+/// What the header says, checked: the version, the structure, the grid's
+/// box and resolution, the counts, and where the traced tables start (in
+/// 4-byte words after the header) and how long they are.
+struct Header {
+    version: u32,
+    code: u32,
+    spec: GridSpec,
+    /// T, P, V, C, R, I, S (see the format).
+    counts: [u64; 7],
+    /// Words before the tables, and the tables' words (0 in version 2).
+    lists_words: u64,
+    table_words: u64,
+    /// Where the checksum starts.
+    body: usize,
+}
+
+/// [`GridError::BadBytes`].
+fn bad(reason: &'static str, offset: usize) -> GridError {
+    GridError::BadBytes { reason, offset }
+}
+
+/// Reads and checks the header, the length against the counts, and the
+/// checksum: what both readers do first.
+fn header(bytes: &[u8]) -> Result<Header, GridError> {
     if bytes.len() < HEADER_BYTES + 8 || &bytes[..8] != MAGIC {
         return Err(bad("not a gridtrace grid (bad magic or too short)", 0));
     }
     let mut r = Reader { bytes, at: 8 };
-    match r.u32()? {
-        VERSION => {}
+    let version = r.u32()?;
+    match version {
+        VERSION | VERSION_WITHOUT_TABLES => {}
         1 => {
             return Err(bad(
                 "version 1 grids carry no primitive numbers of the model file (triangles are named in the grid's storage order); bake the grid again",
@@ -258,14 +323,26 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
             HEADER_BYTES - 4,
         ));
     }
+    let spec = GridSpec::new(Aabb::new(min, max)?, resolution)?;
     // 4-byte words after the header, then the checksum.
     let lists = if code == NESTED {
         c + c + (subs + 1) + refs
     } else {
         c + (c + 1) + refs
     };
-    let words = 9 * t + p + 3 * v + ids + lists;
-    let expected = HEADER_BYTES as u64 + 4 * words + 8;
+    let lists_words = 9 * t + p + 3 * v + ids + lists;
+    let voxels = spec.voxel_count() as u64;
+    let table_words = if version == VERSION_WITHOUT_TABLES {
+        0
+    } else {
+        words_for(spec.voxel_count()) as u64
+            + match code {
+                UNIFORM_HASHED => 2 * slots_for(c as usize) as u64,
+                UNIFORM_DENSE => voxels + 1,
+                _ => 2 * voxels,
+            }
+    };
+    let expected = HEADER_BYTES as u64 + 4 * (lists_words + table_words) + 8;
     if bytes.len() as u64 != expected {
         return Err(bad(
             "length does not match the counts in the header",
@@ -278,8 +355,79 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
     if fnv1a(&bytes[..body]) != u64::from_le_bytes(sum) {
         return Err(bad("checksum mismatch", body));
     }
+    Ok(Header {
+        version,
+        code,
+        spec,
+        counts,
+        lists_words,
+        table_words,
+        body,
+    })
+}
 
-    let spec = GridSpec::new(Aabb::new(min, max)?, resolution)?;
+/// The traced tables of a grid, checked against its lists.
+enum Tables<'b> {
+    Hashed(BitTable<'b>, VoxelHash<'b>),
+    Dense(BitTable<'b>, DenseIndex<'b>),
+    Nested(BitTable<'b>, &'b [Top]),
+}
+
+/// Checks the stored tables `words` (the tables' section, aligned) against
+/// the lists (`cells`, the packed subdivisions `log2` of a nested grid,
+/// the CSR `offsets` of a uniform grid; all checked): the bit table marks
+/// exactly the cells, the voxel table finds each cell's list, the top
+/// records are the ones a loaded grid makes. `at` is the section's offset
+/// in the bytes, for the errors.
+fn tables<'b>(
+    h: &Header,
+    words: &'b [u32],
+    cells: &[u32],
+    log2: &[u32],
+    offsets: &[u32],
+    at: usize,
+) -> Result<Tables<'b>, GridError> {
+    let voxels = h.spec.voxel_count();
+    let (bits, rest) = words.split_at(words_for(voxels).min(words.len()));
+    if !bit_words(voxels, cells).eq(bits.iter().copied()) {
+        return Err(bad(
+            "the bit table does not mark exactly the listed voxels",
+            at,
+        ));
+    }
+    let bits = BitTable::borrowed(bits);
+    let at = at + 4 * words_for(voxels);
+    match h.code {
+        UNIFORM_HASHED => {
+            let slots: &[[u32; 2]] = bytemuck::try_cast_slice(rest)
+                .map_err(|_| bad("the hash table is cut short", at))?;
+            let hash = VoxelHash::borrowed(slots, cells).ok_or(bad(
+                "the hash table does not find each listed voxel's list",
+                at,
+            ))?;
+            Ok(Tables::Hashed(bits, hash))
+        }
+        UNIFORM_DENSE => {
+            let dense = DenseIndex::borrowed(rest, voxels, cells, offsets)
+                .ok_or(bad("the per-voxel offsets are not the lists'", at))?;
+            Ok(Tables::Dense(bits, dense))
+        }
+        _ => {
+            let tops: &[Top] = bytemuck::try_cast_slice(rest)
+                .map_err(|_| bad("the top-voxel records are cut short", at))?;
+            let log2 = |k: usize| unpack(log2[k]).unwrap_or_default();
+            if tops.len() != voxels || !tops_of(voxels, cells, log2).eq(tops.iter().copied()) {
+                return Err(bad("the top-voxel records are not the lists'", at));
+            }
+            Ok(Tables::Nested(bits, tops))
+        }
+    }
+}
+
+pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
+    let h = header(bytes)?;
+    let (code, spec) = (h.code, h.spec);
+    let [t, p, v, c, refs, ids, subs] = h.counts;
     // What the grid will allocate: bit table, voxel table, lists, objects.
     let voxels = spec.voxel_count() as u64;
     let table = match code {
@@ -287,11 +435,15 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         UNIFORM_DENSE => 4 * voxels,
         _ => 8 * voxels,
     };
-    let needed = voxels / 8 + table + 4 * words + 64 * p;
+    let needed = voxels / 8 + table + 4 * (h.lists_words + h.table_words) + 64 * p;
     if needed > limit {
         return Err(GridError::OverBudget { needed, limit });
     }
 
+    let mut r = Reader {
+        bytes,
+        at: HEADER_BYTES,
+    };
     let mut triangles = Vec::with_capacity(t as usize);
     for _ in 0..t {
         triangles.push([r.vec3()?, r.vec3()?, r.vec3()?]);
@@ -306,21 +458,24 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         polygons.push(Polygon::new(i, vertices)?);
     }
     let ids = r.u32s(ids as usize)?;
+    let cells = r.u32s(c as usize)?;
+    let log2_at = r.at;
+    let log2 = r.u32s(if code == NESTED { c as usize } else { 0 })?;
+    let offsets = r.u32s(if code == NESTED {
+        subs as usize + 1
+    } else {
+        c as usize + 1
+    })?;
+    let list_refs = r.u32s(refs as usize)?;
+    let tables_at = r.at;
+    let stored = r.u32s(h.table_words as usize)?;
     let grid = if code == NESTED {
-        let cells = r.u32s(c as usize)?;
-        let at = r.at;
-        let log2 = r
-            .u32s(c as usize)?
-            .into_iter()
-            .map(unpack)
+        let unpacked = log2
+            .iter()
+            .map(|&w| unpack(w))
             .collect::<Option<Vec<_>>>()
-            .ok_or(bad("a subdivision word with its top byte set", at))?;
-        let lists = NestedLists::new(
-            cells,
-            log2,
-            r.u32s(subs as usize + 1)?,
-            r.u32s(refs as usize)?,
-        )?;
+            .ok_or(bad("a subdivision word with its top byte set", log2_at))?;
+        let lists = NestedLists::new(cells.clone(), unpacked, offsets.clone(), list_refs)?;
         Grid::new_nested(spec, triangles, polygons, lists)?
     } else {
         let layout = if code == UNIFORM_HASHED {
@@ -328,16 +483,101 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         } else {
             Layout::Dense
         };
-        let lists = VoxelLists::new(
-            r.u32s(c as usize)?,
-            r.u32s(c as usize + 1)?,
-            r.u32s(refs as usize)?,
-        )?;
+        let lists = VoxelLists::new(cells.clone(), offsets.clone(), list_refs)?;
         Grid::new(spec, triangles, polygons, lists, layout)?
     };
+    if h.version != VERSION_WITHOUT_TABLES {
+        tables(&h, &stored, &cells, &log2, &offsets, tables_at)?;
+    }
     if ids.is_empty() {
         Ok(grid)
     } else {
         grid.with_ids(ids)
     }
+}
+
+/// Reads `bytes` in place (see [`GridView::in_place`]): the same checks as
+/// [`read`], on slices of the bytes.
+pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
+    if cfg!(target_endian = "big") {
+        return Err(bad(
+            "a grid is read in place on little-endian targets only; load it with Grid::from_bytes",
+            0,
+        ));
+    }
+    let h = header(bytes)?;
+    if h.version == VERSION_WITHOUT_TABLES {
+        return Err(bad(
+            "version 2 grids have no traced tables to read in place; bake the grid again",
+            8,
+        ));
+    }
+    let [t, p, v, c, refs, ids, subs] = h.counts.map(|n| n as usize);
+    if p != 0 || v != 0 {
+        return Err(bad(
+            "a grid with polygons cannot be read in place (their cell records are derived when loading); load it with Grid::from_bytes",
+            HEADER_BYTES - 24,
+        ));
+    }
+    let words: &[u32] = bytemuck::try_cast_slice(&bytes[HEADER_BYTES..h.body]).map_err(|_| {
+        bad(
+            "the bytes are not 4-byte aligned; embed them with an alignment (a #[repr(align(4))] wrapper around include_bytes!)",
+            0,
+        )
+    })?;
+    // The sections, in the order of the format; the length check made
+    // every one of them lie inside `words`.
+    let mut rest = words;
+    let mut take = |n: usize| {
+        let (section, after) = rest.split_at(n.min(rest.len()));
+        rest = after;
+        section
+    };
+    let triangles: &[[glam::Vec3; 3]] = bytemuck::try_cast_slice(take(9 * t))
+        .map_err(|_| bad("the triangles are cut short", HEADER_BYTES))?;
+    let ids = take(ids);
+    let cells = take(c);
+    let log2 = take(if h.code == NESTED { c } else { 0 });
+    let offsets = take(if h.code == NESTED { subs + 1 } else { c + 1 });
+    let list_refs = take(refs);
+    let table = take(h.table_words as usize);
+    let tables_at = bytes.len() - 8 - 4 * table.len();
+
+    check_primitives(&h.spec, triangles, &[])?;
+    if h.code == NESTED {
+        if let Some(k) = log2.iter().position(|&w| unpack(w).is_none()) {
+            let at = HEADER_BYTES + 4 * (9 * t + ids.len() + c + k);
+            return Err(bad("a subdivision word with its top byte set", at));
+        }
+        let unpacked = log2.iter().map(|&w| unpack(w).unwrap_or_default());
+        check_nested_lists(cells, unpacked, offsets, list_refs, |_| {})?;
+    } else {
+        check_voxel_lists(cells, offsets, list_refs)?;
+    }
+    check_in_range(&h.spec, cells, list_refs, t as u64)?;
+    if list_refs.len() as u64 >= u64::from(POLYGON_REF) {
+        return Err(GridError::TooLarge {
+            what: "references",
+            count: list_refs.len() as u64,
+        });
+    }
+    let voxels = match tables(&h, table, cells, log2, offsets, tables_at)? {
+        Tables::Hashed(bits, hash) => {
+            let index = Index::Hashed {
+                hash,
+                offsets: offsets.into(),
+            };
+            Voxels::Uniform(Uniform::borrowed(h.spec, bits, index, list_refs))
+        }
+        Tables::Dense(bits, dense) => Voxels::Uniform(Uniform::borrowed(
+            h.spec,
+            bits,
+            Index::Dense(dense),
+            list_refs,
+        )),
+        Tables::Nested(bits, tops) => {
+            Voxels::Nested(Nested::borrowed(h.spec, bits, tops, offsets, list_refs))
+        }
+    };
+    Ok(GridView::borrowed(triangles, ids, voxels))
 }

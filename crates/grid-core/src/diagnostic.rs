@@ -8,12 +8,12 @@ use core::ops::ControlFlow;
 use glam::{DVec3, Vec3};
 
 use crate::fixed::Fixed;
-use crate::grid::{Grid, Voxels};
+use crate::grid::{GridView, Voxels};
 use crate::ray::Ray;
 use crate::traverse::{CellSpan, Span, Visit};
 use crate::uniform::Uniform;
 
-/// What a voxel of the walk looked like (see [`Grid::walk`]).
+/// What a voxel of the walk looked like (see [`crate::GridView::walk`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VoxelVisit {
     /// The voxel (i, j, k) (a nested grid's top voxel).
@@ -52,9 +52,9 @@ fn voxel_box(spec: &crate::GridSpec, v: [u32; 3], r: [u32; 3], s: [u32; 3]) -> (
     )
 }
 
-/// [`Grid::walk`]'s visitor over a uniform grid.
+/// [`crate::GridView::walk`]'s visitor over a uniform grid.
 struct Diagnostic<'a, F> {
-    grid: &'a Uniform,
+    grid: &'a Uniform<'a>,
     span: Span,
     delta: [Fixed; 3],
     f: F,
@@ -87,7 +87,7 @@ impl<F: FnMut(&VoxelVisit) -> ControlFlow<()>> Visit for Diagnostic<'_, F> {
     }
 }
 
-impl Grid {
+impl GridView<'_> {
     /// Walks the voxels `ray` passes through, in order, empty ones
     /// included (for a nested grid, the sub-voxels of each subdivided
     /// voxel), calling `f` for each until it returns `Break` (the paper's

@@ -17,6 +17,7 @@
 //! of each ([`Grid::with_ids`]); a [`Hit`] reports that number, looked up
 //! once per query, as Embree reports its caller's primitive ids.
 
+use alloc::borrow::Cow;
 use alloc::vec::Vec;
 
 use glam::Vec3;
@@ -28,7 +29,7 @@ use crate::polygon::Polygon;
 use crate::query::{Collect, Hit, Nearest, Occluded, Query, Records};
 use crate::ray::Ray;
 use crate::refs::References;
-use crate::scratch::Scratch;
+use crate::scratch::ScratchView;
 use crate::spec::GridSpec;
 use crate::stats::{Stats, count};
 use crate::uniform::Uniform;
@@ -80,24 +81,31 @@ impl Structure {
 
 /// The voxels a grid traces, in one of its structures.
 #[derive(Clone, Debug)]
-pub(crate) enum Voxels {
+pub(crate) enum Voxels<'a> {
     /// The paper's uniform grid.
-    Uniform(Uniform),
+    Uniform(Uniform<'a>),
     /// The adaptive grid one level deep.
-    Nested(Nested),
+    Nested(Nested<'a>),
 }
 
-/// A grid over triangles and polygons, ready to trace. Immutable: trace it
-/// from any number of threads, each with its own [`Scratch`].
+/// A grid over triangles and polygons, ready to trace, whose arrays are
+/// either its own or borrowed for `'a` from a baked grid's bytes
+/// ([`GridView::in_place`]: flash, `include_bytes!`), read where they lie.
+/// Both trace by the same code. Immutable: trace it from any number of
+/// threads, each with its own [`crate::Scratch`].
 #[derive(Clone, Debug)]
-pub struct Grid {
-    triangles: Vec<[Vec3; 3]>,
-    polygons: Vec<Polygon>,
+pub struct GridView<'a> {
+    triangles: Cow<'a, [[Vec3; 3]]>,
+    polygons: Cow<'a, [Polygon]>,
     /// The caller's number of stored primitive `i`; empty when none were
     /// given (it is `i`).
-    ids: Vec<u32>,
-    voxels: Voxels,
+    ids: Cow<'a, [u32]>,
+    voxels: Voxels<'a>,
 }
+
+/// A grid that owns its arrays (or borrows them for the whole program):
+/// what builders make and [`Grid::from_bytes`] reads.
+pub type Grid = GridView<'static>;
 
 impl Grid {
     /// Makes a uniform grid from already computed voxel lists (see
@@ -119,9 +127,9 @@ impl Grid {
         check_primitives(&spec, &triangles, &polygons)?;
         let uniform = Uniform::new(spec, lists, layout, triangles.len(), &polygons)?;
         Ok(Grid {
-            triangles,
-            polygons,
-            ids: Vec::new(),
+            triangles: Cow::Owned(triangles),
+            polygons: Cow::Owned(polygons),
+            ids: Cow::Owned(Vec::new()),
             voxels: Voxels::Uniform(uniform),
         })
     }
@@ -138,18 +146,48 @@ impl Grid {
         check_primitives(&spec, &triangles, &polygons)?;
         let nested = Nested::new(spec, lists, triangles.len(), &polygons)?;
         Ok(Grid {
-            triangles,
-            polygons,
-            ids: Vec::new(),
+            triangles: Cow::Owned(triangles),
+            polygons: Cow::Owned(polygons),
+            ids: Cow::Owned(Vec::new()),
             voxels: Voxels::Nested(nested),
         })
+    }
+}
+
+impl<'a> GridView<'a> {
+    /// The grid [`Grid::to_bytes`] wrote, read in place: nothing is copied
+    /// or allocated, every array of the grid is a slice of `bytes`, so a
+    /// device can trace a grid that lies in flash. The bytes are checked as
+    /// [`Grid::from_bytes`] checks them (every malformed byte string is an
+    /// error, in time linear in its length) and must also be 4-byte
+    /// aligned (embed them with an alignment: `include_bytes!` alone
+    /// aligns to 1) and read on a little-endian target, or the error says
+    /// so. A grid with polygons is refused (their cell records are derived
+    /// when a grid is loaded, not stored): load it with
+    /// [`Grid::from_bytes`].
+    pub fn in_place(bytes: &'a [u8]) -> Result<GridView<'a>, GridError> {
+        crate::bytes::view(bytes)
+    }
+
+    /// A grid from arrays `bytes` has checked.
+    pub(crate) fn borrowed(
+        triangles: &'a [[Vec3; 3]],
+        ids: &'a [u32],
+        voxels: Voxels<'a>,
+    ) -> GridView<'a> {
+        GridView {
+            triangles: Cow::Borrowed(triangles),
+            polygons: Cow::Borrowed(&[]),
+            ids: Cow::Borrowed(ids),
+            voxels,
+        }
     }
 
     /// The grid with the caller's number of each stored primitive:
     /// `ids[i]` is what a [`Hit`] on stored primitive `i` reports
     /// (triangles first, then polygons). Any numbers are allowed; there
     /// must be one per primitive.
-    pub fn with_ids(mut self, ids: Vec<u32>) -> Result<Grid, GridError> {
+    pub fn with_ids(mut self, ids: Vec<u32>) -> Result<GridView<'a>, GridError> {
         let primitives = self.primitive_count();
         if ids.len() != primitives {
             return Err(GridError::BadIds {
@@ -157,17 +195,18 @@ impl Grid {
                 got: ids.len(),
             });
         }
-        self.ids = ids;
+        self.ids = Cow::Owned(ids);
         Ok(self)
     }
 
     /// The grid with every primitive number `id` replaced by `f(id)`: for
     /// a caller that built the grid from a list of its own and numbers
     /// that list's entries otherwise (a mesh whose faces are polygons).
-    pub fn renumbered(mut self, mut f: impl FnMut(u32) -> u32) -> Grid {
+    pub fn renumbered(mut self, mut f: impl FnMut(u32) -> u32) -> GridView<'a> {
         self.ids = (0..self.primitive_count() as u32)
             .map(|i| f(self.primitive_id(i)))
-            .collect();
+            .collect::<Vec<u32>>()
+            .into();
         self
     }
 
@@ -185,7 +224,7 @@ impl Grid {
     }
 
     /// The voxels traced.
-    pub(crate) fn voxels(&self) -> &Voxels {
+    pub(crate) fn voxels(&self) -> &Voxels<'a> {
         &self.voxels
     }
 
@@ -235,7 +274,7 @@ impl Grid {
     }
 
     /// The references and polygon records of either structure.
-    fn refs(&self) -> &References {
+    fn refs(&self) -> &References<'a> {
         match &self.voxels {
             Voxels::Uniform(u) => u.refs(),
             Voxels::Nested(n) => n.refs(),
@@ -294,31 +333,31 @@ impl Grid {
     }
 
     /// The closest hit along `ray` within `[tmin, tmax]`, or `None`.
-    pub fn closest_hit(&self, ray: &Ray, scratch: &mut Scratch) -> Option<Hit> {
+    pub fn closest_hit(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> Option<Hit> {
         self.closest::<false>(ray, scratch)
     }
 
     /// Whether anything is hit along `ray` within `[tmin, tmax]` (for shadow
     /// rays): stops at the first hit found, which need not be the closest.
-    pub fn any_hit(&self, ray: &Ray, scratch: &mut Scratch) -> bool {
+    pub fn any_hit(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> bool {
         self.any::<false>(ray, scratch)
     }
 
     /// [`Grid::closest_hit`], adding the operations it performs to
     /// `scratch`'s [`crate::Stats`].
     #[cfg(feature = "stats")]
-    pub fn closest_hit_counted(&self, ray: &Ray, scratch: &mut Scratch) -> Option<Hit> {
+    pub fn closest_hit_counted(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> Option<Hit> {
         self.closest::<true>(ray, scratch)
     }
 
     /// [`Grid::any_hit`], adding the operations it performs to `scratch`'s
     /// [`crate::Stats`].
     #[cfg(feature = "stats")]
-    pub fn any_hit_counted(&self, ray: &Ray, scratch: &mut Scratch) -> bool {
+    pub fn any_hit_counted(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> bool {
         self.any::<true>(ray, scratch)
     }
 
-    fn closest<const COUNT: bool>(&self, ray: &Ray, scratch: &mut Scratch) -> Option<Hit> {
+    fn closest<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> Option<Hit> {
         let best = self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT>::new, |n| n.best)?;
         best.map(|h| Hit {
             primitive: self.primitive_id(h.primitive),
@@ -326,7 +365,7 @@ impl Grid {
         })
     }
 
-    fn any<const COUNT: bool>(&self, ray: &Ray, scratch: &mut Scratch) -> bool {
+    fn any<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> bool {
         self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT>::new, |o| o.hit)
             .unwrap_or(false)
     }
@@ -338,7 +377,7 @@ impl Grid {
     fn query<'s, C: Collect, R, const COUNT: bool>(
         &'s self,
         ray: &'s Ray,
-        scratch: &'s mut Scratch,
+        scratch: &'s mut ScratchView<'_>,
         make: impl FnOnce(Query<'s>) -> C,
         finish: impl FnOnce(C) -> R,
     ) -> Option<R> {
@@ -347,8 +386,8 @@ impl Grid {
         count!(COUNT, c.rays += 1);
         let mut walked = Stats::default();
         let records = Records {
-            triangles: &mut scratch.triangles,
-            polygons: &mut scratch.polygons,
+            triangles: scratch.triangles.for_ray(),
+            polygons: scratch.polygons.for_ray(),
             stats: &mut scratch.stats,
         };
         let result = match &self.voxels {
@@ -423,7 +462,7 @@ impl Grid {
 /// its box, so a primitive poking out would be missed there without a
 /// word; issue 19). Branch-free passes; the culprit is searched for only
 /// when there is one.
-fn check_primitives(
+pub(crate) fn check_primitives(
     spec: &GridSpec,
     triangles: &[[Vec3; 3]],
     polygons: &[Polygon],
@@ -479,6 +518,7 @@ mod tests {
     use super::*;
     use crate::lists::NestedLists;
     use crate::overlap::triangle_box_overlap;
+    use crate::scratch::Scratch;
     use crate::spec::Aabb;
     use crate::triangle::{self, ShearedRay};
     use alloc::vec;

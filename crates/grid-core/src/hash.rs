@@ -27,8 +27,8 @@
 //! the paper says, each entry carries the voxel's identifier, "necessary
 //! because more than one voxel may hash to the same location".
 
+use alloc::borrow::Cow;
 use alloc::vec;
-use alloc::vec::Vec;
 use core::ops::Range;
 
 /// The key of an unused slot: never a voxel index, since a grid has at most
@@ -43,42 +43,84 @@ const GOLDEN: u32 = 0x9e37_79b9;
 /// most 1/2 (short probe runs, and always an empty slot to stop a lookup
 /// for a voxel that is not in the table).
 #[derive(Clone, Debug)]
-pub(crate) struct VoxelHash {
-    /// (voxel index, list number), or (`EMPTY`, 0).
-    slots: Vec<(u32, u32)>,
+pub(crate) struct VoxelHash<'a> {
+    /// [voxel index, list number], or [`EMPTY`, 0]; owned, or borrowed
+    /// from a baked grid's bytes, where the slots are stored as here.
+    slots: Cow<'a, [[u32; 2]]>,
     /// `32 − log2(slots.len())`: the top bits of the product are the slot.
     shift: u32,
     /// Number of voxels stored.
     len: usize,
 }
 
-impl VoxelHash {
+/// The number of slots of the table of `cells` voxels: a power of two, at
+/// least two so that one is always empty; λ ≤ 1/2.
+pub(crate) fn slots_for(cells: usize) -> usize {
+    (2 * cells).next_power_of_two().max(2)
+}
+
+impl<'a> VoxelHash<'a> {
     /// A table for the given non-empty voxels (`cells[k]` has list `k`;
     /// distinct, each below [`crate::MAX_VOXELS`]).
-    pub(crate) fn new(cells: &[u32]) -> VoxelHash {
-        // At least two slots so that one is always empty; λ ≤ 1/2.
-        let size = (2 * cells.len()).next_power_of_two().max(2);
-        let mut table = VoxelHash {
-            slots: vec![(EMPTY, 0); size],
-            shift: 32 - size.trailing_zeros(),
-            len: cells.len(),
-        };
+    pub(crate) fn new(cells: &[u32]) -> VoxelHash<'static> {
+        let size = slots_for(cells.len());
+        let mut slots = vec![[EMPTY, 0]; size];
+        let shift = 32 - size.trailing_zeros();
         let mask = size - 1;
         for (k, &cell) in cells.iter().enumerate() {
-            let mut i = table.slot(cell);
-            while table.slots[i].0 != EMPTY {
+            let mut i = home(cell, shift);
+            while slots[i][0] != EMPTY {
                 i = (i + 1) & mask;
             }
-            table.slots[i] = (cell, k as u32);
+            slots[i] = [cell, k as u32];
         }
-        table
+        VoxelHash {
+            slots: Cow::Owned(slots),
+            shift,
+            len: cells.len(),
+        }
+    }
+
+    /// The table stored in `slots` for the voxels `cells` (strictly
+    /// increasing), if it is one: as many slots as [`VoxelHash::new`] makes,
+    /// every occupied slot holding `[cells[k], k]` for some `k`, and every
+    /// cell found by [`VoxelHash::get`]. Then each cell is in exactly one
+    /// slot (there are as many occupied slots as cells) and at least half of
+    /// the slots are empty, so every lookup ends and answers as the table
+    /// `new` makes would. The slots may be arranged otherwise than `new`
+    /// arranges them (another insertion order); lookups do not depend on it.
+    pub(crate) fn borrowed(slots: &'a [[u32; 2]], cells: &[u32]) -> Option<VoxelHash<'a>> {
+        if slots.len() != slots_for(cells.len()) {
+            return None;
+        }
+        let table = VoxelHash {
+            slots: Cow::Borrowed(slots),
+            shift: 32 - slots.len().trailing_zeros(),
+            len: cells.len(),
+        };
+        let mut occupied = 0usize;
+        for &[key, list] in slots {
+            if key == EMPTY {
+                continue;
+            }
+            occupied += 1;
+            if cells.get(list as usize) != Some(&key) {
+                return None;
+            }
+        }
+        let found = |(k, &c): (usize, &u32)| table.get(c) == Some(k as u32);
+        (occupied == cells.len() && cells.iter().enumerate().all(found)).then_some(table)
+    }
+
+    /// The slots as stored.
+    pub(crate) fn raw(&self) -> &[[u32; 2]] {
+        &self.slots
     }
 
     /// The home slot of voxel `p`.
     #[inline(always)]
     fn slot(&self, p: u32) -> usize {
-        // `shift` is at most 31; a one-slot table cannot occur (see `new`).
-        (p.wrapping_mul(GOLDEN) >> self.shift) as usize
+        home(p, self.shift)
     }
 
     /// The list number of voxel `p`, if it is non-empty.
@@ -87,7 +129,7 @@ impl VoxelHash {
         let mask = self.slots.len() - 1;
         let mut i = self.slot(p);
         loop {
-            let (key, list) = self.slots[i];
+            let [key, list] = self.slots[i];
             if key == p {
                 return Some(list);
             }
@@ -105,32 +147,53 @@ impl VoxelHash {
 
     /// Bytes allocated by the table (the paper's `s_h R / λ`).
     pub(crate) fn memory_bytes(&self) -> usize {
-        self.slots.len() * core::mem::size_of::<(u32, u32)>()
+        core::mem::size_of_val(&*self.slots)
     }
+}
+
+/// The home slot of voxel `p` in a table of `2^(32 − shift)` slots.
+#[inline(always)]
+fn home(p: u32, shift: u32) -> usize {
+    // `shift` is at most 31; a one-slot table cannot occur (`slots_for`).
+    (p.wrapping_mul(GOLDEN) >> shift) as usize
 }
 
 /// An offset per voxel: voxel `p`'s list is `offsets[p]..offsets[p + 1]`.
+/// Owned, or borrowed from a baked grid's bytes (stored as here).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub(crate) struct DenseIndex {
-    offsets: Vec<u32>,
+pub(crate) struct DenseIndex<'a> {
+    offsets: Cow<'a, [u32]>,
 }
 
-impl DenseIndex {
+impl<'a> DenseIndex<'a> {
     /// Builds the per-voxel offsets from the sparse CSR form.
-    pub(crate) fn new(voxels: usize, cells: &[u32], offsets: &[u32]) -> DenseIndex {
-        let mut dense = Vec::with_capacity(voxels + 1);
-        let mut next = 0usize;
-        for p in 0..voxels {
-            while next < cells.len() && (cells[next] as usize) < p {
-                next += 1;
-            }
-            dense.push(offsets[next.min(cells.len())]);
+    pub(crate) fn new(voxels: usize, cells: &[u32], offsets: &[u32]) -> DenseIndex<'static> {
+        DenseIndex {
+            offsets: Cow::Owned(dense_offsets(voxels, cells, offsets).collect()),
         }
-        dense.push(offsets[cells.len()]);
-        DenseIndex { offsets: dense }
     }
 
-    /// The list of voxel `p` (empty if the voxel is empty).
+    /// The stored per-voxel offsets, if they are the ones [`DenseIndex::new`]
+    /// makes from the CSR form (`cells`, `offsets`: checked lists).
+    pub(crate) fn borrowed(
+        stored: &'a [u32],
+        voxels: usize,
+        cells: &[u32],
+        offsets: &[u32],
+    ) -> Option<DenseIndex<'a>> {
+        (stored.len() == voxels + 1
+            && dense_offsets(voxels, cells, offsets).eq(stored.iter().copied()))
+        .then_some(DenseIndex {
+            offsets: Cow::Borrowed(stored),
+        })
+    }
+
+    /// The offsets as stored.
+    pub(crate) fn raw(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// The range of the lists' references that is voxel `p`'s list.
     #[inline]
     pub(crate) fn range(&self, p: usize) -> Range<usize> {
         self.offsets[p] as usize..self.offsets[p + 1] as usize
@@ -138,13 +201,33 @@ impl DenseIndex {
 
     /// Bytes of the offsets.
     pub(crate) fn memory_bytes(&self) -> usize {
-        self.offsets.len() * core::mem::size_of::<u32>()
+        core::mem::size_of_val(&*self.offsets)
     }
+}
+
+/// The per-voxel offsets of the CSR lists `cells`, `offsets` (checked:
+/// `offsets` has `cells.len() + 1` entries), one at a time: an empty voxel
+/// gets the start of the next list, so that its range is empty.
+fn dense_offsets<'l>(
+    voxels: usize,
+    cells: &'l [u32],
+    offsets: &'l [u32],
+) -> impl Iterator<Item = u32> + 'l {
+    let mut next = 0usize;
+    (0..voxels)
+        .map(move |p| {
+            while next < cells.len() && (cells[next] as usize) < p {
+                next += 1;
+            }
+            offsets[next.min(cells.len())]
+        })
+        .chain(core::iter::once(offsets[cells.len()]))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use alloc::vec::Vec;
     use proptest::prelude::*;
 
     proptest! {

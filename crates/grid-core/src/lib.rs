@@ -96,13 +96,14 @@ pub use bytes::DEFAULT_LOAD_LIMIT;
 pub use diagnostic::VoxelVisit;
 pub use error::GridError;
 pub use fixed::{FRACTION_BITS, WALK_RESOLUTION};
-pub use grid::{Grid, MemoryBytes, Structure};
+pub use grid::{Grid, GridView, MemoryBytes, Structure};
 pub use lists::{Layout, NestedLists, VoxelLists};
+pub use mailbox::SignatureRecord;
 pub use overlap::triangle_box_overlap;
 pub use polygon::Polygon;
 pub use query::Hit;
 pub use ray::Ray;
-pub use scratch::Scratch;
+pub use scratch::{Scratch, ScratchView};
 pub use spec::{
     Aabb, GridSpec, MAX_AXIS_RESOLUTION, MAX_SUBDIVISION_LOG2, MAX_VOXELS, OVERLAP_MARGIN, SubGrid,
 };

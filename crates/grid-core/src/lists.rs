@@ -45,40 +45,7 @@ impl VoxelLists {
         offsets: Vec<u32>,
         refs: Vec<u32>,
     ) -> Result<VoxelLists, GridError> {
-        let bad = |reason, at: usize| {
-            Err(GridError::BadVoxelLists {
-                reason,
-                at: at as u64,
-            })
-        };
-        if offsets.len() != cells.len() + 1 || offsets.first() != Some(&0) {
-            return bad(
-                "offsets must have one entry per cell plus one, starting at 0",
-                0,
-            );
-        }
-        if offsets.last().map(|&o| o as usize) != Some(refs.len()) {
-            return bad(
-                "the last offset must equal the number of references",
-                offsets.len() - 1,
-            );
-        }
-        for (k, w) in cells.windows(2).enumerate() {
-            if w[0] >= w[1] {
-                return bad("cells must be strictly increasing", k + 1);
-            }
-        }
-        for k in 0..cells.len() {
-            let (a, b) = (offsets[k] as usize, offsets[k + 1] as usize);
-            if a >= b || b > refs.len() {
-                return bad("each list must be non-empty and offsets increasing", k);
-            }
-            for i in a + 1..b {
-                if refs[i - 1] >= refs[i] {
-                    return bad("each list must be strictly increasing", i);
-                }
-            }
-        }
+        check_voxel_lists(&cells, &offsets, &refs)?;
         Ok(VoxelLists {
             cells,
             offsets,
@@ -165,56 +132,13 @@ impl NestedLists {
         offsets: Vec<u32>,
         refs: Vec<u32>,
     ) -> Result<NestedLists, GridError> {
-        let bad = |reason, at: usize| {
-            Err(GridError::BadVoxelLists {
-                reason,
-                at: at as u64,
-            })
-        };
         if log2.len() != cells.len() {
             return bad("one subdivision per cell", log2.len().min(cells.len()));
         }
-        for (k, w) in cells.windows(2).enumerate() {
-            if w[0] >= w[1] {
-                return bad("cells must be strictly increasing", k + 1);
-            }
-        }
         let mut first_sub = Vec::with_capacity(cells.len() + 1);
-        let mut subs = 0u64;
-        for (k, l) in log2.iter().enumerate() {
-            if l.iter().any(|&l| l > crate::spec::MAX_SUBDIVISION_LOG2) {
-                return bad("subdivision too fine", k);
-            }
-            first_sub.push(subs as u32);
-            subs += 1u64 << (l[0] + l[1] + l[2]);
-            if subs >= u64::from(u32::MAX) {
-                return bad("too many sub-voxels", k);
-            }
-        }
-        first_sub.push(subs as u32);
-        if offsets.len() as u64 != subs + 1 || offsets.first() != Some(&0) {
-            return bad(
-                "offsets must have one entry per sub-voxel plus one, starting at 0",
-                0,
-            );
-        }
-        if offsets.last().map(|&o| o as usize) != Some(refs.len()) {
-            return bad(
-                "the last offset must equal the number of references",
-                offsets.len() - 1,
-            );
-        }
-        for k in 0..subs as usize {
-            let (a, b) = (offsets[k] as usize, offsets[k + 1] as usize);
-            if a > b || b > refs.len() {
-                return bad("offsets must never decrease", k);
-            }
-            for i in a + 1..b {
-                if refs[i - 1] >= refs[i] {
-                    return bad("each list must be strictly increasing", i);
-                }
-            }
-        }
+        check_nested_lists(&cells, log2.iter().copied(), &offsets, &refs, |f| {
+            first_sub.push(f)
+        })?;
         Ok(NestedLists {
             cells,
             log2,
@@ -253,6 +177,108 @@ impl NestedLists {
     pub fn list(&self, s: usize) -> &[u32] {
         &self.refs[self.offsets[s] as usize..self.offsets[s + 1] as usize]
     }
+}
+
+/// [`GridError::BadVoxelLists`] naming `reason` and the position `at`.
+fn bad<T>(reason: &'static str, at: usize) -> Result<T, GridError> {
+    Err(GridError::BadVoxelLists {
+        reason,
+        at: at as u64,
+    })
+}
+
+/// That the offsets end at the number of references.
+fn check_last_offset(offsets: &[u32], refs: &[u32]) -> Result<(), GridError> {
+    if offsets.last().map(|&o| o as usize) != Some(refs.len()) {
+        return bad(
+            "the last offset must equal the number of references",
+            offsets.len().saturating_sub(1),
+        );
+    }
+    Ok(())
+}
+
+/// That the cells are strictly increasing.
+fn check_increasing(cells: &[u32]) -> Result<(), GridError> {
+    for (k, w) in cells.windows(2).enumerate() {
+        if w[0] >= w[1] {
+            return bad("cells must be strictly increasing", k + 1);
+        }
+    }
+    Ok(())
+}
+
+/// The invariants of [`VoxelLists`], checked on the three arrays wherever
+/// they lie (a builder's vectors, or a baked grid's bytes).
+pub(crate) fn check_voxel_lists(
+    cells: &[u32],
+    offsets: &[u32],
+    refs: &[u32],
+) -> Result<(), GridError> {
+    if offsets.len() != cells.len() + 1 || offsets.first() != Some(&0) {
+        return bad(
+            "offsets must have one entry per cell plus one, starting at 0",
+            0,
+        );
+    }
+    check_last_offset(offsets, refs)?;
+    check_increasing(cells)?;
+    for k in 0..cells.len() {
+        let (a, b) = (offsets[k] as usize, offsets[k + 1] as usize);
+        if a >= b || b > refs.len() {
+            return bad("each list must be non-empty and offsets increasing", k);
+        }
+        for i in a + 1..b {
+            if refs[i - 1] >= refs[i] {
+                return bad("each list must be strictly increasing", i);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The invariants of [`NestedLists`], checked on its arrays wherever they
+/// lie: `log2` gives one subdivision per cell (the caller checks there are
+/// as many), and `first` gets each cell's first sub-voxel, then the total.
+pub(crate) fn check_nested_lists(
+    cells: &[u32],
+    log2: impl Iterator<Item = [u8; 3]>,
+    offsets: &[u32],
+    refs: &[u32],
+    mut first: impl FnMut(u32),
+) -> Result<(), GridError> {
+    check_increasing(cells)?;
+    let mut subs = 0u64;
+    for (k, l) in log2.enumerate() {
+        if l.iter().any(|&l| l > crate::spec::MAX_SUBDIVISION_LOG2) {
+            return bad("subdivision too fine", k);
+        }
+        first(subs as u32);
+        subs += 1u64 << (l[0] + l[1] + l[2]);
+        if subs >= u64::from(u32::MAX) {
+            return bad("too many sub-voxels", k);
+        }
+    }
+    first(subs as u32);
+    if offsets.len() as u64 != subs + 1 || offsets.first() != Some(&0) {
+        return bad(
+            "offsets must have one entry per sub-voxel plus one, starting at 0",
+            0,
+        );
+    }
+    check_last_offset(offsets, refs)?;
+    for k in 0..subs as usize {
+        let (a, b) = (offsets[k] as usize, offsets[k + 1] as usize);
+        if a > b || b > refs.len() {
+            return bad("offsets must never decrease", k);
+        }
+        for i in a + 1..b {
+            if refs[i - 1] >= refs[i] {
+                return bad("each list must be strictly increasing", i);
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

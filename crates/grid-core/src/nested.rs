@@ -43,6 +43,7 @@
 //! touch its overlap box ([`crate::SubGrid::overlap_box`]); a top voxel has
 //! a sub-grid exactly when some primitive touches its own overlap box.
 
+use alloc::borrow::Cow;
 use alloc::vec;
 use alloc::vec::Vec;
 use core::ops::ControlFlow;
@@ -60,27 +61,63 @@ use crate::stats::{Stats, count};
 use crate::traverse::{CellSpan, Frame, NextCell, Span, Visit};
 
 /// A top voxel's sub-grid: where its sub-voxels start among all
-/// sub-voxels, and log2 of its resolution per axis.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// sub-voxels, and log2 of its resolution per axis. Laid out as a baked
+/// grid stores it (`bytes`): two little-endian words, the second the
+/// subdivision `x | y << 8 | z << 16`, so that a table of them is read in
+/// place; every bit pattern is a value (`pad` is checked to be 0).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
 pub(crate) struct Top {
     pub(crate) first: u32,
     pub(crate) log2: [u8; 3],
+    pub(crate) pad: u8,
 }
 
-/// A nested grid's voxels and their lists.
+/// A nested grid's voxels and their lists; every array owned, or borrowed
+/// from a baked grid's bytes (`bytes`).
 #[derive(Clone, Debug)]
-pub(crate) struct Nested {
+pub(crate) struct Nested<'a> {
     spec: GridSpec,
     frame: Frame,
-    bits: BitTable,
+    bits: BitTable<'a>,
     /// One per top voxel; meaningful where the bit is set.
-    tops: Vec<Top>,
+    tops: Cow<'a, [Top]>,
     /// Sub-voxel `s` lists `refs[offsets[s]..offsets[s + 1]]`.
-    offsets: Vec<u32>,
-    refs: References,
+    offsets: Cow<'a, [u32]>,
+    refs: References<'a>,
 }
 
-impl Nested {
+/// The top-voxel records of the nested lists `cells`, `log2` (checked:
+/// one subdivision per cell), one per top voxel, as [`Nested::new`] makes
+/// them, one at a time: so that a borrowed table can be checked without
+/// allocating. Each cell's sub-voxels follow the previous cell's.
+pub(crate) fn tops_of<'l>(
+    voxels: usize,
+    cells: &'l [u32],
+    log2: impl Fn(usize) -> [u8; 3] + 'l,
+) -> impl Iterator<Item = Top> + 'l {
+    let mut next = 0usize;
+    let mut first = 0u32;
+    (0..voxels).map(move |p| match cells.get(next) {
+        Some(&c) if c as usize == p => {
+            let l = log2(next);
+            let top = Top {
+                first,
+                log2: l,
+                pad: 0,
+            };
+            // Checked lists have at most 2^12 sub-voxels per cell; the
+            // arithmetic is made total anyway, so no input can panic here.
+            let subs = u32::from(l[0]) + u32::from(l[1]) + u32::from(l[2]);
+            first = first.wrapping_add(1u32.checked_shl(subs).unwrap_or(0));
+            next += 1;
+            top
+        }
+        _ => Top::default(),
+    })
+}
+
+impl<'a> Nested<'a> {
     /// The nested grid over `spec` (the top level) with `lists`, numbered
     /// as the primitives are stored (`triangles` triangles, then `polygons`).
     pub(crate) fn new(
@@ -88,26 +125,9 @@ impl Nested {
         lists: NestedLists,
         triangles: usize,
         polygons: &[Polygon],
-    ) -> Result<Nested, GridError> {
+    ) -> Result<Nested<'static>, GridError> {
         let primitives = triangles as u64 + polygons.len() as u64;
-        if let Some(&c) = lists.cells().last()
-            && c as usize >= spec.voxel_count()
-        {
-            return Err(GridError::BadVoxelLists {
-                reason: "cell index outside the grid",
-                at: lists.cells().len() as u64 - 1,
-            });
-        }
-        if let Some(i) = lists
-            .refs()
-            .iter()
-            .position(|&r| u64::from(r) >= primitives)
-        {
-            return Err(GridError::BadVoxelLists {
-                reason: "primitive id out of range",
-                at: i as u64,
-            });
-        }
+        crate::uniform::check_in_range(&spec, lists.cells(), lists.refs(), primitives)?;
         let NestedLists {
             cells,
             log2,
@@ -122,6 +142,7 @@ impl Nested {
             tops[c as usize] = Top {
                 first: first_sub[k],
                 log2: log2[k],
+                pad: 0,
             };
         }
         let sub_lists = cells.iter().enumerate().flat_map(|(k, &c)| {
@@ -144,10 +165,34 @@ impl Nested {
             spec,
             frame: Frame::new(&spec),
             bits,
-            tops,
-            offsets,
+            tops: Cow::Owned(tops),
+            offsets: Cow::Owned(offsets),
             refs,
         })
+    }
+
+    /// The nested grid over `spec` from arrays checked by the caller
+    /// (`bytes`), of a grid without polygons.
+    pub(crate) fn borrowed(
+        spec: GridSpec,
+        bits: BitTable<'a>,
+        tops: &'a [Top],
+        offsets: &'a [u32],
+        refs: &'a [u32],
+    ) -> Nested<'a> {
+        Nested {
+            spec,
+            frame: Frame::new(&spec),
+            bits,
+            tops: Cow::Borrowed(tops),
+            offsets: Cow::Borrowed(offsets),
+            refs: References::borrowed(refs),
+        }
+    }
+
+    /// The top-voxel records, as stored.
+    pub(crate) fn tops(&self) -> &[Top] {
+        &self.tops
     }
 
     /// The top level's box and resolution.
@@ -156,12 +201,12 @@ impl Nested {
     }
 
     /// The references and polygon cell records.
-    pub(crate) fn refs(&self) -> &References {
+    pub(crate) fn refs(&self) -> &References<'a> {
         &self.refs
     }
 
     /// The top bit table.
-    pub(crate) fn bits(&self) -> &BitTable {
+    pub(crate) fn bits(&self) -> &BitTable<'a> {
         &self.bits
     }
 
@@ -473,7 +518,7 @@ impl SubRay {
 /// The top walk's visitor for the queries: each top voxel's sub-grid is
 /// walked and each non-empty sub-voxel's list handed to the query.
 struct ToSubLists<'a, C> {
-    nested: &'a Nested,
+    nested: &'a Nested<'a>,
     sub: SubRay,
     collect: &'a mut C,
 }
@@ -517,7 +562,7 @@ impl<C: Collect> Visit for ToSubLists<'_, C> {
 
 /// The top walk's visitor for diagnostics: every voxel and sub-voxel.
 struct AllVoxels<'a, 'f> {
-    nested: &'a Nested,
+    nested: &'a Nested<'a>,
     sub: SubRay,
     f: &'f mut dyn FnMut(usize, Option<usize>, CellSpan) -> ControlFlow<()>,
 }

@@ -11,7 +11,7 @@
 use core::ops::ControlFlow;
 
 use crate::fixed::Fixed;
-use crate::mailbox::Mailbox;
+use crate::mailbox::Signatures;
 use crate::polygon::{PlaneHit, Polygon};
 use crate::ray::Ray;
 use crate::refs::{POLYGON_REF, References};
@@ -56,19 +56,19 @@ pub(crate) trait Collect {
 pub(crate) struct Query<'a> {
     triangles: &'a [[Vec3; 3]],
     polygons: &'a [Polygon],
-    refs: &'a References,
+    refs: &'a References<'a>,
     ray: &'a Ray,
     span: Span,
     sheared: ShearedRay,
-    triangle_box: &'a mut Mailbox<()>,
-    polygon_box: &'a mut Mailbox<Option<PlaneHit>>,
+    triangle_box: Signatures<'a, ()>,
+    polygon_box: Signatures<'a, Option<PlaneHit>>,
     stats: &'a mut Stats,
 }
 
 /// The parts of a [`crate::Scratch`] a query writes.
 pub(crate) struct Records<'a> {
-    pub(crate) triangles: &'a mut Mailbox<()>,
-    pub(crate) polygons: &'a mut Mailbox<Option<PlaneHit>>,
+    pub(crate) triangles: Signatures<'a, ()>,
+    pub(crate) polygons: Signatures<'a, Option<PlaneHit>>,
     pub(crate) stats: &'a mut Stats,
 }
 
@@ -80,7 +80,7 @@ impl<'a> Query<'a> {
     pub(crate) fn new(
         triangles: &'a [[Vec3; 3]],
         polygons: &'a [Polygon],
-        refs: &'a References,
+        refs: &'a References<'a>,
         bounds: Aabb,
         ray: &'a Ray,
         span: Span,

@@ -8,6 +8,7 @@
 //! rather than a triangle, so the lists stay one `u32` array and a triangle
 //! costs no lookup beyond its number.
 
+use alloc::borrow::Cow;
 use alloc::vec::Vec;
 
 use glam::DVec3;
@@ -34,17 +35,30 @@ pub(crate) struct PolygonCell {
 }
 
 /// The references of every list, with the polygon cell records they name.
+/// Owned, or (a grid of triangles only, whose references are its lists'
+/// primitive numbers as they are) borrowed from a baked grid's bytes.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct References {
+pub(crate) struct References<'a> {
     /// Triangle numbers, or `POLYGON_REF | record`.
-    pub(crate) refs: Vec<u32>,
+    pub(crate) refs: Cow<'a, [u32]>,
     /// The polygon cell records.
-    pub(crate) polygon_cells: Vec<PolygonCell>,
+    pub(crate) polygon_cells: Cow<'a, [PolygonCell]>,
     /// The edge subsets of all records, record after record.
-    pub(crate) polygon_edges: Vec<u32>,
+    pub(crate) polygon_edges: Cow<'a, [u32]>,
 }
 
-impl References {
+impl<'a> References<'a> {
+    /// The references of a grid without polygons: its lists' triangle
+    /// numbers (each checked by the caller to be below the number of
+    /// triangles, so below [`POLYGON_REF`]).
+    pub(crate) fn borrowed(refs: &'a [u32]) -> References<'a> {
+        References {
+            refs: Cow::Borrowed(refs),
+            polygon_cells: Cow::Borrowed(&[]),
+            polygon_edges: Cow::Borrowed(&[]),
+        }
+    }
+
     /// Takes over a builder's references (primitive numbers, triangles
     /// `0..triangles` first, then polygons) and turns every polygon
     /// reference into a cell record. `lists` gives each list's range of
@@ -55,7 +69,7 @@ impl References {
         triangles: usize,
         polygons: &[Polygon],
         lists: impl Iterator<Item = (core::ops::Range<usize>, [u32; 3], (DVec3, DVec3))>,
-    ) -> Result<References, GridError> {
+    ) -> Result<References<'static>, GridError> {
         if refs.len() as u64 >= u64::from(POLYGON_REF) {
             return Err(GridError::TooLarge {
                 what: "references",
@@ -98,9 +112,9 @@ impl References {
             }
         }
         Ok(References {
-            refs,
-            polygon_cells,
-            polygon_edges,
+            refs: Cow::Owned(refs),
+            polygon_cells: Cow::Owned(polygon_cells),
+            polygon_edges: Cow::Owned(polygon_edges),
         })
     }
 

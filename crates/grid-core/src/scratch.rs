@@ -5,24 +5,45 @@
 //! here, owned by the caller. One `Scratch` per thread lets any number of
 //! threads trace one grid at once without locks.
 
-use crate::mailbox::Mailbox;
+use crate::mailbox::{Mailbox, SignatureRecord};
 use crate::polygon::PlaneHit;
 use crate::stats::Stats;
 
 /// Mailboxes and counters for one tracing thread. Reuse it for every ray of
-/// that thread: the records are never cleared between rays.
+/// that thread: the records are never cleared between rays. The triangles'
+/// records live in the scratch ([`Scratch`], sized to a grid on first use)
+/// or in a buffer the caller lends it for `'b`
+/// ([`ScratchView::with_buffer`]), so that tracing needs no heap.
 #[derive(Clone, Debug, Default)]
-pub struct Scratch {
-    pub(crate) triangles: Mailbox<()>,
-    pub(crate) polygons: Mailbox<Option<PlaneHit>>,
+pub struct ScratchView<'b> {
+    pub(crate) triangles: Mailbox<'b, ()>,
+    pub(crate) polygons: Mailbox<'static, Option<PlaneHit>>,
     pub(crate) stats: Stats,
 }
 
-impl Scratch {
+/// Scratch state that owns its records: what a host thread uses.
+pub type Scratch = ScratchView<'static>;
+
+impl<'b> ScratchView<'b> {
     /// Empty scratch state; it sizes itself to a grid on first use (and
     /// again whenever it is used with a grid of another size).
-    pub fn new() -> Scratch {
-        Scratch::default()
+    pub fn new() -> ScratchView<'b> {
+        ScratchView::default()
+    }
+
+    /// Scratch state whose triangle records are `records` (one per
+    /// triangle of the grids it will trace: [`crate::GridView::triangles`]):
+    /// tracing a grid of triangles then allocates nothing. With fewer
+    /// records than triangles, the triangles beyond the buffer's end lose
+    /// their ray signature (each of their repeated checks is a test again:
+    /// slower, the same hits). Polygons' records are allocated as
+    /// [`Scratch::new`] allocates them.
+    pub fn with_buffer(records: &'b mut [SignatureRecord]) -> ScratchView<'b> {
+        ScratchView {
+            triangles: Mailbox::borrowing(records),
+            polygons: Mailbox::default(),
+            stats: Stats::default(),
+        }
     }
 
     /// Gives the next ray its signature.

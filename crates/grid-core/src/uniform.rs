@@ -5,6 +5,7 @@
 //! A ray is walked by the next-cell loop of `traverse`; each non-empty
 //! voxel's list goes to the query's [`Collect`].
 
+use alloc::borrow::Cow;
 use alloc::vec::Vec;
 use core::ops::{ControlFlow, Range};
 
@@ -23,20 +24,27 @@ use crate::traverse::{CellSpan, Frame, NextCell, Visit};
 
 /// The voxel table of either layout.
 #[derive(Clone, Debug)]
-enum Index {
-    Hashed { hash: VoxelHash, offsets: Vec<u32> },
-    Dense(DenseIndex),
+pub(crate) enum Index<'a> {
+    /// The paper's hash, from a voxel to its list number, and the lists'
+    /// offsets.
+    Hashed {
+        hash: VoxelHash<'a>,
+        offsets: Cow<'a, [u32]>,
+    },
+    /// An offset per voxel.
+    Dense(DenseIndex<'a>),
 }
 
-/// A uniform grid's voxels and their lists.
+/// A uniform grid's voxels and their lists; every array owned, or borrowed
+/// from a baked grid's bytes (`bytes`).
 #[derive(Clone, Debug)]
-pub(crate) struct Uniform {
+pub(crate) struct Uniform<'a> {
     spec: GridSpec,
     frame: Frame,
     layout: Layout,
-    bits: BitTable,
-    index: Index,
-    refs: References,
+    bits: BitTable<'a>,
+    index: Index<'a>,
+    refs: References<'a>,
 }
 
 /// Finding a voxel's list, monomorphised per layout.
@@ -46,7 +54,7 @@ trait Lists: Copy {
 
 #[derive(Clone, Copy)]
 struct HashedLists<'a> {
-    hash: &'a VoxelHash,
+    hash: &'a VoxelHash<'a>,
     offsets: &'a [u32],
 }
 
@@ -60,7 +68,7 @@ impl Lists for HashedLists<'_> {
     }
 }
 
-impl Lists for &DenseIndex {
+impl Lists for &DenseIndex<'_> {
     #[inline]
     fn list(self, p: usize) -> Range<usize> {
         self.range(p)
@@ -89,7 +97,33 @@ impl<L: Lists, C: Collect> Visit for ToLists<'_, L, C> {
     }
 }
 
-impl Uniform {
+/// What a structure checks of its lists beyond their own invariants: the
+/// last (largest) of the increasing `cells` is a voxel of `spec`, and every
+/// reference names one of the `primitives`.
+pub(crate) fn check_in_range(
+    spec: &GridSpec,
+    cells: &[u32],
+    refs: &[u32],
+    primitives: u64,
+) -> Result<(), GridError> {
+    if let Some(&c) = cells.last()
+        && c as usize >= spec.voxel_count()
+    {
+        return Err(GridError::BadVoxelLists {
+            reason: "cell index outside the grid",
+            at: cells.len() as u64 - 1,
+        });
+    }
+    if let Some(i) = refs.iter().position(|&r| u64::from(r) >= primitives) {
+        return Err(GridError::BadVoxelLists {
+            reason: "primitive id out of range",
+            at: i as u64,
+        });
+    }
+    Ok(())
+}
+
+impl<'a> Uniform<'a> {
     /// The grid over `spec` with `lists` (numbered as the primitives are
     /// stored: `triangles` triangles, then `polygons`).
     pub(crate) fn new(
@@ -98,26 +132,9 @@ impl Uniform {
         layout: Layout,
         triangles: usize,
         polygons: &[Polygon],
-    ) -> Result<Uniform, GridError> {
+    ) -> Result<Uniform<'static>, GridError> {
         let primitives = triangles as u64 + polygons.len() as u64;
-        if let Some(&c) = lists.cells().last()
-            && c as usize >= spec.voxel_count()
-        {
-            return Err(GridError::BadVoxelLists {
-                reason: "cell index outside the grid",
-                at: lists.cells().len() as u64 - 1,
-            });
-        }
-        if let Some(i) = lists
-            .refs()
-            .iter()
-            .position(|&r| u64::from(r) >= primitives)
-        {
-            return Err(GridError::BadVoxelLists {
-                reason: "primitive id out of range",
-                at: i as u64,
-            });
-        }
+        check_in_range(&spec, lists.cells(), lists.refs(), primitives)?;
         let (cells, offsets, refs) = lists.into_parts();
         let mut bits = BitTable::new(spec.voxel_count());
         for &c in &cells {
@@ -135,7 +152,7 @@ impl Uniform {
         let index = match layout {
             Layout::Hashed => Index::Hashed {
                 hash: VoxelHash::new(&cells),
-                offsets,
+                offsets: Cow::Owned(offsets),
             },
             Layout::Dense => Index::Dense(DenseIndex::new(spec.voxel_count(), &cells, &offsets)),
         };
@@ -149,6 +166,34 @@ impl Uniform {
         })
     }
 
+    /// The grid over `spec` from arrays checked by the caller (`bytes`):
+    /// the bit table, the voxel table and the references of a grid without
+    /// polygons.
+    pub(crate) fn borrowed(
+        spec: GridSpec,
+        bits: BitTable<'a>,
+        index: Index<'a>,
+        refs: &'a [u32],
+    ) -> Uniform<'a> {
+        let layout = match index {
+            Index::Hashed { .. } => Layout::Hashed,
+            Index::Dense(_) => Layout::Dense,
+        };
+        Uniform {
+            spec,
+            frame: Frame::new(&spec),
+            layout,
+            bits,
+            index,
+            refs: References::borrowed(refs),
+        }
+    }
+
+    /// The voxel table.
+    pub(crate) fn index(&self) -> &Index<'a> {
+        &self.index
+    }
+
     /// The box and resolution.
     pub(crate) fn spec(&self) -> &GridSpec {
         &self.spec
@@ -160,7 +205,7 @@ impl Uniform {
     }
 
     /// The references and polygon cell records.
-    pub(crate) fn refs(&self) -> &References {
+    pub(crate) fn refs(&self) -> &References<'a> {
         &self.refs
     }
 
@@ -170,7 +215,7 @@ impl Uniform {
     }
 
     /// The bit table (for validation and diagnostics).
-    pub(crate) fn bits(&self) -> &BitTable {
+    pub(crate) fn bits(&self) -> &BitTable<'a> {
         &self.bits
     }
 

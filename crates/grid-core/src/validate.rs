@@ -6,13 +6,13 @@
 use alloc::vec::Vec;
 
 use crate::error::GridError;
-use crate::grid::{Grid, Voxels};
+use crate::grid::{GridView, Voxels};
 use crate::nested::Nested;
 use crate::overlap::triangle_box_overlap;
 use crate::triangle;
 use crate::uniform::Uniform;
 
-impl Grid {
+impl GridView<'_> {
     /// Checks every invariant listed in the `grid` module docs. Costs an
     /// overlap test for each primitive and each voxel near it. (That every
     /// vertex is finite and inside the box is checked when a grid is made.)
