@@ -6,12 +6,18 @@
 //! the last 8 bytes are overwritten with the correct checksum first, so the
 //! fuzzer reaches the checks behind the checksum instead of being stopped by
 //! it at every mutation. The properties: no panic or hang; a grid that loads
-//! serialises back to exactly the same bytes; and if it also passes
-//! `validate`, every ray agrees with brute force over its triangles.
+//! serialises back to exactly the same bytes (a version 2 grid: to bytes
+//! that load as the same grid); and if it also passes `validate`, every ray
+//! agrees with brute force over its triangles. The same bytes read in
+//! place (`GridView::in_place`, from an aligned copy) must be accepted
+//! exactly when `from_bytes` accepts them (unless the grid has polygons or
+//! is version 2, which the view refuses, or is over the fuzzer's memory
+//! limit, which only `from_bytes` has), and then trace every ray as the
+//! loaded grid does and write the same bytes back.
 
 #![no_main]
 
-use grid_core::{Grid, Ray, Scratch, intersect_triangle};
+use grid_core::{Grid, GridError, GridView, Ray, Scratch, intersect_triangle};
 use libfuzzer_sys::fuzz_target;
 
 /// What a fuzzed grid may allocate: enough for every seed, small enough that
@@ -38,14 +44,38 @@ fuzz_target!(|data: &[u8]| {
         let sum = fnv1a(&bytes[..body]);
         bytes[body..].copy_from_slice(&sum.to_le_bytes());
     }
-    let Ok(grid) = Grid::from_bytes_with_limit(&bytes, LIMIT) else {
+    // An aligned copy for the in-place reader (a grid's length is a
+    // multiple of 4; other lengths are refused before alignment matters).
+    let mut words = vec![0u32; bytes.len().div_ceil(4)];
+    let aligned = &mut bytemuck::cast_slice_mut::<u32, u8>(&mut words)[..bytes.len()];
+    aligned.copy_from_slice(&bytes);
+    let view = GridView::in_place(aligned);
+    let loaded = Grid::from_bytes_with_limit(&bytes, LIMIT);
+    let version_2 = bytes.get(8..12) == Some(&2u32.to_le_bytes()[..]);
+    match (&loaded, &view) {
+        (Ok(g), Err(e)) => assert!(
+            version_2 || !g.polygons().is_empty(),
+            "from_bytes accepts what in_place refuses: {e}"
+        ),
+        (Err(GridError::OverBudget { .. }), _) | (Err(_), Err(_)) | (Ok(_), Ok(_)) => {}
+        (Err(e), Ok(_)) => panic!("in_place accepts what from_bytes refuses: {e}"),
+    }
+    if let Ok(view) = &view {
+        assert_eq!(view.to_bytes(), bytes, "a view must serialise back to its bytes");
+    }
+    let Ok(grid) = loaded else {
         return;
     };
-    assert_eq!(
-        grid.to_bytes(),
-        bytes,
-        "a loaded grid must serialise back to its bytes"
-    );
+    if version_2 {
+        let again = Grid::from_bytes_with_limit(&grid.to_bytes(), LIMIT).expect("rewritten bytes load");
+        assert_eq!(again.to_bytes(), grid.to_bytes());
+    } else {
+        assert_eq!(
+            grid.to_bytes(),
+            bytes,
+            "a loaded grid must serialise back to its bytes"
+        );
+    }
     // Brute force over the grid's own triangles is the reference for every
     // valid grid: loading refuses primitives outside the (closed) box, so
     // the grid must find every hit its triangle test finds (issue 19).
@@ -63,6 +93,10 @@ fuzz_target!(|data: &[u8]| {
             };
             let hit = grid.closest_hit(&ray, &mut scratch);
             let any = grid.any_hit(&ray, &mut scratch);
+            if let Ok(view) = &view {
+                assert_eq!(view.closest_hit(&ray, &mut scratch), hit, "view's closest hit of {ray:?}");
+                assert_eq!(view.any_hit(&ray, &mut scratch), any, "view's any hit of {ray:?}");
+            }
             if compare {
                 let brute = grid
                     .triangles()

@@ -82,25 +82,26 @@ impl<'a> VoxelHash<'a> {
     }
 
     /// The table stored in `slots` for the voxels `cells` (strictly
-    /// increasing), if it is one: as many slots as [`VoxelHash::new`] makes,
-    /// every occupied slot holding `[cells[k], k]` for some `k`, and every
-    /// cell found by [`VoxelHash::get`]. Then each cell is in exactly one
-    /// slot (there are as many occupied slots as cells) and at least half of
-    /// the slots are empty, so every lookup ends and answers as the table
-    /// `new` makes would. The slots may be arranged otherwise than `new`
-    /// arranges them (another insertion order); lookups do not depend on it.
+    /// increasing), if it is the one [`VoxelHash::new`] makes: as many
+    /// slots, each occupied slot holding `[cells[k], k]` for some `k`, as
+    /// many occupied slots as cells (so at least half are empty, and every
+    /// lookup ends), and each cell `k` found by the probe from its home
+    /// slot past cells inserted before it only, which is where `new`,
+    /// inserting in the order of `k`, puts it. Checked without allocating:
+    /// a device reads the table where it lies.
     pub(crate) fn borrowed(slots: &'a [[u32; 2]], cells: &[u32]) -> Option<VoxelHash<'a>> {
-        if slots.len() != slots_for(cells.len()) {
+        let size = slots.len();
+        if size != slots_for(cells.len()) {
             return None;
         }
-        let table = VoxelHash {
-            slots: Cow::Borrowed(slots),
-            shift: 32 - slots.len().trailing_zeros(),
-            len: cells.len(),
-        };
+        let shift = 32 - size.trailing_zeros();
         let mut occupied = 0usize;
         for &[key, list] in slots {
             if key == EMPTY {
+                // As `new` leaves it, so that the bytes round-trip.
+                if list != 0 {
+                    return None;
+                }
                 continue;
             }
             occupied += 1;
@@ -108,8 +109,33 @@ impl<'a> VoxelHash<'a> {
                 return None;
             }
         }
-        let found = |(k, &c): (usize, &u32)| table.get(c) == Some(k as u32);
-        (occupied == cells.len() && cells.iter().enumerate().all(found)).then_some(table)
+        if occupied != cells.len() {
+            return None;
+        }
+        let placed = |k: usize, cell: u32| {
+            let mut i = home(cell, shift);
+            loop {
+                let [key, list] = slots[i];
+                if key == cell {
+                    return list as usize == k;
+                }
+                // An empty slot, or a cell inserted after this one, where
+                // `new` would have put this one.
+                if key == EMPTY || list as usize >= k {
+                    return false;
+                }
+                i = (i + 1) & (size - 1);
+            }
+        };
+        cells
+            .iter()
+            .enumerate()
+            .all(|(k, &c)| placed(k, c))
+            .then_some(VoxelHash {
+                slots: Cow::Borrowed(slots),
+                shift,
+                len: cells.len(),
+            })
     }
 
     /// The slots as stored.
@@ -249,6 +275,24 @@ mod tests {
         /// Keys that share home slots (multiples of a power of two, a
         /// surface's regular strides) still round-trip, and a table built
         /// full to its load limit stops on an empty slot for absent keys.
+        /// The stored table is accepted exactly as `new` makes it: any
+        /// other arrangement of the same slots, or a wrong entry, is not.
+        #[test]
+        fn a_borrowed_table_is_the_built_one(mut cells in proptest::collection::vec(0u32..4096, 1..80), swap in any::<(usize, usize)>()) {
+            cells.sort_unstable();
+            cells.dedup();
+            let built = VoxelHash::new(&cells);
+            let slots = built.raw().to_vec();
+            let view = VoxelHash::borrowed(&slots, &cells).expect("the built table");
+            for &c in &cells {
+                prop_assert_eq!(view.get(c), built.get(c));
+            }
+            let mut moved = slots.clone();
+            moved.swap(swap.0 % slots.len(), swap.1 % slots.len());
+            prop_assert_eq!(VoxelHash::borrowed(&moved, &cells).is_some(), moved == slots);
+            prop_assert!(VoxelHash::borrowed(&slots[1..], &cells).is_none());
+        }
+
         #[test]
         fn hash_handles_clustered_keys(count in 1usize..600, stride_log in 0u32..20) {
             let cells: Vec<u32> = (0..count as u32).map(|k| k << stride_log).filter(|&c| c < 1 << 31).collect();
