@@ -61,13 +61,18 @@ fuzz_target!(|data: &[u8]| {
         (Err(e), Ok(_)) => panic!("in_place accepts what from_bytes refuses: {e}"),
     }
     if let Ok(view) = &view {
-        assert_eq!(view.to_bytes(), bytes, "a view must serialise back to its bytes");
+        assert_eq!(
+            view.to_bytes(),
+            bytes,
+            "a view must serialise back to its bytes"
+        );
     }
     let Ok(grid) = loaded else {
         return;
     };
     if version_2 {
-        let again = Grid::from_bytes_with_limit(&grid.to_bytes(), LIMIT).expect("rewritten bytes load");
+        let again =
+            Grid::from_bytes_with_limit(&grid.to_bytes(), LIMIT).expect("rewritten bytes load");
         assert_eq!(again.to_bytes(), grid.to_bytes());
     } else {
         assert_eq!(
@@ -94,8 +99,16 @@ fuzz_target!(|data: &[u8]| {
             let hit = grid.closest_hit(&ray, &mut scratch);
             let any = grid.any_hit(&ray, &mut scratch);
             if let Ok(view) = &view {
-                assert_eq!(view.closest_hit(&ray, &mut scratch), hit, "view's closest hit of {ray:?}");
-                assert_eq!(view.any_hit(&ray, &mut scratch), any, "view's any hit of {ray:?}");
+                assert_eq!(
+                    view.closest_hit(&ray, &mut scratch),
+                    hit,
+                    "view's closest hit of {ray:?}"
+                );
+                assert_eq!(
+                    view.any_hit(&ray, &mut scratch),
+                    any,
+                    "view's any hit of {ray:?}"
+                );
             }
             if compare {
                 let brute = grid

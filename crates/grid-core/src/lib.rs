@@ -29,7 +29,9 @@
 //! and handed over as [`VoxelLists`], with the caller's number of each
 //! primitive ([`Grid::with_ids`]: a [`Hit`] names the caller's primitive,
 //! whatever order the grid stores them in); [`Grid::to_bytes`] and
-//! [`Grid::from_bytes`] move a built grid to a device.
+//! [`Grid::from_bytes`] move a built grid to a device,
+//! which can also trace the bytes where they lie, in flash, with no copy and
+//! no heap ([`GridView::in_place`], [`ScratchView::with_buffer`]).
 //!
 //! Module map beyond the paper's mechanisms: `grid` (the [`Grid`] type and
 //! its queries), `lists` and `refs` (the lists as built and as traced),

@@ -84,7 +84,9 @@ fn ticks() -> u64 {
 }
 
 /// Runs `2 * n` instructions (`subs`, `bne`) and returns the ticks they
-/// took: the calibration of ticks against instructions.
+/// took: the calibration of ticks against instructions. Not inlined, so
+/// that a profile (profile.py) can tell its instructions from the rays'.
+#[inline(never)]
 fn calibrate(n: u32) -> u64 {
     let start = ticks();
     // SAFETY: the loop only counts its own scratch register down to zero;
