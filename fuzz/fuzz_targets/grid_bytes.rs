@@ -71,8 +71,9 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if version_2 {
-        let again =
-            Grid::from_bytes_with_limit(&grid.to_bytes(), LIMIT).expect("rewritten bytes load");
+        // Version 3 adds the tables, which count against the limit: the
+        // rewritten bytes may need more than LIMIT, never more than that.
+        let again = Grid::from_bytes(&grid.to_bytes()).expect("rewritten bytes load");
         assert_eq!(again.to_bytes(), grid.to_bytes());
     } else {
         assert_eq!(
