@@ -209,6 +209,10 @@ pub struct TraceArgs {
     /// Occlusion rays: any hit ends the ray (the hit file then gives t = 0 for occluded rays).
     #[arg(long)]
     pub any_hit: bool,
+    /// Trace every ray alone, in file order, instead of grouping coherent
+    /// rays into packets (the hits are the same either way).
+    #[arg(long)]
+    pub no_packets: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,

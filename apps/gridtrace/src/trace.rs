@@ -6,7 +6,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::Result;
-use grid_core::Scratch;
+use grid_core::{Grid, Hit, Ray, Scratch, packet_key};
 use protocol::HitRecord;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -34,6 +34,57 @@ pub fn run(global: &Global, args: &TraceArgs) -> Result<()> {
     crate::pool::in_pool(args.threads, |threads| trace(global, args, threads))
 }
 
+/// The rays' indices sorted by [`packet_key`], so that every run of
+/// [`grid_core::PACKET_RAYS`] is as coherent as the file allows.
+fn coherent_order(grid: &Grid, rays: &[Ray]) -> Vec<u32> {
+    let bounds = grid.spec().bounds();
+    let mut keyed: Vec<(u64, u32)> = rays
+        .par_iter()
+        .enumerate()
+        .map(|(i, r)| (packet_key(r.origin(), r.direction(), bounds), i as u32))
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// A miss in the hit file.
+const MISS: (u32, f32) = (u32::MAX, f32::INFINITY);
+
+/// An any-hit ray's record: the triangle number of an occlusion hit is
+/// unspecified; 0 it is, with t = 0.
+fn occlusion(occluded: bool) -> (u32, f32) {
+    if occluded { (0, 0.0) } else { MISS }
+}
+
+/// A closest-hit ray's record: the grid reports the mesh's triangle
+/// numbers, the protocol's.
+fn nearest(hit: Option<Hit>) -> (u32, f32) {
+    hit.map_or(MISS, |h| (h.primitive, h.t))
+}
+
+/// A run of coherent rays through the packet queries.
+fn trace_packets(
+    grid: &Grid,
+    rays: &[Ray],
+    out: &mut [(u32, f32)],
+    any_hit: bool,
+    scratch: &mut Scratch,
+) {
+    if any_hit {
+        let mut occluded = vec![false; rays.len()];
+        grid.any_hits(rays, &mut occluded, scratch);
+        for (o, &hit) in out.iter_mut().zip(&occluded) {
+            *o = occlusion(hit);
+        }
+    } else {
+        let mut hits = vec![None; rays.len()];
+        grid.closest_hits(rays, &mut hits, scratch);
+        for (o, &hit) in out.iter_mut().zip(&hits) {
+            *o = nearest(hit);
+        }
+    }
+}
+
 fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
     let loaded = load_traceable(&args.scene, false, &args.grid, global.quiet)?;
     let rays = protocol::read_rays(&args.rays)?;
@@ -51,9 +102,18 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
         }
     }
     let start = Instant::now();
-    let mut hits = vec![(u32::MAX, f32::INFINITY); rays.len()];
-    hits.par_chunks_mut(CHUNK)
-        .zip(rays.par_chunks(CHUNK))
+    // Packets: coherent rays next to each other, whatever the file's order
+    // (the grouping is timed with the tracing it serves).
+    let order = (!args.no_packets).then(|| coherent_order(grid, &rays));
+    let traced: Vec<Ray> = match &order {
+        Some(order) => order.par_iter().map(|&i| rays[i as usize]).collect(),
+        None => Vec::new(),
+    };
+    let mut found = vec![MISS; rays.len()];
+    let queue = if order.is_some() { &traced } else { &rays };
+    found
+        .par_chunks_mut(CHUNK)
+        .zip(queue.par_chunks(CHUNK))
         .for_each(|(out, rays)| {
             let slot = rayon::current_thread_index().unwrap_or(0) % scratches.len();
             // Each worker only ever locks its own slot, so this never waits.
@@ -61,21 +121,29 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
                 return;
             };
             let scratch = &mut *guard;
-            for (o, ray) in out.iter_mut().zip(rays) {
-                *o = if args.any_hit {
-                    // The triangle number of an occlusion hit is unspecified; 0 it is.
-                    if grid.any_hit(ray, scratch) {
-                        (0, 0.0)
+            if order.is_some() {
+                trace_packets(grid, rays, out, args.any_hit, scratch);
+            } else {
+                for (o, ray) in out.iter_mut().zip(rays) {
+                    *o = if args.any_hit {
+                        occlusion(grid.any_hit(ray, scratch))
                     } else {
-                        (u32::MAX, f32::INFINITY)
-                    }
-                } else {
-                    // The grid reports the mesh's numbers: the protocol's.
-                    grid.closest_hit(ray, scratch)
-                        .map_or((u32::MAX, f32::INFINITY), |h| (h.primitive, h.t))
-                };
+                        nearest(grid.closest_hit(ray, scratch))
+                    };
+                }
             }
         });
+    // Back to file order.
+    let hits = match &order {
+        Some(order) => {
+            let mut hits = vec![MISS; rays.len()];
+            for (&i, h) in order.iter().zip(&found) {
+                hits[i as usize] = *h;
+            }
+            hits
+        }
+        None => found,
+    };
     let trace_ms = start.elapsed().as_secs_f64() * 1e3;
 
     // The grid reports the mesh's numbers, which in triangle mode are the

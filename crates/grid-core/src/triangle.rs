@@ -262,6 +262,20 @@ impl ShearedRay {
         ray
     }
 
+    /// The per-ray scalars of the four-lane prefilter, for tests that put
+    /// rays rather than triangles in the lanes (`packet_lanes`): the
+    /// origin on the axes kx, ky, kz, the shear Sx, Sy, the box bound, and
+    /// the axes themselves.
+    #[inline]
+    pub(crate) fn lane_constants(&self) -> ([f32; 3], [f32; 2], f32, [usize; 3]) {
+        (
+            self.o.map(|o| o.x),
+            self.s.map(|s| s.x),
+            self.box_bound.x,
+            self.k,
+        )
+    }
+
     /// Woop et al.'s `A = V − O; Ax = A[kx] − Sx·A[kz]` (and y) for four
     /// points side by side in SIMD lanes, given their coordinates on the
     /// ray-space axes kx, ky, kz: the sheared x and y, and for the error
@@ -376,15 +390,25 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
         |j: usize, k: usize| Vec4::new(at(&a[j], k), at(&b[j], k), at(&c[j], k), at(&d[j], k));
     let sheared = |j: usize| ray.shear_lanes(lanes(j, kx), lanes(j, ky), lanes(j, kz));
     let [[x0, y0, ..], [x1, y1, ..], [x2, y2, ..]] = [sheared(0), sheared(1), sheared(2)];
-    // U, V, W as in `intersect`: edge p→q gives q.x·p.y − q.y·p.x.
+    // The ray's bound for its whole box: looser than a triangle's own, so
+    // a few certain misses more go on to `intersect`, but free here.
+    candidate_lanes([x0, x1, x2], [y0, y1, y2], ray.box_bound)
+}
+
+/// The prefilter's decision per lane, from the three sheared vertices
+/// (`x[j]`, `y[j]` for vertex j) and the error bound: the edge functions
+/// U, V, W as `intersect` computes them (edge p→q gives q.x·p.y − q.y·p.x),
+/// and a bit set unless det is finite and two of them lie beyond the bound
+/// on opposite sides of zero. Shared by [`candidates4`] (triangles in the
+/// lanes) and the packets' test (rays in the lanes), so both decide alike.
+#[inline(always)]
+pub(crate) fn candidate_lanes(x: [Vec4; 3], y: [Vec4; 3], bound: Vec4) -> u32 {
+    let ([x0, x1, x2], [y0, y1, y2]) = (x, y);
     let eu = x2 * y1 - y2 * x1;
     let ev = x0 * y2 - y0 * x2;
     let ew = x1 * y0 - y1 * x0;
     let det = eu + ev + ew;
     let finite = det.abs().cmplt(Vec4::INFINITY);
-    // The ray's bound for its whole box: looser than a triangle's own, so
-    // a few certain misses more go on to `intersect`, but free here.
-    let bound = ray.box_bound;
     let below = -bound;
     let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
     let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);

@@ -1,0 +1,536 @@
+//! Packets of coherent rays through the uniform grid, after Wald, Ize,
+//! Kensler, Knoll & Parker, "Ray tracing animated scenes using coherent
+//! grid traversal" (SIGGRAPH 2006): the packet's frustum is walked through
+//! the grid slice by slice along the rays' common dominant axis; in each
+//! slice the cells the packet's rays cross form a rectangle, and each
+//! non-empty cell's list is tested once for the whole packet, against all
+//! its active rays side by side in SIMD lanes (`packet_lanes`). One ray
+//! signature per packet (paper §II, "Intersection calculations") keeps any
+//! ray from testing a triangle twice.
+//!
+//! # Why every ray gets its single-ray answer
+//! Each (ray, triangle) decision is `triangle::intersect`'s, on the ray's
+//! own `ShearedRay`: the lane prefilter only clears lanes `intersect` would
+//! reject (see `packet_lanes`). What differs from the single-ray walk is
+//! which triangles a ray is tested against, and in what order:
+//!
+//! - The lists are conservative: a triangle is listed in every voxel its
+//!   box, grown by [`crate::OVERLAP_MARGIN`] of a cell, overlaps. A ray's
+//!   nearest hit point lies in a voxel its own walk visits before it stops
+//!   (the walk stops only past its nearest hit so far), so the single-ray
+//!   answer is the nearest of *all* the ray's hits, and so is the packet's
+//!   as long as the packet tests every triangle listed in the cells the ray
+//!   crosses up to its nearest hit. Testing more triangles (cells of the
+//!   rectangle the ray does not cross) only finds hits as far or farther.
+//! - The rectangle of a slice covers every cell a ray crosses there, its
+//!   entry and exit widened by [`CELL_MARGIN`]; a ray is retired after the
+//!   slice in which its nearest hit lies, with [`DONE_MARGIN`] to spare.
+//! - Equal t: the single-ray walk keeps the last of equally near hits in
+//!   its test order, which the packet does not follow. Two hits at the same
+//!   t share their hit point, so both triangles are listed in its voxel and
+//!   the packet tests both: a ray with a tie is traced again alone.
+//! - Rays that miss the box as the packet clips them, and every ray of a
+//!   packet that cannot be walked as one (rays with different axis
+//!   permutations of the watertight test, so different signs on the
+//!   dominant axis; a grid with polygons; the nested structure; a frustum
+//!   wider than [`WIDE_CELLS`] in a slice), are traced alone.
+//!
+//! The property tests below compare both queries with the single-ray path
+//! on random scenes and coherent packets, the shared ray sets compare the
+//! hit files byte for byte.
+
+use core::cmp::Ordering;
+
+use glam::{DVec3, Vec3};
+
+use crate::grid::{Grid, Voxels};
+use crate::packet_lanes::{Beam, RayLanes4};
+use crate::query::Hit;
+use crate::ray::Ray;
+use crate::scratch::Scratch;
+use crate::triangle::{self, ShearedRay, TriHit};
+use crate::uniform::Uniform;
+
+/// Rays walked together: a 4×4 tile of a camera's pixels, in four groups
+/// of four SIMD lanes.
+pub const PACKET_RAYS: usize = 16;
+
+/// Lane groups of a packet.
+const GROUPS: usize = PACKET_RAYS / 4;
+
+/// How far (in cells) a ray's entry and exit in a slice are widened before
+/// they are rounded to cells: far above the f64 error of the positions,
+/// far below the lists' own margin ([`crate::OVERLAP_MARGIN`]).
+const CELL_MARGIN: f64 = 1e-6;
+
+/// A ray is retired after a slice only when its nearest hit lies before
+/// the slice's far wall by this fraction of the ray's length in the slice
+/// (or of its distance, if larger): a hit whose f32 t rounds across the
+/// wall keeps its ray walking one slice more.
+const DONE_MARGIN: f64 = 1e-3;
+
+/// The relative share of [`DONE_MARGIN`]: many times f32's rounding of t.
+const DONE_RELATIVE: f64 = 1e-6;
+
+/// A slice whose rectangle holds more cells than this ends the packet:
+/// its rays are no longer coherent, and are traced alone.
+const WIDE_CELLS: i64 = 64;
+
+/// What became of one ray of a packet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Fate {
+    /// Still walking.
+    Active,
+    /// Its answer is known.
+    Done,
+    /// To be traced alone.
+    Alone,
+}
+
+/// One ray of a packet: its test constants, its walk along the slices and
+/// its nearest hit so far.
+#[derive(Clone, Copy, Debug)]
+struct Lane {
+    sheared: ShearedRay,
+    tmin: f32,
+    /// The nearest hit's t so far, or tmax: what a new hit must not exceed.
+    tmax: f32,
+    best: Option<(TriHit, u32)>,
+    /// Another hit at exactly the best t was found.
+    tie: bool,
+    /// Any hit at all (any-hit queries).
+    hit: bool,
+    fate: Fate,
+    /// Origin and direction along the slicing axis, in grid space.
+    o: f64,
+    c: f64,
+    /// The range of the slicing axis's coordinate the ray crosses inside
+    /// the box and [tmin, tmax].
+    from: f64,
+    to: f64,
+    /// The two other axes' coordinates (kx's, ky's) as affine functions of
+    /// the slicing axis's: `x = offset + slope · a`.
+    offset: [f64; 2],
+    slope: [f64; 2],
+    /// The first and last slices the ray crosses.
+    first: i64,
+    last: i64,
+}
+
+/// A grid's constants for packet walks.
+struct Frame {
+    min: DVec3,
+    max: DVec3,
+    inv_cell: DVec3,
+    n: [i64; 3],
+    strides: [usize; 3],
+}
+
+impl Frame {
+    fn new(u: &Uniform) -> Frame {
+        let spec = u.spec();
+        let r = spec.resolution();
+        Frame {
+            min: spec.bounds().min().as_dvec3(),
+            max: spec.bounds().max().as_dvec3(),
+            inv_cell: DVec3::ONE / spec.cell_size(),
+            n: r.map(i64::from),
+            strides: spec.strides(),
+        }
+    }
+
+    /// A lane for `ray`, clipped to the box as the single-ray walk clips
+    /// it; `Alone` if it misses (the single-ray query then decides).
+    fn lane(&self, ray: &Ray, sheared: ShearedRay, k: [usize; 3]) -> Lane {
+        let (org, dir) = (ray.origin().as_dvec3(), ray.direction().as_dvec3());
+        let (lo, hi) = (self.min.to_array(), self.max.to_array());
+        let (oa, da) = (org.to_array(), dir.to_array());
+        let mut t0 = f64::from(ray.tmin());
+        let mut t1 = f64::from(ray.tmax());
+        let mut inside = true;
+        for a in 0..3 {
+            if da[a] == 0.0 {
+                inside &= oa[a] >= lo[a] && oa[a] <= hi[a];
+            } else {
+                let ta = (lo[a] - oa[a]) / da[a];
+                let tb = (hi[a] - oa[a]) / da[a];
+                t0 = t0.max(ta.min(tb));
+                t1 = t1.min(ta.max(tb));
+            }
+        }
+        let o = ((org - self.min) * self.inv_cell).to_array();
+        let c = (dir * self.inv_cell).to_array();
+        let [kx, ky, ka] = k;
+        let slice = |x: f64| x.clamp(0.0, (self.n[ka] - 1) as f64) as i64;
+        let hits_box = inside && t0 <= t1;
+        let (pa0, pa1) = (o[ka] + c[ka] * t0, o[ka] + c[ka] * t1);
+        let (first, last) = if hits_box {
+            (slice(pa0), slice(pa1))
+        } else {
+            (0, 0)
+        };
+        let slope = [kx, ky].map(|b| c[b] / c[ka]);
+        Lane {
+            sheared,
+            tmin: ray.tmin(),
+            tmax: ray.tmax(),
+            best: None,
+            tie: false,
+            hit: false,
+            fate: if hits_box { Fate::Active } else { Fate::Alone },
+            o: o[ka],
+            c: c[ka],
+            from: pa0.min(pa1),
+            to: pa0.max(pa1),
+            offset: [0, 1].map(|i| o[k[i]] - slope[i] * o[ka]),
+            slope,
+            first,
+            last,
+        }
+    }
+}
+
+/// A packet's walk over one grid: its lanes and what the walk reads.
+struct Packet<'a> {
+    grid: &'a Grid,
+    u: &'a Uniform,
+    frame: &'a Frame,
+    lanes: [Lane; PACKET_RAYS],
+    /// The lane constants of each group of four rays.
+    groups: [RayLanes4; GROUPS],
+    /// The packet's beam, to cull a triangle for all its rays at once.
+    beam: Beam,
+    /// The axes kx, ky, kz every ray shares.
+    k: [usize; 3],
+    /// The rays still walking, a bit each.
+    active: u32,
+}
+
+/// The packet's rays as one frustum in grid space: every ray's kx and ky
+/// coordinates, `x = offset + slope · (a − reference)` along the slicing
+/// axis's coordinate a, lie within the interval arithmetic of these
+/// bounds, and every ray crosses a-coordinates within `[from, to]`.
+struct Frustum {
+    reference: f64,
+    offset: [[f64; 2]; 2],
+    slope: [[f64; 2]; 2],
+    from: f64,
+    to: f64,
+}
+
+/// The set bits of `mask`, lowest first.
+#[inline]
+fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    core::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            i
+        })
+    })
+}
+
+impl<'a> Packet<'a> {
+    /// The packet of `rays` (at most [`PACKET_RAYS`]), or `None` when they
+    /// cannot be walked together (their axis permutations differ).
+    fn new(grid: &'a Grid, u: &'a Uniform, frame: &'a Frame, rays: &[Ray]) -> Option<Packet<'a>> {
+        let first = rays.first()?;
+        let (min, max) = (frame.min.as_vec3(), frame.max.as_vec3());
+        let sheared: [ShearedRay; PACKET_RAYS] = core::array::from_fn(|i| {
+            let r = rays.get(i).unwrap_or(first);
+            ShearedRay::within(r.origin(), r.direction(), min, max)
+        });
+        let k = sheared[0].lane_constants().3;
+        if sheared.iter().any(|s| s.lane_constants().3 != k) {
+            return None;
+        }
+        let lanes: [Lane; PACKET_RAYS] = core::array::from_fn(|i| {
+            let mut lane = frame.lane(rays.get(i).unwrap_or(first), sheared[i], k);
+            if i >= rays.len() {
+                lane.fate = Fate::Done;
+            }
+            lane
+        });
+        let groups = core::array::from_fn(|g| {
+            let l = &sheared[g * 4..g * 4 + 4];
+            RayLanes4::new([&l[0], &l[1], &l[2], &l[3]])
+        });
+        let permuted = |v: Vec3| {
+            let a = v.to_array();
+            [a[k[0]], a[k[1]], a[k[2]]]
+        };
+        let beam = Beam::new(
+            (0..PACKET_RAYS)
+                .map(|i| rays.get(i).unwrap_or(first))
+                .map(|r| (permuted(r.origin()), permuted(r.direction()))),
+        )?;
+        let active = lanes
+            .iter()
+            .enumerate()
+            .fold(0, |m, (i, l)| m | u32::from(l.fate == Fate::Active) << i);
+        Some(Packet {
+            grid,
+            u,
+            frame,
+            lanes,
+            groups,
+            beam,
+            k,
+            active,
+        })
+    }
+
+    /// The frustum of the active rays.
+    fn frustum(&self) -> Frustum {
+        let reference = self.lanes[0].o;
+        let mut f = Frustum {
+            reference,
+            offset: [[f64::INFINITY, f64::NEG_INFINITY]; 2],
+            slope: [[f64::INFINITY, f64::NEG_INFINITY]; 2],
+            from: f64::INFINITY,
+            to: f64::NEG_INFINITY,
+        };
+        for i in bits(self.active) {
+            let l = &self.lanes[i];
+            for n in 0..2 {
+                let offset = l.offset[n] + l.slope[n] * reference;
+                f.offset[n] = [f.offset[n][0].min(offset), f.offset[n][1].max(offset)];
+                f.slope[n] = [f.slope[n][0].min(l.slope[n]), f.slope[n][1].max(l.slope[n])];
+            }
+            f.from = f.from.min(l.from);
+            f.to = f.to.max(l.to);
+        }
+        f
+    }
+
+    /// Ray `i`'s walk ends: `fate` is `Done` or `Alone`.
+    #[inline]
+    fn retire(&mut self, i: usize, fate: Fate) {
+        self.lanes[i].fate = fate;
+        self.active &= !(1 << i);
+    }
+
+    /// Walks the slices (Wald et al. 2006, §4: the frustum's cells slice
+    /// by slice along the dominant axis) until every ray is done, testing
+    /// the triangles of each slice's cells against the active rays.
+    fn walk<const ANY: bool>(&mut self, scratch: &mut Scratch) {
+        let [kb, kc, ka] = self.k;
+        if self.active == 0 {
+            return;
+        }
+        let forward = self.lanes[0].c > 0.0;
+        let step = if forward { 1 } else { -1 };
+        // From the first slice any ray enters to the last any leaves.
+        let init = if forward {
+            (i64::MAX, i64::MIN)
+        } else {
+            (i64::MIN, i64::MAX)
+        };
+        let (mut j, end) = bits(self.active)
+            .map(|i| (self.lanes[i].first, self.lanes[i].last))
+            .fold(init, |(j, end), (first, last)| {
+                if forward {
+                    (j.min(first), end.max(last))
+                } else {
+                    (j.max(first), end.min(last))
+                }
+            });
+        scratch.triangles.begin_ray(self.grid.triangles().len());
+        let [top_b, top_c] = [kb, kc].map(|a| (self.frame.n[a] - 1) as f64);
+        let f = self.frustum();
+        loop {
+            // The rectangle of cells the frustum crosses in slice j: its
+            // part of the slice along ka, on kx and ky.
+            let (wall_lo, wall_hi) = (j as f64, (j + 1) as f64);
+            let (lo, hi) = (f.from.max(wall_lo), f.to.min(wall_hi));
+            let in_slice = if lo <= hi { self.active } else { 0 };
+            let cells = |n: usize, top: f64| {
+                let (d0, d1) = (lo - f.reference, hi - f.reference);
+                let [s0, s1] = f.slope[n];
+                let corners = [s0 * d0, s0 * d1, s1 * d0, s1 * d1];
+                let low = corners.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+                let high = corners.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+                // Clamped into the grid first, so that the cast is ⌊x⌋.
+                let clamp = |x: f64| x.max(0.0).min(top) as i64;
+                (
+                    clamp(f.offset[n][0] + low - CELL_MARGIN),
+                    clamp(f.offset[n][1] + high + CELL_MARGIN),
+                )
+            };
+            let ((b0, b1), (c0, c1)) = (cells(0, top_b), cells(1, top_c));
+            if in_slice != 0 {
+                if (b1 - b0 + 1) * (c1 - c0 + 1) > WIDE_CELLS {
+                    for i in bits(self.active) {
+                        self.retire(i, Fate::Alone);
+                    }
+                    return;
+                }
+                let s = self.frame.strides;
+                let base = j as usize * s[ka];
+                let words = self.u.bits().words();
+                for cc in c0..=c1 {
+                    for bb in b0..=b1 {
+                        let p = base + bb as usize * s[kb] + cc as usize * s[kc];
+                        if words.contains(p) {
+                            self.cell::<ANY>(p, scratch);
+                        }
+                    }
+                }
+                // Retire the rays that leave the grid in this slice, and
+                // those whose nearest hit lies before its far wall.
+                let far = if forward { wall_hi } else { wall_lo };
+                for i in bits(self.active & in_slice) {
+                    let l = &self.lanes[i];
+                    let found = l.best.is_some() && {
+                        let at = l.o + l.c * f64::from(l.tmax);
+                        let spare = DONE_MARGIN + DONE_RELATIVE * (at - l.o).abs();
+                        if forward {
+                            at <= far - spare
+                        } else {
+                            at >= far + spare
+                        }
+                    };
+                    if j == l.last || found {
+                        self.retire(i, Fate::Done);
+                    }
+                }
+            }
+            if j == end || self.active == 0 {
+                return;
+            }
+            j += step;
+        }
+    }
+
+    /// One non-empty cell: each triangle new to the packet against every
+    /// active ray (paper §II, "Intersection calculations", per packet).
+    #[inline]
+    fn cell<const ANY: bool>(&mut self, p: usize, scratch: &mut Scratch) {
+        let refs = &self.u.refs().refs[self.u.list(p)];
+        let triangles = self.grid.triangles();
+        let [kx, ky, kz] = self.k;
+        for &id in refs {
+            if scratch.triangles.check(id as usize, || ()).1 {
+                continue;
+            }
+            let tri = &triangles[id as usize];
+            let v = tri.map(|p| {
+                let a: &[f32; 3] = p.as_ref();
+                [a[kx], a[ky], a[kz]]
+            });
+            if self.beam.culls(&v) {
+                continue;
+            }
+            let active = self.active;
+            for g in 0..GROUPS {
+                let mut lanes = self.groups[g].candidates(&v) & (active >> (4 * g)) & 0b1111;
+                while lanes != 0 {
+                    let i = 4 * g + lanes.trailing_zeros() as usize;
+                    lanes &= lanes - 1;
+                    self.test::<ANY>(i, tri, id);
+                }
+            }
+            if ANY && self.active == 0 {
+                return;
+            }
+        }
+    }
+
+    /// The full test of triangle `id` for ray `i`.
+    #[inline]
+    fn test<const ANY: bool>(&mut self, i: usize, tri: &[Vec3; 3], id: u32) {
+        let l = &mut self.lanes[i];
+        let Some(h) = triangle::intersect(&l.sheared, tri, l.tmin, l.tmax) else {
+            return;
+        };
+        if ANY {
+            l.hit = true;
+            self.retire(i, Fate::Done);
+            return;
+        }
+        match l.best {
+            Some((b, _)) if h.t.total_cmp(&b.t) == Ordering::Equal => l.tie = true,
+            _ => {
+                l.best = Some((h, id));
+                l.tmax = h.t;
+                l.tie = false;
+            }
+        }
+    }
+}
+
+impl Grid {
+    /// [`Grid::closest_hit`] for each of `rays`, written to `hits`: the
+    /// same answers, bit for bit, found faster when neighbouring rays are
+    /// coherent (a camera's rays in tiles, shadow rays from nearby points
+    /// to one light). Consecutive runs of [`PACKET_RAYS`] rays are walked
+    /// through the grid together (see the module doc); rays that cannot
+    /// be are traced alone, as is every ray of a nested grid or of a grid
+    /// with polygons.
+    ///
+    /// # Panics
+    /// If `hits` and `rays` differ in length.
+    pub fn closest_hits(&self, rays: &[Ray], hits: &mut [Option<Hit>], scratch: &mut Scratch) {
+        assert_eq!(rays.len(), hits.len(), "one hit slot per ray");
+        self.packets::<false>(rays, scratch, |i, grid, lane, scratch| {
+            hits[i] = match lane {
+                Some(l) if l.fate == Fate::Done && !l.tie => l.best.map(|(h, id)| Hit {
+                    t: h.t,
+                    primitive: grid.primitive_id(id),
+                    u: h.u,
+                    v: h.v,
+                }),
+                _ => grid.closest_hit(&rays[i], scratch),
+            }
+        });
+    }
+
+    /// [`Grid::any_hit`] for each of `rays`, written to `hits`, walking
+    /// packets as [`Grid::closest_hits`] does.
+    ///
+    /// # Panics
+    /// If `hits` and `rays` differ in length.
+    pub fn any_hits(&self, rays: &[Ray], hits: &mut [bool], scratch: &mut Scratch) {
+        assert_eq!(rays.len(), hits.len(), "one hit slot per ray");
+        self.packets::<true>(rays, scratch, |i, grid, lane, scratch| {
+            hits[i] = match lane {
+                Some(l) if l.fate == Fate::Done => l.hit,
+                _ => grid.any_hit(&rays[i], scratch),
+            }
+        });
+    }
+
+    /// Walks `rays` in packets, handing each ray's lane (or `None`, to be
+    /// traced alone) to `answer` with its index.
+    fn packets<const ANY: bool>(
+        &self,
+        rays: &[Ray],
+        scratch: &mut Scratch,
+        mut answer: impl FnMut(usize, &Grid, Option<&Lane>, &mut Scratch),
+    ) {
+        let uniform = match self.voxels() {
+            Voxels::Uniform(u) if self.polygons().is_empty() => Some(u),
+            _ => None,
+        };
+        let frame = uniform.map(Frame::new);
+        for (n, chunk) in rays.chunks(PACKET_RAYS).enumerate() {
+            let packet = match (uniform, &frame) {
+                (Some(u), Some(f)) if chunk.len() > 1 => Packet::new(self, u, f, chunk),
+                _ => None,
+            };
+            match packet {
+                Some(mut packet) => {
+                    packet.walk::<ANY>(scratch);
+                    for (i, lane) in packet.lanes.iter().take(chunk.len()).enumerate() {
+                        answer(n * PACKET_RAYS + i, self, Some(lane), scratch);
+                    }
+                }
+                None => {
+                    for i in 0..chunk.len() {
+                        answer(n * PACKET_RAYS + i, self, None, scratch);
+                    }
+                }
+            }
+        }
+    }
+}
