@@ -454,3 +454,96 @@ fn render_default_scene_like_the_readme() {
     ]));
     assert!(err.contains("camera"), "{err}");
 }
+
+/// Packets are the default and change no hit: a coherent camera tile and
+/// the shared primary rays, in file order and shuffled, give the hits of
+/// `--no-packets` in file order, byte for byte (and so do shadow rays as
+/// any-hit queries).
+#[test]
+fn packets_give_the_same_hits_in_any_order() {
+    let scene = shared().scene("bunny");
+    let primary = protocol::read_rays(&shared().rays("bunny", "primary")).unwrap();
+    // A dense tile around the first primary ray: neighbouring pixels of
+    // a 64×64 crop, the coherent case packets are for.
+    let eye = primary[0].origin();
+    let embree = hits(&shared().embree_hits("bunny", "primary"));
+    let hit_rays: Vec<usize> = (0..embree.len())
+        .filter(|&i| !embree[i].is_miss())
+        .collect();
+    let centre = primary[hit_rays[hit_rays.len() / 2]].direction();
+    let (right, up) = centre.any_orthonormal_pair();
+    let scale = centre.length() * 2e-3;
+    let tile: Vec<grid_core::Ray> = (0..64 * 64)
+        .map(|i| {
+            let (x, y) = ((i % 64) as f32 - 32.0, (i / 64) as f32 - 32.0);
+            grid_core::Ray::from_origin(eye, centre + (right * x + up * y) * scale).unwrap()
+        })
+        .collect();
+    let shadow = protocol::read_rays(&shared().rays("bunny", "shadow")).unwrap();
+    for (name, rays, any_hit) in [
+        ("tile", tile, false),
+        ("primary", primary, false),
+        ("shadow", shadow, true),
+    ] {
+        // An odd multiplier permutes indices modulo a power of two; other
+        // lengths are shuffled by reversing.
+        let n = rays.len();
+        let order: Vec<usize> = if n.is_power_of_two() {
+            (0..n).map(|i| i * 7919 % n).collect()
+        } else {
+            (0..n).rev().collect()
+        };
+        let shuffled: Vec<grid_core::Ray> = order.iter().map(|&i| rays[i]).collect();
+        let (ordered_path, shuffled_path) = (
+            tmp(&format!("{name}.rays")),
+            tmp(&format!("{name}.shuffled.rays")),
+        );
+        protocol::write_rays(&ordered_path, &rays).unwrap();
+        protocol::write_rays(&shuffled_path, &shuffled).unwrap();
+        let trace = |rays: &Path, out: &str, extra: &[&str]| {
+            let out = tmp(out);
+            let mut args = vec![
+                "-q",
+                "trace",
+                scene.to_str().unwrap(),
+                rays.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ];
+            if any_hit {
+                args.push("--any-hit");
+            }
+            args.extend_from_slice(extra);
+            let run = gridtrace(&args);
+            assert!(
+                run.status.success(),
+                "{}",
+                String::from_utf8_lossy(&run.stderr)
+            );
+            std::fs::read(&out).unwrap()
+        };
+        let single = trace(
+            &ordered_path,
+            &format!("{name}.single.hits"),
+            &["--no-packets"],
+        );
+        let hit = single.chunks(8).filter(|r| r[..4] != [0xff; 4]).count();
+        assert!(hit > n / 10, "{name}: only {hit} of {n} rays hit");
+        let packets = trace(&ordered_path, &format!("{name}.packets.hits"), &[]);
+        assert_eq!(packets, single, "{name}: packets in file order");
+        let mixed = trace(
+            &shuffled_path,
+            &format!("{name}.shuffled.hits"),
+            &["--threads", "2"],
+        );
+        // Record k of the shuffled file is ray order[k] of the ordered one.
+        let record = |bytes: &[u8], k: usize| bytes[8 * k..8 * k + 8].to_vec();
+        for (k, &i) in order.iter().enumerate() {
+            assert_eq!(
+                record(&mixed, k),
+                record(&single, i),
+                "{name}: shuffled ray {k}"
+            );
+        }
+    }
+}

@@ -76,6 +76,14 @@ const DONE_RELATIVE: f64 = 1e-6;
 /// its rays are no longer coherent, and are traced alone.
 const WIDE_CELLS: i64 = 64;
 
+/// A packet is walked only if its frustum is estimated to cover at most
+/// this many cells in a slice ([`Frame::narrow`]): beyond about 2×2 cells
+/// per slice its rays share too few triangles for the walk to pay
+/// (callgrind, bunny: packets of the shared sets' rays, 64 pixels apart,
+/// cost more instructions than single rays; a dense 256² crop of the same
+/// camera's 1024² image costs fewer).
+const NARROW_CELLS: f64 = 4.0;
+
 /// What became of one ray of a packet.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Fate {
@@ -137,6 +145,34 @@ impl Frame {
             n: r.map(i64::from),
             strides: spec.strides(),
         }
+    }
+
+    /// Whether a packet of `rays` (sharing the axes `k`) stays within
+    /// [`NARROW_CELLS`] per slice over the grid's whole depth along kz: a
+    /// cheap estimate from origins and directions alone (no correctness
+    /// rests on it), so that incoherent rays go straight to the
+    /// single-ray path without setting up a walk.
+    fn narrow(&self, rays: &[Ray], k: [usize; 3]) -> bool {
+        let inv = self.inv_cell.to_array();
+        let ka = k[2];
+        let range = |f: &dyn Fn(&Ray) -> f64| {
+            let (lo, hi) = rays
+                .iter()
+                .map(f)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                    (lo.min(x), hi.max(x))
+                });
+            (lo, hi)
+        };
+        let at = |v: Vec3, a: usize| f64::from(v.to_array()[a]) * inv[a];
+        let (a_lo, a_hi) = range(&|r| at(r.origin(), ka));
+        let width = |n: usize| {
+            let (o_lo, o_hi) = range(&|r| at(r.origin(), n));
+            let (s_lo, s_hi) = range(&|r| at(r.direction(), n) / at(r.direction(), ka));
+            let steep = s_lo.abs().max(s_hi.abs());
+            (o_hi - o_lo) + (s_hi - s_lo) * self.n[ka] as f64 + steep * (a_hi - a_lo) + 1.0
+        };
+        width(k[0]) * width(k[1]) <= NARROW_CELLS
     }
 
     /// A lane for `ray`, clipped to the box as the single-ray walk clips
@@ -241,7 +277,7 @@ impl<'a> Packet<'a> {
             ShearedRay::within(r.origin(), r.direction(), min, max)
         });
         let k = sheared[0].lane_constants().3;
-        if sheared.iter().any(|s| s.lane_constants().3 != k) {
+        if sheared.iter().any(|s| s.lane_constants().3 != k) || !frame.narrow(rays, k) {
             return None;
         }
         let lanes: [Lane; PACKET_RAYS] = core::array::from_fn(|i| {

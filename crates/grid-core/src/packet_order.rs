@@ -19,9 +19,24 @@ const ORIGIN_BITS: u32 = 9;
 /// Bits per axis of the shear's Morton code.
 const SHEAR_BITS: u32 = 17;
 
-/// Spreads the low `bits` bits of `x` to every `gap`-th bit.
-fn spread(x: u64, bits: u32, gap: u32) -> u64 {
-    (0..bits).fold(0, |m, b| m | ((x >> b) & 1) << (b * gap))
+/// Spreads the low 21 bits of `x` to every third bit (bit b to bit 3b).
+fn spread3(x: u64) -> u64 {
+    let mut x = x & 0x1f_ffff;
+    x = (x | x << 32) & 0x001f_0000_0000_ffff;
+    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    (x | x << 2) & 0x1249_2492_4924_9249
+}
+
+/// Spreads the low 32 bits of `x` to every second bit (bit b to bit 2b).
+fn spread2(x: u64) -> u64 {
+    let mut x = x & 0xffff_ffff;
+    x = (x | x << 16) & 0x0000_ffff_0000_ffff;
+    x = (x | x << 8) & 0x00ff_00ff_00ff_00ff;
+    x = (x | x << 4) & 0x0f0f_0f0f_0f0f_0f0f;
+    x = (x | x << 2) & 0x3333_3333_3333_3333;
+    (x | x << 1) & 0x5555_5555_5555_5555
 }
 
 /// `x` in `[lo, hi]` as an integer of `bits` bits (clamped; NaN gives 0).
@@ -51,17 +66,28 @@ pub fn packet_key(origin: Vec3, direction: Vec3, bounds: Aabb) -> u64 {
         origin.to_array(),
     );
     let origin_code = (0..3).fold(0, |m, k| {
-        m | spread(quantise(o[k], lo[k], hi[k], ORIGIN_BITS), ORIGIN_BITS, 3) << k
+        m | spread3(quantise(o[k], lo[k], hi[k], ORIGIN_BITS)) << k
     });
     let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
     let shear = |k: usize| quantise(d[k] / d[kz], -1.0, 1.0, SHEAR_BITS);
-    let shear_code = spread(shear(kx), SHEAR_BITS, 2) | spread(shear(ky), SHEAR_BITS, 2) << 1;
+    let shear_code = spread2(shear(kx)) | spread2(shear(ky)) << 1;
     class << 61 | origin_code << (2 * SHEAR_BITS) | shear_code
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spreads_interleave_bits() {
+        let slow =
+            |x: u64, bits: u32, gap: u32| (0..bits).fold(0, |m, b| m | ((x >> b) & 1) << (b * gap));
+        for x in [0u64, 1, 0b1011, 0x1f_ffff, 0x15_5555, 0x0a_aaaa, 123_457] {
+            assert_eq!(spread3(x), slow(x, 21, 3));
+            assert_eq!(spread2(x), slow(x, 32, 2));
+        }
+        assert_eq!(spread2(0xffff_ffff), 0x5555_5555_5555_5555);
+    }
 
     #[test]
     fn keys_group_by_permutation_then_origin_then_direction() {
