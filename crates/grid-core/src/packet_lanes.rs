@@ -6,9 +6,11 @@
 //! that `triangle::candidates4` computes for one triangle of its lanes
 //! (and so that `triangle::intersect` computes first): the shear of each
 //! vertex, the edge functions U, V, W, and the rejection by the ray's box
-//! bound. So a lane is cleared only where `intersect` would return `None`
-//! without its exact path, and every other lane goes on to `intersect`
-//! itself: the hits are the single-ray path's, bit for bit.
+//! bound (`candidates4`'s first rule; its second, each triangle's own
+//! bound, is not applied here). So a lane is cleared only where
+//! `intersect` would return `None` without its exact path, and every other
+//! lane goes on to `intersect` itself: the hits are the single-ray path's,
+//! bit for bit.
 //!
 //! The rays of a packet share their axis permutation (kx, ky, kz), so a
 //! vertex's coordinates on those axes are the same in every lane.
@@ -197,9 +199,9 @@ mod tests {
             }
         }
 
-        /// Rays in lanes decide exactly as triangles in lanes: each lane's
-        /// bit is the one `candidates4` gives that ray for that triangle,
-        /// and a cleared lane is a miss of `intersect`.
+        /// Rays in lanes decide as triangles in lanes by the box bound:
+        /// a lane is kept wherever `candidates4` keeps that ray for that
+        /// triangle, and a cleared lane is a miss of `intersect`.
         #[test]
         fn ray_lanes_equal_triangle_lanes(
             tri in prop::array::uniform3(vec3_in(10.0)),
@@ -221,9 +223,11 @@ mod tests {
             let v = tri.map(|p| { let a = p.to_array(); [a[k[0]], a[k[1]], a[k[2]]] });
             let got = RayLanes4::new([&rays[0], &rays[1], &rays[2], &rays[3]]).candidates(&v);
             for (i, ray) in rays.iter().enumerate() {
+                // candidates4 rejects by the box bound and then by the
+                // triangle's own: every lane it keeps, the rays' lanes keep.
                 let alone = candidates4(ray, [&tri; 4]) & 1;
-                prop_assert_eq!(got >> i & 1, alone, "lane {}", i);
-                if alone == 0 {
+                prop_assert!(got >> i & 1 >= alone, "lane {}", i);
+                if got >> i & 1 == 0 {
                     prop_assert!(intersect(ray, &tri, f32::NEG_INFINITY, f32::INFINITY).is_none());
                 }
             }
