@@ -262,6 +262,20 @@ impl ShearedRay {
         ray
     }
 
+    /// The per-ray scalars of the four-lane prefilter, for tests that put
+    /// rays rather than triangles in the lanes (`packet_lanes`): the
+    /// origin on the axes kx, ky, kz, the shear Sx, Sy, the box bound, and
+    /// the axes themselves.
+    #[inline]
+    pub(crate) fn lane_constants(&self) -> ([f32; 3], [f32; 2], f32, [usize; 3]) {
+        (
+            self.o.map(|o| o.x),
+            self.s.map(|s| s.x),
+            self.box_bound.x,
+            self.k,
+        )
+    }
+
     /// Woop et al.'s `A = V − O; Ax = A[kx] − Sx·A[kz]` (and y) for four
     /// points side by side in SIMD lanes, given their coordinates on the
     /// ray-space axes kx, ky, kz: the sheared x and y, and for the error
@@ -408,6 +422,27 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     // rays 91.3M → 92.4M, shadow rays unchanged at 75.8M).
     let own = ray.bound(r0.max(r1).max(r2), z0.max(z1).max(z2));
     !(rejected | rejected_by(own)) & 0b1111
+}
+
+/// The first rule of [`candidates4`] per lane, from the three sheared
+/// vertices (`x[j]`, `y[j]` for vertex j) and the ray's box bound: the
+/// edge functions U, V, W as `intersect` computes them (edge p→q gives
+/// q.x·p.y − q.y·p.x), and a bit set unless det is finite and two of them
+/// lie beyond the bound on opposite sides of zero. The packets' test
+/// (rays in the lanes, `packet_lanes`) rejects by it alone: a cleared bit
+/// is a lane `intersect` rejects too.
+#[inline(always)]
+pub(crate) fn candidate_lanes(x: [Vec4; 3], y: [Vec4; 3], bound: Vec4) -> u32 {
+    let ([x0, x1, x2], [y0, y1, y2]) = (x, y);
+    let eu = x2 * y1 - y2 * x1;
+    let ev = x0 * y2 - y0 * x2;
+    let ew = x1 * y0 - y1 * x0;
+    let det = eu + ev + ew;
+    let finite = det.abs().cmplt(Vec4::INFINITY);
+    let below = -bound;
+    let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
+    let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
+    !(finite & positive & negative).bitmask() & 0b1111
 }
 
 /// The exact decision, for a triangle some edge function of which lies
