@@ -269,7 +269,12 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
 impl<'a> Packet<'a> {
     /// The packet of `rays` (at most [`PACKET_RAYS`]), or `None` when they
     /// cannot be walked together (their axis permutations differ).
-    fn new(grid: &'a Grid, u: &'a Uniform<'static>, frame: &'a Frame, rays: &[Ray]) -> Option<Packet<'a>> {
+    fn new(
+        grid: &'a Grid,
+        u: &'a Uniform<'static>,
+        frame: &'a Frame,
+        rays: &[Ray],
+    ) -> Option<Packet<'a>> {
         let first = rays.first()?;
         let (min, max) = (frame.min.as_vec3(), frame.max.as_vec3());
         let sheared: [ShearedRay; PACKET_RAYS] = core::array::from_fn(|i| {
