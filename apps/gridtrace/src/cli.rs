@@ -47,10 +47,12 @@ pub enum Command {
 /// How the grid is built.
 #[derive(Args, Debug, Clone)]
 pub struct GridArgs {
-    /// Structure: uniform (the paper's grid, one resolution everywhere) or
-    /// nested (a coarser uniform top level whose voxels the cost model cuts
-    /// into sub-grids of their own resolution).
-    #[arg(long, value_enum, default_value_t = StructureArg::Uniform)]
+    /// Structure: auto (nested for scenes of 32768 primitives and more,
+    /// where it measured faster; uniform below), uniform (the paper's grid,
+    /// one resolution everywhere) or nested (a coarser uniform top level
+    /// whose voxels the cost model cuts into sub-grids of their own
+    /// resolution).
+    #[arg(long, value_enum, default_value_t = StructureArg::Auto)]
     pub structure: StructureArg,
     /// How a nested grid's levels are sized: cost (the paper's model, (10),
     /// applied to each top voxel alone; the top level 8× coarser than the
@@ -77,8 +79,10 @@ pub struct GridArgs {
 }
 
 impl GridArgs {
-    pub fn structure(&self) -> Structure {
+    /// The structure for a scene of `primitives` primitives.
+    pub fn structure(&self, primitives: usize) -> Structure {
         match self.structure {
+            StructureArg::Auto => scene::default_structure(primitives),
             StructureArg::Uniform => Structure::Uniform,
             StructureArg::Nested => Structure::Nested,
         }
@@ -106,6 +110,7 @@ impl GridArgs {
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StructureArg {
+    Auto,
     Uniform,
     Nested,
 }

@@ -90,7 +90,7 @@ pub fn load(path: Option<&Path>, polygons: bool, grid: &GridArgs, quiet: bool) -
         None => CostModel::MEASURED,
     };
     let grid_options = GridOptions {
-        structure: grid.structure(),
+        structure: grid.structure(mesh.stats().count),
         resolution: grid.resolution,
         layout: grid.layout(),
         memory_budget: grid.memory_budget,

@@ -49,4 +49,4 @@ pub use light::{PointLight, default_light, lights_from_emitters};
 pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, MeshPrimitive, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
-pub use prepare::{GridOptions, MeshGrid};
+pub use prepare::{GridOptions, MeshGrid, NESTED_FROM_PRIMITIVES, default_structure};

@@ -96,6 +96,27 @@ pub struct MeshGrid {
     pub notes: Vec<String>,
 }
 
+/// Scenes of at least this many primitives get a nested grid by default,
+/// smaller ones the paper's uniform grid. Measured (callgrind instruction
+/// counts of the shared ray sets, docs/benchmarks.md): the nested grid
+/// traced the bunny (69k triangles), Sponza (66k), the conference room
+/// (331k) and the dragon (871k) in 0.52–0.90 of the uniform grid's
+/// instructions on primary, bounce and shadow rays alike, and the teapot
+/// (1k), the low-resolution bunny (4k) and the Cornell box with water (7k)
+/// in 1.07–1.20 of them: in a small scene a top voxel seldom lists enough
+/// triangles to pay for a sub-walk.
+pub const NESTED_FROM_PRIMITIVES: usize = 32_768;
+
+/// The structure a scene of `primitives` primitives gets when the user
+/// does not choose one ([`NESTED_FROM_PRIMITIVES`]).
+pub fn default_structure(primitives: usize) -> Structure {
+    if primitives >= NESTED_FROM_PRIMITIVES {
+        Structure::Nested
+    } else {
+        Structure::Uniform
+    }
+}
+
 impl MeshGrid {
     /// Builds the grid for `mesh` (triangles or polygons, as it was loaded).
     /// `name` is the scene's file name, for errors.
