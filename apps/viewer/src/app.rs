@@ -18,7 +18,6 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
-use std::time::Instant;
 
 use anyhow::{Context, Result};
 use eframe::egui::{
@@ -30,6 +29,7 @@ use grid_build::{BuildProgress, Resolution};
 use render::{Aov, MAX_DEPTH_LIMIT, RenderSettings, Scene, Totals, heat_colour};
 use scene::{Camera, Mesh, SceneStats};
 use serde::{Deserialize, Serialize};
+use web_time::Instant;
 
 use crate::controls::{self, ViewSize, ZOOM_PER_POINT};
 use crate::dialog::OpenDialog;
@@ -239,6 +239,9 @@ pub(crate) struct ViewerApp {
     save_path: String,
     last_file: Option<PathBuf>,
     screenshot: Option<Screenshot>,
+    /// The browser's file picker and dropped files.
+    #[cfg(target_arch = "wasm32")]
+    uploads: crate::upload::Uploads,
 }
 
 impl ViewerApp {
@@ -268,6 +271,8 @@ impl ViewerApp {
         startup: Startup,
         outcome: Arc<Mutex<Option<Result<(), String>>>>,
     ) -> Result<ViewerApp> {
+        #[cfg(target_arch = "wasm32")]
+        let uploads = crate::upload::Uploads::new(&ctx);
         let notify: Notify = Arc::new(move || ctx.request_repaint());
         let worker = RenderWorker::start(notify.clone())?;
         let mut builder = BuildWorker::start(notify)?;
@@ -340,6 +345,8 @@ impl ViewerApp {
             save_path: "gridtrace-view.png".into(),
             last_file: persisted.last_file,
             screenshot,
+            #[cfg(target_arch = "wasm32")]
+            uploads,
         })
     }
 
@@ -538,7 +545,17 @@ impl ViewerApp {
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        // A browser gives dropped and picked files as names and bytes, read
+        // asynchronously, not as paths.
+        #[cfg(target_arch = "wasm32")]
+        match self.uploads.poll(ctx) {
+            Some(Ok(upload)) => self.open(Source::Upload(Arc::new(upload))),
+            Some(Err(e)) => self.error = Some(e),
+            None => {}
+        }
+        #[cfg(not(target_arch = "wasm32"))]
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        #[cfg(not(target_arch = "wasm32"))]
         if let Some(file) = dropped.first() {
             let path = file.path().to_path_buf();
             if path.as_os_str().is_empty() {
@@ -648,7 +665,13 @@ impl ViewerApp {
     fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, rect: Rect, ppp: f32) {
         let shift = ui.input(|i| i.modifiers.shift);
         let delta = response.drag_delta();
-        if response.dragged_by(PointerButton::Primary) && !shift {
+        // Two fingers on a touch screen pan (a pinch zooms, through
+        // `zoom_delta` below); the first finger's drag is then no orbit.
+        let touch = ui.input(|i| i.multi_touch());
+        if let Some(t) = touch.filter(|_| response.hovered() || response.dragged()) {
+            let d = t.translation_delta;
+            controls::pan(&mut self.camera, self.view, d.x, d.y);
+        } else if response.dragged_by(PointerButton::Primary) && !shift {
             controls::orbit(&mut self.camera, delta.x, delta.y);
         } else if response.dragged_by(PointerButton::Secondary)
             || response.dragged_by(PointerButton::Middle)
@@ -736,6 +759,7 @@ impl ViewerApp {
         ui.collapsing("Mouse and keys", |ui| {
             ui.label("Left drag: orbit · right/middle or shift+left drag: pan");
             ui.label("Wheel: zoom towards the cursor · F: frame all · R: reset view");
+            ui.label("Touch: one finger orbits, two pan, a pinch zooms");
             ui.label("Click: show that pixel's ray through the grid, then orbit to see it");
             ui.label("Drop an .obj file on the window to open it");
         });
@@ -744,8 +768,10 @@ impl ViewerApp {
     fn file_section(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             if ui.button("Open…").clicked() {
-                let near = self.last_file.clone();
-                self.dialog.show_at(near.as_deref());
+                #[cfg(target_arch = "wasm32")]
+                self.uploads.pick();
+                #[cfg(not(target_arch = "wasm32"))]
+                self.dialog.show_at(self.last_file.clone().as_deref());
             }
             if ui.button("Built-in scene").clicked() {
                 self.open(Source::BuiltIn);
@@ -972,8 +998,8 @@ impl ViewerApp {
             window: [image.size[0] as u32, image.size[1] as u32],
             image_rect: s.rect_px,
             scene: self.current.as_ref().and_then(|c| match &c.source {
-                Source::BuiltIn => None,
                 Source::File(p) => Some(p.display().to_string()),
+                _ => None,
             }),
             eye: c.eye().to_array(),
             target: c.target().to_array(),

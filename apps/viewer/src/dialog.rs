@@ -41,6 +41,8 @@ impl OpenDialog {
     }
 
     /// Shows the dialog, starting in the folder of `near` if given.
+    // A web page opens files with the browser's picker instead.
+    #[cfg(not(target_arch = "wasm32"))]
     pub(crate) fn show_at(&mut self, near: Option<&Path>) {
         if let Some(dir) = near.and_then(Path::parent).filter(|d| d.is_dir()) {
             self.folder = dir.to_path_buf();

@@ -14,31 +14,50 @@
 //! | `controls` | mouse and keys to camera moves |
 //! | `scheduler` | progressive passes: preview, then full resolution |
 //! | `worker` | the render thread and the load/build thread |
+//! | `slices` | the same two workers on a web page, without threads |
+//! | `upload` | the browser's file picker and dropped files (web) |
+//! | `web` | the page's entry point and what it tells its test (web) |
 //! | `overlay` | the ray's voxel path, grid bounds, voxel wireframe |
 //! | `dialog` | the in-window "Open scene" file browser |
 
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod app;
+#[cfg(not(target_arch = "wasm32"))]
 mod cli;
 mod controls;
 mod dialog;
 mod overlay;
 mod scheduler;
+#[cfg(target_arch = "wasm32")]
+mod slices;
+#[cfg(target_arch = "wasm32")]
+mod upload;
+#[cfg(target_arch = "wasm32")]
+mod web;
 mod worker;
 
-use std::sync::{Arc, Mutex, PoisonError};
-
-use anyhow::{Result, anyhow};
-use clap::Parser;
-use eframe::egui;
-
-use crate::app::{ScreenshotPlan, Startup, ViewerApp};
-use crate::cli::Args;
+#[cfg(not(target_arch = "wasm32"))]
+use {
+    crate::app::{ScreenshotPlan, Startup, ViewerApp},
+    crate::cli::Args,
+    anyhow::{Result, anyhow},
+    clap::Parser,
+    eframe::egui,
+    std::sync::{Arc, Mutex, PoisonError},
+};
 
 /// The name eframe keeps the window size and settings under.
+#[cfg(not(target_arch = "wasm32"))]
 const APP_NAME: &str = "gridtrace-viewer";
 
+/// On a web page: wasm-bindgen calls this when the module is loaded.
+#[cfg(target_arch = "wasm32")]
+fn main() {
+    web::start();
+}
+
+#[cfg(not(target_arch = "wasm32"))]
 fn main() -> Result<()> {
     let args = Args::parse();
     let screenshot = args.screenshot.clone().map(|path| ScreenshotPlan {

@@ -7,15 +7,23 @@
 //! Invariants: the last pass of every plan has `downscale` 1, so a job that
 //! is not cancelled always ends with exactly the frame `render::render`
 //! gives for its settings (and so the frame `gridtrace render` writes); a
-//! cancelled job delivers nothing after the cancel flag is seen.
+//! cancelled job delivers nothing after the cancel flag is seen. The same
+//! passes run either whole, in parallel ([`Scheduler::run`], on a thread),
+//! or a tile at a time ([`Passes`], on a web page's one thread), and give
+//! the same frames.
 
 use std::sync::Arc;
+#[cfg(not(target_arch = "wasm32"))]
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 
 use eframe::egui::ColorImage;
-use render::{Aov, RenderSettings, Scene, Totals, render, to_srgb8};
+#[cfg(any(target_arch = "wasm32", test))]
+use render::IncrementalRender;
+#[cfg(not(target_arch = "wasm32"))]
+use render::render;
+use render::{Aov, Frame, RenderSettings, Scene, Totals, to_srgb8};
 use scene::Camera;
+use web_time::Instant;
 
 use crate::overlay::DepthMap;
 
@@ -118,6 +126,7 @@ impl Scheduler {
     /// `deliver`. Returns whether the final, full-resolution pass was
     /// delivered; `false` as soon as `cancel` is seen set, before or
     /// during a pass (nothing more is delivered then).
+    #[cfg(not(target_arch = "wasm32"))]
     pub(crate) fn run(
         &mut self,
         job: &RenderJob,
@@ -137,34 +146,121 @@ impl Scheduler {
             let Some(frame) = render(&job.scene, &job.camera, &settings, &|_, _| {}, cancel) else {
                 return false;
             };
-            let rgb = to_srgb8(&frame);
-            let image = if downscale == 1 {
-                ColorImage::from_rgb([width as usize, height as usize], &rgb)
-            } else {
-                decimate(&rgb, width, height, downscale)
-            };
-            let depth = DepthMap::from_frame(job.camera, [width, height], downscale, &frame.depth)
-                .map(Arc::new);
-            let ms = start.elapsed().as_secs_f64() * 1e3;
-            if downscale > 1 {
-                self.record_preview(ms);
-            }
+            let pass = self.finish_pass(job, downscale, &frame, elapsed_ms(start));
             if cancel.load(Ordering::Relaxed) {
                 return false;
             }
-            deliver(PassResult {
-                generation: job.generation,
-                downscale,
-                size: [width, height],
-                image: Arc::new(image),
-                totals: frame.totals,
-                aov: frame.aov,
-                heat_max: frame.heat_max,
-                depth,
-                ms,
-            });
+            deliver(pass);
         }
         true
+    }
+
+    /// The delivered form of a traced pass: the image as texels, the depth
+    /// for the overlay, and its time (`traced_ms` plus the encoding's),
+    /// which also steers the next preview's coarseness.
+    fn finish_pass(
+        &mut self,
+        job: &RenderJob,
+        downscale: u32,
+        frame: &Frame,
+        traced_ms: f64,
+    ) -> PassResult {
+        let start = Instant::now();
+        let (width, height) = (job.settings.width, job.settings.height);
+        let rgb = to_srgb8(frame);
+        let image = if downscale == 1 {
+            ColorImage::from_rgb([width as usize, height as usize], &rgb)
+        } else {
+            decimate(&rgb, width, height, downscale)
+        };
+        let depth = DepthMap::from_frame(job.camera, [width, height], downscale, &frame.depth)
+            .map(Arc::new);
+        let ms = traced_ms + elapsed_ms(start);
+        if downscale > 1 {
+            self.record_preview(ms);
+        }
+        PassResult {
+            generation: job.generation,
+            downscale,
+            size: [width, height],
+            image: Arc::new(image),
+            totals: frame.totals,
+            aov: frame.aov,
+            heat_max: frame.heat_max,
+            depth,
+            ms,
+        }
+    }
+}
+
+/// Milliseconds since `start`.
+fn elapsed_ms(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64() * 1e3
+}
+
+/// One job's passes traced a tile at a time, for a caller that must return
+/// to its event loop between slices of work (the web page). Its passes and
+/// frames are those [`Scheduler::run`] delivers for the job; a pass's time
+/// is the sum of its slices, so the preview's coarseness adapts as on a
+/// thread.
+#[cfg(any(target_arch = "wasm32", test))]
+pub(crate) struct Passes {
+    job: RenderJob,
+    /// Block sides still to trace, the one in progress first.
+    plan: std::vec::IntoIter<u32>,
+    /// The pass in progress: its block side, its frame so far and the
+    /// milliseconds spent tracing it.
+    current: Option<(u32, IncrementalRender, f64)>,
+}
+
+#[cfg(any(target_arch = "wasm32", test))]
+impl Passes {
+    /// `job`'s passes as `scheduler` plans them now, none traced yet.
+    pub(crate) fn new(job: RenderJob, scheduler: &Scheduler) -> Passes {
+        let plan = scheduler.passes(job.settings.width, job.settings.height);
+        Passes {
+            job,
+            plan: plan.into_iter(),
+            current: None,
+        }
+    }
+
+    /// Whether every pass has been delivered.
+    pub(crate) fn is_done(&self) -> bool {
+        self.current.is_none() && self.plan.len() == 0
+    }
+
+    /// Traces tiles until a pass is finished, which it returns, or until
+    /// `out_of_time()` says to stop (asked after each tile, so a slice is
+    /// at least one tile).
+    pub(crate) fn step(
+        &mut self,
+        scheduler: &mut Scheduler,
+        out_of_time: impl Fn() -> bool,
+    ) -> Option<PassResult> {
+        loop {
+            if self.current.is_none() {
+                let downscale = self.plan.next()?;
+                let settings = RenderSettings {
+                    downscale,
+                    ..self.job.settings
+                };
+                let frame = IncrementalRender::new(self.job.camera, settings);
+                self.current = Some((downscale, frame, 0.0));
+            }
+            let (_, frame, ms) = self.current.as_mut()?;
+            let start = Instant::now();
+            let more = frame.trace_tile(&self.job.scene);
+            *ms += elapsed_ms(start);
+            if !more {
+                let (downscale, frame, ms) = self.current.take()?;
+                let frame = frame.finish()?;
+                return Some(scheduler.finish_pass(&self.job, downscale, &frame, ms));
+            }
+            if out_of_time() {
+                return None;
+            }
+        }
     }
 }
 
@@ -273,6 +369,42 @@ mod tests {
             let depth = DepthMap::from_frame(job.camera, [96, 72], 1, &reference.depth);
             assert_eq!(last.depth.as_deref(), depth.as_ref());
             assert_eq!(preview.depth.as_ref().map(|d| d.camera()), Some(job.camera));
+        }
+    }
+
+    /// The web page's way, a tile per slice, delivers the frames the
+    /// thread's way does, in the same order, and adapts the preview the same.
+    #[test]
+    fn passes_in_slices_equal_the_whole_run() {
+        let scene = cornell();
+        for aov in [Aov::Shaded, Aov::Tests] {
+            let job = job(scene.clone(), aov);
+            let mut whole = Vec::new();
+            let mut threaded = Scheduler::default();
+            assert!(threaded.run(&job, &AtomicBool::new(false), |r| whole.push(r)));
+            let mut sliced = Scheduler::default();
+            let mut passes = Passes::new(job.clone(), &sliced);
+            let mut delivered = Vec::new();
+            let mut slices = 0;
+            while !passes.is_done() {
+                slices += 1;
+                // A budget of one tile per slice: the most slices there are.
+                delivered.extend(passes.step(&mut sliced, || true));
+                assert!(slices < 1000, "the passes never finish");
+            }
+            // 96 × 72 in 16-pixel tiles is 6 × 5 tiles at full resolution;
+            // the 8-pixel preview's tiles are 16 pixels too.
+            assert_eq!(slices, 2 * 30);
+            assert_eq!(delivered.len(), whole.len());
+            for (a, b) in delivered.iter().zip(&whole) {
+                assert_eq!(
+                    (a.generation, a.downscale, a.size, a.totals, a.heat_max),
+                    (b.generation, b.downscale, b.size, b.totals, b.heat_max)
+                );
+                assert_eq!(*a.image, *b.image);
+                assert_eq!(a.depth, b.depth);
+            }
+            assert!(passes.step(&mut sliced, || false).is_none());
         }
     }
 

@@ -1,7 +1,9 @@
 //! The threads behind the window: one renders (the progressive passes of
 //! the newest view, on the rayon pool), one loads scenes and builds grids.
 //! The UI thread only submits requests and polls results, so it never
-//! waits for either.
+//! waits for either. On the web (no threads) `slices` provides the same two
+//! workers, doing the work in slices when the UI polls; the requests,
+//! results and [`build`] here are shared by both.
 //!
 //! Not from the paper. Invariants: submitting a render job sets the cancel
 //! flag of the job before it, so work in flight stops at its next tile row;
@@ -11,27 +13,38 @@
 //! has been replaced stops at the builder's next progress report (a chunk
 //! of primitives) and answers nothing.
 
-use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, Sender, channel};
-use std::sync::{Arc, Mutex, PoisonError};
-use std::thread::JoinHandle;
-use std::time::Instant;
+use std::sync::Arc;
 
-use anyhow::{Context, Result, anyhow};
-use grid_build::{BuildProgress, Resolution, ResolutionChoice};
+use anyhow::{Result, anyhow};
+use grid_build::{Resolution, ResolutionChoice};
 use render::Scene;
 use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, SceneStats, default_scene, load_obj};
+use web_time::Instant;
 
 use crate::overlay::occupied_voxels;
-use crate::scheduler::{PassResult, RenderJob, Scheduler};
+#[cfg(target_arch = "wasm32")]
+pub(crate) use crate::slices::{BuildWorker, RenderWorker};
+
+// The threads' own needs; the web has no threads.
+#[cfg(not(target_arch = "wasm32"))]
+use {
+    crate::scheduler::{PassResult, RenderJob, Scheduler},
+    anyhow::Context,
+    grid_build::BuildProgress,
+    std::ops::ControlFlow,
+    std::sync::atomic::{AtomicBool, AtomicU64, Ordering},
+    std::sync::mpsc::{Receiver, Sender, channel},
+    std::sync::{Mutex, PoisonError},
+    std::thread::JoinHandle,
+};
 
 /// Called from a worker when it has something for the UI (a repaint
 /// request, in the app).
 pub(crate) type Notify = Arc<dyn Fn() + Send + Sync>;
 
 /// The render thread.
+#[cfg(not(target_arch = "wasm32"))]
 pub(crate) struct RenderWorker {
     jobs: Option<Sender<(RenderJob, Arc<AtomicBool>)>>,
     results: Receiver<PassResult>,
@@ -39,6 +52,7 @@ pub(crate) struct RenderWorker {
     thread: Option<JoinHandle<()>>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl RenderWorker {
     /// Starts the thread; `notify` is called after each finished pass.
     pub(crate) fn start(notify: Notify) -> Result<RenderWorker> {
@@ -88,6 +102,7 @@ impl RenderWorker {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Drop for RenderWorker {
     fn drop(&mut self) {
         self.cancel.store(true, Ordering::Relaxed);
@@ -106,6 +121,10 @@ pub(crate) enum Source {
     BuiltIn,
     /// An OBJ file.
     File(PathBuf),
+    /// Files handed over in memory by a browser (picked or dropped): an OBJ
+    /// and the MTL files it names.
+    #[cfg(target_arch = "wasm32")]
+    Upload(Arc<crate::upload::Upload>),
 }
 
 impl Source {
@@ -114,6 +133,8 @@ impl Source {
         match self {
             Source::BuiltIn => scene::DEFAULT_SCENE_NAME.to_string(),
             Source::File(p) => p.display().to_string(),
+            #[cfg(target_arch = "wasm32")]
+            Source::Upload(upload) => upload.name(),
         }
     }
 }
@@ -173,6 +194,7 @@ pub(crate) struct Built {
 
 /// The newest build request's number and how far its grid build has got,
 /// shared by the build thread (which writes) and the UI (which reads).
+#[cfg(not(target_arch = "wasm32"))]
 #[derive(Default)]
 pub(crate) struct BuildStatus {
     /// The number of the newest request submitted; a build for an older
@@ -182,6 +204,7 @@ pub(crate) struct BuildStatus {
     progress: Mutex<Option<(u64, BuildProgress)>>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl BuildStatus {
     /// Whether request `id` has been replaced by a newer one.
     pub(crate) fn superseded(&self, id: u64) -> bool {
@@ -204,6 +227,7 @@ impl BuildStatus {
 }
 
 /// The build thread.
+#[cfg(not(target_arch = "wasm32"))]
 pub(crate) struct BuildWorker {
     requests: Option<Sender<(u64, BuildRequest)>>,
     results: Receiver<(u64, Result<Built, String>)>,
@@ -212,6 +236,7 @@ pub(crate) struct BuildWorker {
     thread: Option<JoinHandle<()>>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl BuildWorker {
     /// Starts the thread; `notify` is called after each result and each
     /// progress report.
@@ -281,6 +306,7 @@ impl BuildWorker {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Drop for BuildWorker {
     fn drop(&mut self) {
         // No request has this number: a build in progress stops at its next
@@ -305,6 +331,10 @@ pub(crate) fn build(
             let mesh = match &source {
                 Source::BuiltIn => default_scene(&LoadOptions::TRIANGLES)?,
                 Source::File(path) => load_obj(path, &LoadOptions::TRIANGLES)?,
+                #[cfg(target_arch = "wasm32")]
+                Source::Upload(upload) => {
+                    scene::load_obj_bundle(&upload.files(), &LoadOptions::TRIANGLES)?
+                }
             };
             let ms = start.elapsed().as_secs_f64() * 1e3;
             (source, resolution, Arc::new(mesh), ms, false)

@@ -14,7 +14,7 @@
 //! | `shade` | the Whitted shader and its shadow, reflected and refracted rays |
 //! | `optics` | reflection, Snell refraction, Fresnel's equations |
 //! | `offset` | [`offset_ray_origin`], Wächter and Binder's self-intersection-free ray origins |
-//! | `tiles` | [`render`] and [`RenderSettings`]: tiles, threads, progress, cancelling |
+//! | `tiles` | [`render`] and [`RenderSettings`]: tiles, threads, progress, cancelling; [`IncrementalRender`], a tile per call |
 //! | `frame` | [`Frame`], [`Aov`], [`to_srgb8`], the heatmap ramp |
 //!
 //! ```
@@ -59,5 +59,5 @@ mod tests;
 
 pub use frame::{Aov, Frame, Totals, UnknownAov, heat_colour, linear_to_srgb8, to_srgb8};
 pub use offset::offset_ray_origin;
-pub use tiles::{MAX_DEPTH_LIMIT, RenderSettings, render};
+pub use tiles::{IncrementalRender, MAX_DEPTH_LIMIT, RenderSettings, render};
 pub use world::{DEFAULT_BACKGROUND, Scene, SceneMismatch};

@@ -426,6 +426,57 @@ fn the_same_image_on_one_or_two_threads_and_any_tile_size() {
     }
 }
 
+/// A frame traced a tile per call (as the web viewer does) is the
+/// parallel render's, bit for bit, whatever the tile size or preview block.
+#[test]
+fn a_frame_traced_tile_by_tile_is_the_parallel_render() {
+    let scene = cornell_water();
+    let camera = Camera::framing(scene.bounds(), 1.25);
+    let bits = |f: &Frame| {
+        f.rgb
+            .iter()
+            .flatten()
+            .chain(&f.depth)
+            .map(|c| c.to_bits())
+            .collect::<Vec<u32>>()
+    };
+    for (aov, tile, downscale) in [(Aov::Shaded, 16, 1), (Aov::Steps, 7, 1), (Aov::Depth, 5, 4)] {
+        let s = RenderSettings {
+            aov,
+            tile,
+            downscale,
+            ..settings(50, 40)
+        };
+        let whole = run(&scene, &camera, &s);
+        let mut incremental = crate::IncrementalRender::new(camera, s);
+        let mut calls = 1;
+        let mut fractions = vec![incremental.fraction()];
+        while incremental.trace_tile(&scene) {
+            calls += 1;
+            fractions.push(incremental.fraction());
+        }
+        assert!(incremental.is_done() && incremental.fraction() == 1.0);
+        // One call per tile: the tiles are cut as `render` cuts them.
+        let side = tile.div_ceil(downscale) * downscale;
+        assert_eq!(calls, 50u32.div_ceil(side) * 40u32.div_ceil(side));
+        assert!(fractions.windows(2).all(|w| w[0] < w[1]), "{fractions:?}");
+        let frame = incremental.finish().unwrap();
+        assert_eq!(bits(&frame), bits(&whole));
+        assert_eq!(
+            (&frame.steps, &frame.tests, frame.totals, frame.heat_max),
+            (&whole.steps, &whole.tests, whole.totals, whole.heat_max)
+        );
+    }
+    // Not finished: no frame.
+    let mut partial = crate::IncrementalRender::new(camera, settings(40, 40));
+    assert!(partial.trace_tile(&scene));
+    assert!(partial.finish().is_none());
+    // An empty image has no tiles and is done at once.
+    let empty = crate::IncrementalRender::new(camera, settings(0, 0));
+    assert!(empty.is_done());
+    assert_eq!(empty.finish().map(|f| f.rgb.len()), Some(0));
+}
+
 #[test]
 fn cornell_box_renders_plausibly() {
     let scene = cornell_water();

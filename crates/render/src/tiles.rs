@@ -102,26 +102,8 @@ pub fn render(
     progress: &(dyn Fn(usize, usize) + Sync),
     cancel: &AtomicBool,
 ) -> Option<Frame> {
-    let (width, height) = (settings.width, settings.height);
-    let block = settings.downscale.max(1);
-    let side = settings.tile.max(1).div_ceil(block) * block;
-    let tiles: Vec<Tile> = (0..height)
-        .step_by(side as usize)
-        .flat_map(|y0| {
-            (0..width).step_by(side as usize).map(move |x0| Tile {
-                x0,
-                y0,
-                x1: (x0 + side).min(width),
-                y1: (y0 + side).min(height),
-            })
-        })
-        .collect();
-    let options = Options {
-        shadows: settings.shadows,
-        reflections: settings.reflections,
-        refraction: settings.refraction,
-        max_depth: settings.max_depth.min(MAX_DEPTH_LIMIT),
-    };
+    let tiles = tiles(settings);
+    let options = options(settings);
     // One scratch per worker thread, reused tile after tile: a scratch's
     // mailboxes hold a record per primitive, too much to allocate per tile.
     let scratches: Vec<Mutex<Scratch>> = (0..rayon::current_num_threads().max(1))
@@ -139,7 +121,7 @@ pub fn render(
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner);
             let mut tracer = Tracer::new(scene, options, &mut scratch);
-            let output = render_tile(&mut tracer, camera, settings, block, tile, cancel)?;
+            let output = render_tile(&mut tracer, camera, settings, tile, cancel)?;
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, tiles.len());
             Some(output)
         })
@@ -151,17 +133,124 @@ pub fn render(
     Some(assemble(settings, outputs))
 }
 
-/// Traces one tile: one primary ray per `block` × `block` block. `None`
+/// A frame traced a tile at a time on the calling thread, for a caller
+/// that must hand control back between tiles (a web page has one thread,
+/// and a frame traced in one go would freeze it). The finished frame is
+/// the one [`render`] gives for the same scene, camera and settings, bit
+/// for bit: the tiles are the same and each pixel depends only on itself.
+///
+/// ```
+/// # use glam::Vec3;
+/// # use scene::{Camera, GridOptions, LoadOptions, MeshGrid, default_camera, default_scene};
+/// use render::{IncrementalRender, RenderSettings, Scene};
+/// let mesh = default_scene(&LoadOptions::TRIANGLES)?;
+/// let grid = MeshGrid::build(&mesh, "cornell", &GridOptions::default())?;
+/// let scene = Scene::from_mesh_grid(grid, mesh)?;
+/// let settings = RenderSettings { width: 32, height: 24, ..RenderSettings::default() };
+/// let mut frame = IncrementalRender::new(default_camera(), settings);
+/// while frame.trace_tile(&scene) {
+///     // Back to the event loop here when time is up.
+/// }
+/// assert_eq!(frame.finish().totals.primary_rays, 32 * 24);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct IncrementalRender {
+    camera: Camera,
+    settings: RenderSettings,
+    tiles: Vec<Tile>,
+    outputs: Vec<TileOutput>,
+    scratch: Scratch,
+}
+
+impl IncrementalRender {
+    /// A frame of `settings` through `camera`, no tile traced yet.
+    pub fn new(camera: Camera, settings: RenderSettings) -> IncrementalRender {
+        let tiles = tiles(&settings);
+        IncrementalRender {
+            camera,
+            settings,
+            outputs: Vec::with_capacity(tiles.len()),
+            tiles,
+            scratch: Scratch::new(),
+        }
+    }
+
+    /// Traces the next tile of `scene` (the same scene at every call);
+    /// returns whether tiles remain.
+    pub fn trace_tile(&mut self, scene: &Scene) -> bool {
+        if let Some(&tile) = self.tiles.get(self.outputs.len()) {
+            let mut tracer = Tracer::new(scene, options(&self.settings), &mut self.scratch);
+            let never = AtomicBool::new(false);
+            if let Some(output) =
+                render_tile(&mut tracer, &self.camera, &self.settings, tile, &never)
+            {
+                self.outputs.push(output);
+            }
+        }
+        !self.is_done()
+    }
+
+    /// Whether every tile has been traced.
+    pub fn is_done(&self) -> bool {
+        self.outputs.len() == self.tiles.len()
+    }
+
+    /// The fraction of tiles traced, in [0, 1].
+    pub fn fraction(&self) -> f32 {
+        if self.tiles.is_empty() {
+            1.0
+        } else {
+            self.outputs.len() as f32 / self.tiles.len() as f32
+        }
+    }
+
+    /// The frame, once [`IncrementalRender::is_done`]; `None` before.
+    pub fn finish(self) -> Option<Frame> {
+        self.is_done()
+            .then(|| assemble(&self.settings, self.outputs))
+    }
+}
+
+/// The frame's tiles, row by row: squares of `settings.tile` pixels
+/// rounded up to whole preview blocks, cut at the right and bottom edges.
+fn tiles(settings: &RenderSettings) -> Vec<Tile> {
+    let (width, height) = (settings.width, settings.height);
+    let block = settings.downscale.max(1);
+    let side = settings.tile.max(1).div_ceil(block) * block;
+    (0..height)
+        .step_by(side as usize)
+        .flat_map(|y0| {
+            (0..width).step_by(side as usize).map(move |x0| Tile {
+                x0,
+                y0,
+                x1: (x0 + side).min(width),
+                y1: (y0 + side).min(height),
+            })
+        })
+        .collect()
+}
+
+/// The shader's options from the settings (the depth limit clamped).
+fn options(settings: &RenderSettings) -> Options {
+    Options {
+        shadows: settings.shadows,
+        reflections: settings.reflections,
+        refraction: settings.refraction,
+        max_depth: settings.max_depth.min(MAX_DEPTH_LIMIT),
+    }
+}
+
+/// Traces one tile: one primary ray per `downscale` × `downscale` block. `None`
 /// if cancelled.
 fn render_tile(
     tracer: &mut Tracer<'_>,
     camera: &Camera,
     settings: &RenderSettings,
-    block: u32,
     tile: Tile,
     cancel: &AtomicBool,
 ) -> Option<TileOutput> {
     let (w, h) = (settings.width, settings.height);
+    let block = settings.downscale.max(1);
     let tile_width = (tile.x1 - tile.x0) as usize;
     let blank = Sample {
         colour: Vec3::ZERO,

@@ -63,6 +63,10 @@ pub enum SceneError {
         /// The scene the grid was for.
         file: String,
     },
+    /// A set of files to load a scene from ([`crate::load_obj_bundle`])
+    /// was empty.
+    #[error("no file was given, so there is no scene to load")]
+    NoFile,
     /// A mesh given as arrays (not read from a file) is inconsistent.
     #[error("invalid mesh: {message}")]
     InvalidMesh {

@@ -1,7 +1,8 @@
 //! # scene
 //!
 //! Everything between a model file and a traceable grid: OBJ/MTL loading
-//! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `mesh` and
+//! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `bundle`
+//! finds the OBJ and its MTL files among files held in memory; `mesh` and
 //! `material` are what they produce), the step from a loaded mesh to a grid at the
 //! resolution the cost model picks (`prepare`, which calls `grid-build`),
 //! and what a renderer needs besides: cameras (`camera`) and point lights
@@ -31,6 +32,7 @@
 
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+mod bundle;
 mod camera;
 mod default_scene;
 mod error;
@@ -42,6 +44,7 @@ mod mtl;
 mod obj;
 mod prepare;
 
+pub use bundle::load_obj_bundle;
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
 pub use error::{IndexKind, LoadWarning, ParseErrorKind, SceneError};

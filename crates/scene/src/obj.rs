@@ -103,10 +103,10 @@ pub fn load_obj_bytes(
 
 /// Finds an MTL file by the name an `mtllib` line gives: its label for
 /// messages and its bytes, or why it could not be had.
-type MtlReader<'a> = dyn FnMut(&str) -> Result<(String, Vec<u8>), String> + 'a;
+pub(crate) type MtlReader<'a> = dyn FnMut(&str) -> Result<(String, Vec<u8>), String> + 'a;
 
 /// Parses `bytes` as the OBJ file `file`, then reads its MTL files.
-fn load(
+pub(crate) fn load(
     file: &str,
     bytes: &[u8],
     read_mtl: &mut MtlReader<'_>,
