@@ -103,7 +103,7 @@ pub struct MeshGrid {
 /// (331k) and the dragon (871k) in 0.52–0.90 of the uniform grid's
 /// instructions on primary, bounce and shadow rays alike, and the teapot
 /// (1k), the low-resolution bunny (4k) and the Cornell box with water (7k)
-/// in 1.07–1.20 of them: in a small scene a top voxel seldom lists enough
+/// in 1.02–1.20 of them: in a small scene a top voxel seldom lists enough
 /// triangles to pay for a sub-walk.
 pub const NESTED_FROM_PRIMITIVES: usize = 32_768;
 
