@@ -6,8 +6,8 @@
 //! that `triangle::candidates4` computes for one triangle of its lanes
 //! (and so that `triangle::intersect` computes first): the shear of each
 //! vertex, the edge functions U, V, W, and the rejection by the ray's box
-//! bound (`candidates4`'s first rule; its second, each triangle's own
-//! bound, is not applied here). So a lane is cleared only where
+//! bound and then by the triangle's own bound with that ray's σ (both of
+//! `candidates4`'s rules, `triangle::candidate_lanes`). So a lane is cleared only where
 //! `intersect` would return `None` without its exact path, and every other
 //! lane goes on to `intersect` itself: the hits are the single-ray path's,
 //! bit for bit.
@@ -28,6 +28,8 @@ pub(crate) struct RayLanes4 {
     s: [Vec4; 2],
     /// The rays' error bounds for the grid's box (`ShearedRay::within`).
     bound: Vec4,
+    /// The rays' σ of the triangles' own error bounds.
+    sigma: Vec4,
 }
 
 impl RayLanes4 {
@@ -40,6 +42,7 @@ impl RayLanes4 {
             o: [0, 1, 2].map(|a| lane(&|i| c[i].0[a])),
             s: [0, 1].map(|a| lane(&|i| c[i].1[a])),
             bound: lane(&|i| c[i].2),
+            sigma: lane(&|i| c[i].4),
         }
     }
 
@@ -55,10 +58,13 @@ impl RayLanes4 {
             let az = Vec4::splat(p[2]) - self.o[2];
             let x = (Vec4::splat(p[0]) - self.o[0]) - self.s[0] * az;
             let y = (Vec4::splat(p[1]) - self.o[1]) - self.s[1] * az;
-            (x, y)
+            [x, y, x.abs() + y.abs(), az.abs()]
         };
-        let [(x0, y0), (x1, y1), (x2, y2)] = [shear(&v[0]), shear(&v[1]), shear(&v[2])];
-        triangle::candidate_lanes([x0, x1, x2], [y0, y1, y2], self.bound)
+        triangle::candidate_lanes(
+            [shear(&v[0]), shear(&v[1]), shear(&v[2])],
+            self.bound,
+            self.sigma,
+        )
     }
 }
 
@@ -199,8 +205,8 @@ mod tests {
             }
         }
 
-        /// Rays in lanes decide as triangles in lanes by the box bound:
-        /// a lane is kept wherever `candidates4` keeps that ray for that
+        /// Rays in lanes decide as triangles in lanes, by both rules: a
+        /// lane is kept exactly where `candidates4` keeps that ray for that
         /// triangle, and a cleared lane is a miss of `intersect`.
         #[test]
         fn ray_lanes_equal_triangle_lanes(
@@ -224,9 +230,9 @@ mod tests {
             let got = RayLanes4::new([&rays[0], &rays[1], &rays[2], &rays[3]]).candidates(&v);
             for (i, ray) in rays.iter().enumerate() {
                 // candidates4 rejects by the box bound and then by the
-                // triangle's own: every lane it keeps, the rays' lanes keep.
+                // triangle's own: the rays' lanes keep exactly its lanes.
                 let alone = candidates4(ray, [&tri; 4]) & 1;
-                prop_assert!(got >> i & 1 >= alone, "lane {}", i);
+                prop_assert_eq!(got >> i & 1, alone, "lane {}", i);
                 if got >> i & 1 == 0 {
                     prop_assert!(intersect(ray, &tri, f32::NEG_INFINITY, f32::INFINITY).is_none());
                 }

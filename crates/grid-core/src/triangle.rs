@@ -264,15 +264,16 @@ impl ShearedRay {
 
     /// The per-ray scalars of the four-lane prefilter, for tests that put
     /// rays rather than triangles in the lanes (`packet_lanes`): the
-    /// origin on the axes kx, ky, kz, the shear Sx, Sy, the box bound, and
-    /// the axes themselves.
+    /// origin on the axes kx, ky, kz, the shear Sx, Sy, the box bound, the
+    /// axes themselves, and σ of the error bound ([`error_bound`]).
     #[inline]
-    pub(crate) fn lane_constants(&self) -> ([f32; 3], [f32; 2], f32, [usize; 3]) {
+    pub(crate) fn lane_constants(&self) -> ([f32; 3], [f32; 2], f32, [usize; 3], f32) {
         (
             self.o.map(|o| o.x),
             self.s.map(|s| s.x),
             self.box_bound.x,
             self.k,
+            self.sigma.x,
         )
     }
 
@@ -306,10 +307,19 @@ impl ShearedRay {
     /// `|x| + |y|` and `|az|` over its vertices (per lane).
     #[inline]
     fn bound(&self, rho: Vec4, z: Vec4) -> Vec4 {
-        let n = (rho + self.sigma * z) + Vec4::splat(MAGNITUDE_FLOOR);
-        let r = rho + n * SHEAR_ERROR;
-        (r * n) * EDGE_ERROR
+        error_bound(rho, z, self.sigma)
     }
+}
+
+/// The error bound T of [`EDGE_ERROR`] per lane from a triangle's largest
+/// `|x| + |y|` and `|az|` over its vertices and the ray's σ (a lane's own
+/// σ when the lanes hold different rays, `packet_lanes`): one home for
+/// the operations, so every form of the test computes the same bits.
+#[inline(always)]
+pub(crate) fn error_bound(rho: Vec4, z: Vec4, sigma: Vec4) -> Vec4 {
+    let n = (rho + sigma * z) + Vec4::splat(MAGNITUDE_FLOOR);
+    let r = rho + n * SHEAR_ERROR;
+    (r * n) * EDGE_ERROR
 }
 
 /// The largest of lanes 0, 1 and 2, in each of them (lane 3 is not used):
@@ -391,8 +401,25 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     let lanes =
         |j: usize, k: usize| Vec4::new(at(&a[j], k), at(&b[j], k), at(&c[j], k), at(&d[j], k));
     let sheared = |j: usize| ray.shear_lanes(lanes(j, kx), lanes(j, ky), lanes(j, kz));
-    let [[x0, y0, r0, z0], [x1, y1, r1, z1], [x2, y2, r2, z2]] =
-        [sheared(0), sheared(1), sheared(2)];
+    candidate_lanes(
+        [sheared(0), sheared(1), sheared(2)],
+        ray.box_bound,
+        ray.sigma,
+    )
+}
+
+/// [`candidates4`]'s two rules per lane, from the three sheared vertices
+/// (`v[j] = [x, y, |x| + |y|, |az|]` of vertex j, as `shear_lanes` gives
+/// them), the box bound and σ per lane: the edge functions U, V, W as
+/// `intersect` computes them (edge p→q gives q.x·p.y − q.y·p.x), and a bit
+/// set unless det is finite and two of them lie beyond the bound on
+/// opposite sides of zero, first by the box bound, then by the triangle's
+/// own ([`error_bound`]). The lanes hold four triangles against one ray
+/// (`candidates4`) or one triangle against four rays (`packet_lanes`);
+/// either way a cleared bit is a lane `intersect` rejects too.
+#[inline(always)]
+pub(crate) fn candidate_lanes(v: [[Vec4; 4]; 3], box_bound: Vec4, sigma: Vec4) -> u32 {
+    let [[x0, y0, r0, z0], [x1, y1, r1, z1], [x2, y2, r2, z2]] = v;
     // U, V, W as in `intersect`: edge p→q gives q.x·p.y − q.y·p.x.
     let eu = x2 * y1 - y2 * x1;
     let ev = x0 * y2 - y0 * x2;
@@ -408,7 +435,7 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     // First the ray's bound for its whole box ([`ShearedRay::within`]),
     // which costs nothing here and rejects most lists of a ray that starts
     // near the mesh (a bounce or shadow ray).
-    let rejected = rejected_by(ray.box_bound);
+    let rejected = rejected_by(box_bound);
     if rejected == 0b1111 {
         return 0;
     }
@@ -420,29 +447,8 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     // `intersect` (bunny primary rays: 32.1M instructions, against 23.1M
     // before the exact decisions; 26.1M with this second rule, bounce
     // rays 91.3M → 92.4M, shadow rays unchanged at 75.8M).
-    let own = ray.bound(r0.max(r1).max(r2), z0.max(z1).max(z2));
+    let own = error_bound(r0.max(r1).max(r2), z0.max(z1).max(z2), sigma);
     !(rejected | rejected_by(own)) & 0b1111
-}
-
-/// The first rule of [`candidates4`] per lane, from the three sheared
-/// vertices (`x[j]`, `y[j]` for vertex j) and the ray's box bound: the
-/// edge functions U, V, W as `intersect` computes them (edge p→q gives
-/// q.x·p.y − q.y·p.x), and a bit set unless det is finite and two of them
-/// lie beyond the bound on opposite sides of zero. The packets' test
-/// (rays in the lanes, `packet_lanes`) rejects by it alone: a cleared bit
-/// is a lane `intersect` rejects too.
-#[inline(always)]
-pub(crate) fn candidate_lanes(x: [Vec4; 3], y: [Vec4; 3], bound: Vec4) -> u32 {
-    let ([x0, x1, x2], [y0, y1, y2]) = (x, y);
-    let eu = x2 * y1 - y2 * x1;
-    let ev = x0 * y2 - y0 * x2;
-    let ew = x1 * y0 - y1 * x0;
-    let det = eu + ev + ew;
-    let finite = det.abs().cmplt(Vec4::INFINITY);
-    let below = -bound;
-    let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
-    let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
-    !(finite & positive & negative).bitmask() & 0b1111
 }
 
 /// The exact decision, for a triangle some edge function of which lies
