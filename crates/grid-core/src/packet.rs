@@ -77,12 +77,18 @@ const DONE_RELATIVE: f64 = 1e-6;
 const WIDE_CELLS: i64 = 64;
 
 /// A packet is walked only if its frustum is estimated to cover at most
-/// this many cells in a slice ([`Frame::narrow`]): beyond about 2×2 cells
-/// per slice its rays share too few triangles for the walk to pay
-/// (callgrind, bunny: packets of the shared sets' rays, 64 pixels apart,
-/// cost more instructions than single rays; a dense 256² crop of the same
-/// camera's 1024² image costs fewer).
-const NARROW_CELLS: f64 = 4.0;
+/// this many cells in a slice ([`Frame::narrow`]): beyond that its rays
+/// share too few triangles for the walk to pay. Callgrind, query calls,
+/// 256² centre crops of the scenes' 1024² cameras (single rays → packets):
+/// at 4 cells conference 174.1M → 221.4M, dragon 557.1M → 579.4M; at 2
+/// cells bunny 326.6M → 200.9M, dragon → 506.6M, conference → 183.2M (its
+/// 4×4-pixel tiles estimate 2.3 cells: they go alone; [`SAMPLE_STRIDE`] skips
+/// their tests); at 1.4 cells bunny → 283.2M (most of its packets go alone).
+const NARROW_CELLS: f64 = 2.0;
+
+/// [`Grid::closest_hits`] and [`Grid::any_hits`] estimate their rays'
+/// coherence from every this-many-th run of [`PACKET_RAYS`] rays.
+const SAMPLE_STRIDE: usize = 8;
 
 /// What became of one ray of a packet.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -173,6 +179,22 @@ impl Frame {
             (o_hi - o_lo) + (s_hi - s_lo) * self.n[ka] as f64 + steep * (a_hi - a_lo) + 1.0
         };
         width(k[0]) * width(k[1]) <= NARROW_CELLS
+    }
+
+    /// Whether at least half of these runs of rays pass [`Frame::narrow`]
+    /// (each with its first ray's axes, as [`Packet::new`] tests it).
+    fn mostly_narrow<'r>(&self, runs: impl Iterator<Item = &'r [Ray]>) -> bool {
+        let (mut narrow, mut all) = (0usize, 0usize);
+        for run in runs {
+            if let Some(first) = run.first().filter(|_| run.len() > 1) {
+                let k = ShearedRay::new(first.origin(), first.direction())
+                    .lane_constants()
+                    .3;
+                narrow += usize::from(self.narrow(run, k));
+                all += 1;
+            }
+        }
+        2 * narrow >= all
     }
 
     /// A lane for `ray`, clipped to the box as the single-ray walk clips
@@ -276,13 +298,20 @@ impl<'a> Packet<'a> {
         rays: &[Ray],
     ) -> Option<Packet<'a>> {
         let first = rays.first()?;
+        // The width estimate first, from the first ray's axes alone: a
+        // packet judged wide costs only this before its rays go alone.
+        let k = ShearedRay::new(first.origin(), first.direction())
+            .lane_constants()
+            .3;
+        if !frame.narrow(rays, k) {
+            return None;
+        }
         let (min, max) = (frame.min.as_vec3(), frame.max.as_vec3());
         let sheared: [ShearedRay; PACKET_RAYS] = core::array::from_fn(|i| {
             let r = rays.get(i).unwrap_or(first);
             ShearedRay::within(r.origin(), r.direction(), min, max)
         });
-        let k = sheared[0].lane_constants().3;
-        if sheared.iter().any(|s| s.lane_constants().3 != k) || !frame.narrow(rays, k) {
+        if sheared.iter().any(|s| s.lane_constants().3 != k) {
             return None;
         }
         let lanes: [Lane; PACKET_RAYS] = core::array::from_fn(|i| {
@@ -555,6 +584,15 @@ impl Grid {
             _ => None,
         };
         let frame = uniform.map(Frame::new);
+        // A cheap coherence estimate for the whole call: the width test of
+        // every SAMPLE_STRIDE-th run. When most runs would go alone anyway,
+        // every ray does, without a width test each (a run judged wide
+        // costs its test on top of its rays' single-ray queries).
+        let uniform = uniform.filter(|_| {
+            frame
+                .as_ref()
+                .is_some_and(|f| f.mostly_narrow(rays.chunks(PACKET_RAYS).step_by(SAMPLE_STRIDE)))
+        });
         for (n, chunk) in rays.chunks(PACKET_RAYS).enumerate() {
             let packet = match (uniform, &frame) {
                 (Some(u), Some(f)) if chunk.len() > 1 => Packet::new(self, u, f, chunk),
