@@ -9,7 +9,7 @@
 //! gives for its settings (and so the frame `gridtrace render` writes); a
 //! cancelled job delivers nothing after the cancel flag is seen. The same
 //! passes run either whole, in parallel ([`Scheduler::run`], on a thread),
-//! or a tile at a time ([`Passes`], on a web page's one thread), and give
+//! or a tile at a time (`Passes`, on a web page's one thread), and give
 //! the same frames.
 
 use std::sync::Arc;
