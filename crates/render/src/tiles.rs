@@ -151,7 +151,8 @@ pub fn render(
 /// while frame.trace_tile(&scene) {
 ///     // Back to the event loop here when time is up.
 /// }
-/// assert_eq!(frame.finish().totals.primary_rays, 32 * 24);
+/// let done = frame.finish().ok_or("every tile was traced")?;
+/// assert_eq!(done.totals.primary_rays, 32 * 24);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct IncrementalRender {
