@@ -2,11 +2,11 @@
 //! single-ray path: every ray's answer must be the one `closest_hit` /
 //! `any_hit` give it alone, bit for bit (t, u, v and the triangle, ties
 //! included), on random scenes with random coherent packets, and the
-//! watertight test on the packet path.
+//! watertight test on the packet path, on the uniform and the nested grid.
 
 use glam::Vec3;
 use grid_build::{BuildOptions, build_grid, grid_bounds};
-use grid_core::{Grid, GridSpec, Hit, Layout, Ray, Scratch, packet_key};
+use grid_core::{Grid, GridSpec, Hit, Layout, Ray, Scratch, Structure, packet_key};
 use proptest::prelude::*;
 use wasm_check::icosphere;
 
@@ -93,6 +93,7 @@ proptest! {
         tris in soup(),
         res in 1u64..20_000,
         dense in any::<bool>(),
+        nested in any::<bool>(),
         eye in prop::array::uniform3(-1.0f32..2.0).prop_map(Vec3::from_array),
         look in prop::array::uniform3(0.2f32..0.8).prop_map(Vec3::from_array),
         spread in prop_oneof![Just(0.01f32), 0.001f32..0.5, Just(2.0)],
@@ -101,7 +102,8 @@ proptest! {
         let bounds = grid_bounds(&tris, &[]).expect("bounds");
         let spec = GridSpec::cubic(bounds, res).expect("spec");
         let layout = if dense { Layout::Dense } else { Layout::Hashed };
-        let options = BuildOptions { layout, ..BuildOptions::default() };
+        let structure = if nested { Structure::Nested } else { Structure::Uniform };
+        let options = BuildOptions { layout, structure, ..BuildOptions::default() };
         let grid = build_grid(tris, vec![], spec, &options).expect("grid");
         let rays = packet_rays(eye, look, spread, shadow, bounds);
         same_as_single(&grid, &rays)?;
@@ -119,9 +121,18 @@ fn packets_are_watertight() {
         .flat_map(|t| (0..3).flat_map(move |i| [t[i], (t[i] + t[(i + 1) % 3]) * 0.5]))
         .collect();
     targets.sort_by_key(|p| packet_key(Vec3::ZERO, *p, bounds));
-    for res in [8u64, 24_000] {
+    let nested = BuildOptions {
+        structure: Structure::Nested,
+        ..BuildOptions::default()
+    };
+    for (res, options) in [
+        (8u64, BuildOptions::default()),
+        (24_000, BuildOptions::default()),
+        (8, nested),
+        (3_000, nested),
+    ] {
         let spec = GridSpec::cubic(bounds, res).expect("spec");
-        let grid = build_grid(tris.clone(), vec![], spec, &BuildOptions::default()).expect("grid");
+        let grid = build_grid(tris.clone(), vec![], spec, &options).expect("grid");
         let origin = Vec3::new(0.01, -0.02, 0.015);
         let rays: Vec<Ray> = targets
             .iter()
@@ -143,5 +154,53 @@ fn packets_are_watertight() {
         let mut occluded = vec![false; rays.len()];
         grid.any_hits(&rays, &mut occluded, &mut scratch);
         assert!(occluded.iter().all(|&o| o));
+    }
+}
+
+/// The nested grid's sub-walks on the packet path: a fine closed mesh
+/// under a coarse top level (every occupied top voxel subdivided), seen by
+/// cameras at several distances and spreads and lit by shadow rays; every
+/// answer is the single ray's, bit for bit.
+#[test]
+fn packets_walk_the_sub_grids_as_single_rays_do() {
+    let tris = icosphere(5);
+    let bounds = grid_bounds(&tris, &[]).expect("bounds");
+    let options = BuildOptions {
+        structure: Structure::Nested,
+        ..BuildOptions::default()
+    };
+    for res in [27u64, 200] {
+        let spec = GridSpec::cubic(bounds, res).expect("spec");
+        let grid = build_grid(tris.clone(), vec![], spec, &options).expect("grid");
+        for (eye, spread) in [
+            (Vec3::new(0.3, 0.2, 3.0), 0.05f32),
+            (Vec3::new(2.5, -1.5, 0.7), 0.2),
+            (Vec3::new(-0.2, 4.0, -0.4), 0.01),
+            (Vec3::new(1.0, 1.0, 1.0), 0.6),
+            (Vec3::new(-0.4, -0.3, -3.0), 0.05),
+            (Vec3::new(-2.6, 0.5, -0.8), 0.3),
+            (Vec3::new(0.1, -3.5, 0.3), 0.02),
+        ] {
+            // Looks at the middle and towards the eight corners, so that
+            // the packets end in many different top voxels and sub-slices.
+            let looks = (0..9).map(|i| match i {
+                8 => Vec3::new(0.05, -0.1, 0.02),
+                _ => Vec3::new(
+                    if i & 1 == 0 { -0.55 } else { 0.5 },
+                    if i & 2 == 0 { -0.45 } else { 0.6 },
+                    if i & 4 == 0 { -0.5 } else { 0.52 },
+                ),
+            });
+            for look in looks {
+                for shadow in [false, true] {
+                    let rays = packet_rays(eye, look, spread, shadow, bounds);
+                    if let Err(e) = same_as_single(&grid, &rays) {
+                        panic!(
+                            "res {res}, eye {eye}, look {look}, spread {spread}, shadow {shadow}: {e}"
+                        );
+                    }
+                }
+            }
+        }
     }
 }

@@ -5,7 +5,7 @@
 //! Embree's out-of-process rows implement too.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
@@ -118,10 +118,10 @@ fn trace<T: Tracer>(tracer: &T, rays: &[Ray], any_hit: bool) -> (Vec<(u32, f32)>
     (hits, start.elapsed())
 }
 
-/// gridtrace as `gridtrace trace` runs it.
-pub struct GridTracer<'a>(pub &'a MeshGrid);
+/// gridtrace one ray at a time, as `gridtrace trace --no-packets` runs it.
+pub struct GridTracer(pub Arc<MeshGrid>);
 
-impl Tracer for GridTracer<'_> {
+impl Tracer for GridTracer {
     type State = Scratch;
     fn state(&self) -> Scratch {
         Scratch::new()
@@ -134,6 +134,42 @@ impl Tracer for GridTracer<'_> {
     }
     fn occluded(&self, ray: &Ray, s: &mut Scratch) -> bool {
         self.0.grid.any_hit(ray, s)
+    }
+}
+
+/// gridtrace's packet queries, as `gridtrace trace` runs them by default
+/// ([`scene::BatchTracer`]: the rays put in coherent order first unless
+/// their own order already is, timed with the tracing).
+pub struct GridPackets(pub Arc<MeshGrid>);
+
+impl Contender for GridPackets {
+    fn pass(
+        &mut self,
+        set: &RaySet,
+        pool: &rayon::ThreadPool,
+        want_hits: bool,
+    ) -> Result<Option<Pass>> {
+        let grid = &self.0.grid;
+        let (hits, time) = pool.install(|| {
+            let tracer = scene::BatchTracer::new(grid);
+            let start = Instant::now();
+            let hits: Vec<(u32, f32)> = if set.occlusion {
+                let hit = tracer.any_hits(&set.rays, true);
+                hit.into_iter()
+                    .map(|h| if h { (0, 0.0) } else { MISS })
+                    .collect()
+            } else {
+                let hit = tracer.closest_hits(&set.rays, true);
+                hit.into_iter()
+                    .map(|h| h.map_or(MISS, |h| (h.primitive, h.t)))
+                    .collect()
+            };
+            (hits, start.elapsed())
+        });
+        Ok(Some(Pass {
+            time,
+            hits: want_hits.then_some(hits),
+        }))
     }
 }
 

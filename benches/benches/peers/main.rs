@@ -31,6 +31,7 @@
 //!   cargo bench -p gridtrace-benches --bench peers -- [OBJ ...] [--pixels 1024]
 //!     [--repeats 3] [--out docs/benchmarks.md] [--only bunny,dragon]
 //!     [--stadium] [--dragons 8] [--obvhs-sweep] [--no-embree] [--one-at-a-time]
+//!     [--write-rays DIR [--rays-only]]
 //! ```
 
 mod bvh_peer;
@@ -49,12 +50,13 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use grid_core::Structure;
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
-use scene::{GridOptions, LoadOptions, MeshGrid, load_obj};
+use scene::{GridOptions, LoadOptions, MeshGrid, default_structure, load_obj};
 
 use crate::bvh_peer::SahBvh;
-use crate::contender::{Contender, GridTracer, InProcess, RaySet, timed_build};
+use crate::contender::{Contender, GridPackets, GridTracer, InProcess, RaySet, timed_build};
 use crate::embree::{Embree, EmbreeRow, row_name};
 use crate::obvhs_peer::{Config, Obvhs, ObvhsTree, Test, Tree, build_tree};
 use crate::protocol_files::{agreement, write_rays};
@@ -79,6 +81,10 @@ struct Args {
     obvhs_sweep: bool,
     embree: bool,
     one_at_a_time: bool,
+    /// Where to keep each scene's ray sets as protocol ray files.
+    write_rays: Option<PathBuf>,
+    /// Only write the ray sets (with `--write-rays`), trace nothing.
+    rays_only: bool,
 }
 
 fn parse_args() -> Result<Args> {
@@ -93,6 +99,8 @@ fn parse_args() -> Result<Args> {
         obvhs_sweep: false,
         embree: true,
         one_at_a_time: false,
+        write_rays: None,
+        rays_only: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -111,6 +119,8 @@ fn parse_args() -> Result<Args> {
             "--obvhs-sweep" => args.obvhs_sweep = true,
             "--no-embree" => args.embree = false,
             "--one-at-a-time" => args.one_at_a_time = true,
+            "--write-rays" => args.write_rays = Some(PathBuf::from(value("--write-rays")?)),
+            "--rays-only" => args.rays_only = true,
             s if s.starts_with("--") => bail!("unknown option {s}"),
             s => args.objs.push(PathBuf::from(s)),
         }
@@ -291,7 +301,7 @@ fn bench_scene(
     args: &Args,
     pools: &[rayon::ThreadPool],
     work: &Path,
-) -> Result<SceneReport> {
+) -> Result<Option<SceneReport>> {
     let threads = pools.len();
     let start = Instant::now();
     let mesh = load_obj(&src.obj, &LoadOptions::TRIANGLES)
@@ -308,11 +318,13 @@ fn bench_scene(
         .collect();
     let shown = src.obj.display().to_string();
 
+    // The paper's uniform grid: it makes the rays (bounce and shadow rays
+    // start at its primary hits) and serves the uniform rows.
     let (grid, grid_ms) = timed_build(pools, args.repeats, || {
         MeshGrid::build(&mesh, &shown, &GridOptions::default())
     });
     // The error names the scene.
-    let grid = grid?;
+    let grid = Arc::new(grid?);
     let bounds = grid.grid.spec().bounds();
     let mut view = match &src.view_of {
         Some(stem) => shared_view(&shared_dir(), stem, bounds)?,
@@ -330,6 +342,11 @@ fn bench_scene(
         let mut made = make_rays(&grid, &view, args.pixels).into_iter();
         let mut next = |s: usize| -> Result<RaySet> {
             let rays = made.next().unwrap_or_default();
+            if let Some(dir) = &args.write_rays {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
+                write_rays(&dir.join(format!("{}.{}.rays", src.name, SETS[s])), &rays)?;
+            }
             let file = if args.embree {
                 let path = scene_work.join(format!("{}.rays", SETS[s]));
                 write_rays(&path, &rays)?;
@@ -345,6 +362,9 @@ fn bench_scene(
         };
         [next(0)?, next(1)?, next(2)?]
     };
+    if args.rays_only {
+        return Ok(None);
+    }
 
     let notes = RefCell::new(Vec::new());
     let one_at_a_time = args.one_at_a_time || tris.len() > ONE_AT_A_TIME_TRIANGLES;
@@ -355,10 +375,47 @@ fn bench_scene(
         );
     }
 
-    let mut g = Figures::new("gridtrace".into(), Kind::Gridtrace, threads);
-    g.build_ms = grid_ms;
-    g.bytes = grid.grid.memory_bytes().total();
-    let mut builders: Vec<Builder<'_>> = obvhs_builders(
+    // gridtrace's rows: each structure one ray at a time and in packets;
+    // the default is what `gridtrace trace` runs for a scene of this size.
+    let default = default_structure(tris.len());
+    let grid_rows = |name: &str, structure: Structure, grid: &Arc<MeshGrid>, ms: &[f64]| {
+        let row = |packets: bool| {
+            let how = if packets { "packets" } else { "1-ray" };
+            let mut f = Figures::new(format!("gridtrace {name}, {how}"), Kind::Gridtrace, threads);
+            f.build_ms = ms.to_vec();
+            f.bytes = grid.grid.memory_bytes().total();
+            f.default = packets && structure == default;
+            if f.default {
+                f.name.push_str(" (default)");
+            }
+            f
+        };
+        let rows: Vec<Row<'_>> = vec![
+            (
+                row(false),
+                Box::new(InProcess(GridTracer(Arc::clone(grid)))),
+            ),
+            (row(true), Box::new(GridPackets(Arc::clone(grid)))),
+        ];
+        rows
+    };
+    let uniform_rows = grid_rows("uniform", Structure::Uniform, &grid, &grid_ms);
+    let mut builders: Vec<Builder<'_>> = vec![Box::new(|| {
+        let options = GridOptions {
+            structure: Structure::Nested,
+            ..GridOptions::default()
+        };
+        let (nested, ms) = timed_build(pools, args.repeats, || {
+            MeshGrid::build(&mesh, &shown, &options)
+        });
+        Ok(grid_rows(
+            "nested",
+            Structure::Nested,
+            &Arc::new(nested?),
+            &ms,
+        ))
+    })];
+    builders.extend(obvhs_builders(
         if args.obvhs_sweep {
             obvhs_peer::sweep()
         } else {
@@ -367,7 +424,7 @@ fn bench_scene(
         &tris,
         pools,
         args.repeats,
-    );
+    ));
     builders.push(Box::new(|| {
         let (sah, ms) = timed_build(pools, args.repeats, || SahBvh::build(&tris));
         let mut f = Figures::new("bvh".into(), Kind::Bvh, threads);
@@ -436,9 +493,8 @@ fn bench_scene(
 
     let mut reference = [None, None, None];
     let mut figures = Vec::new();
-    let grid_row: Row<'_> = (g, Box::new(InProcess(GridTracer(&grid))));
     if one_at_a_time {
-        let mut rows = vec![grid_row];
+        let mut rows = uniform_rows;
         run_rounds(&mut rows, &sets, pools, args.repeats, &mut reference);
         figures.extend(rows.into_iter().map(|(f, _)| f));
         for build in builders {
@@ -448,7 +504,7 @@ fn bench_scene(
             figures.extend(rows.into_iter().map(|(f, _)| f));
         }
     } else {
-        let mut rows = vec![grid_row];
+        let mut rows = uniform_rows;
         for build in builders {
             rows.extend(build()?);
         }
@@ -464,7 +520,7 @@ fn bench_scene(
     }
 
     let [nx, ny, nz] = grid.grid.spec().resolution();
-    Ok(SceneReport {
+    Ok(Some(SceneReport {
         name: src.name.clone(),
         about: src.about.clone(),
         triangles: tris.len(),
@@ -475,7 +531,7 @@ fn bench_scene(
         figures,
         overhead_ns: overhead_slot.into_inner(),
         notes: notes.into_inner(),
-    })
+    }))
 }
 
 /// This process's peak resident memory (`VmHWM` of `/proc/self/status`).
@@ -572,7 +628,9 @@ fn main() -> Result<()> {
     let mut reports = Vec::new();
     for src in sources(&args, &shared_dir(), &work)? {
         eprintln!("{} …", src.obj.display());
-        let r = bench_scene(&src, &args, &pools, &work)?;
+        let Some(r) = bench_scene(&src, &args, &pools, &work)? else {
+            continue;
+        };
         eprintln!("{}", report(std::slice::from_ref(&r), &setup));
         reports.push(r);
     }

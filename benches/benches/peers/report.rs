@@ -35,6 +35,9 @@ pub struct Figures {
     pub agree: [Option<(usize, usize)>; 3],
     /// Why the row stopped, if it did.
     pub failed: Option<String>,
+    /// gridtrace as `gridtrace trace` runs by default (structure and
+    /// packets): the row the summary compares with the peers.
+    pub default: bool,
 }
 
 impl Figures {
@@ -48,6 +51,7 @@ impl Figures {
             mrays: [(); 3].map(|_| vec![f64::NAN; threads]),
             agree: [None; 3],
             failed: None,
+            default: false,
         }
     }
 
@@ -109,8 +113,11 @@ fn strongest(r: &SceneReport, kind: Kind, s: usize) -> Option<&Figures> {
         .max_by(|a, b| a.mrays[s][0].total_cmp(&b.mrays[s][0]))
 }
 
+/// gridtrace's default row (else its first).
 fn gridtrace(r: &SceneReport) -> Option<&Figures> {
-    r.figures.iter().find(|f| f.kind == Kind::Gridtrace)
+    let mut rows = r.figures.iter().filter(|f| f.kind == Kind::Gridtrace);
+    let first = rows.clone().next();
+    rows.find(|f| f.default).or(first)
 }
 
 /// A table's header line and its separator.
@@ -195,14 +202,17 @@ fn strongest_table(md: &mut String, reports: &[SceneReport]) {
     let _ = writeln!(
         md,
         "Per set, the fastest obvhs configuration and the fastest Embree single-ray row \
-         (embreex's loop or the C loop) of this run, named beside their figures.\n"
+         (embreex's loop or the C loop) of this run, named beside their figures; \
+         gridtrace as `gridtrace trace` runs by default (its structure for the scene's size, \
+         packets), with its fastest row beside it. The ratios are the default's.\n"
     );
     header(
         md,
         &[
             "scene",
             "set",
-            "gridtrace",
+            "gridtrace (default)",
+            "fastest gridtrace",
             "best obvhs",
             "gridtrace / obvhs",
             "Embree 1-ray",
@@ -225,9 +235,12 @@ fn strongest_table(md: &mut String, reports: &[SceneReport]) {
             let (o, or) = cell(Kind::Obvhs);
             let (e, er) = cell(Kind::EmbreeSingle);
             let (p, pr) = cell(Kind::EmbreePacket);
+            let best = strongest(r, Kind::Gridtrace, s).map_or("—".into(), |f| {
+                format!("{} ({})", num(f.mrays[s][0], 2), short(&f.name))
+            });
             let _ = writeln!(
                 md,
-                "| {} | {set} | {} | {o} | {or} | {e} | {er} | {p} | {pr} |",
+                "| {} | {set} | {} | {best} | {o} | {or} | {e} | {er} | {p} | {pr} |",
                 r.name,
                 num(gm, 2)
             );
@@ -239,6 +252,7 @@ fn strongest_table(md: &mut String, reports: &[SceneReport]) {
 /// A row's name without its library's, for the summary's cells.
 fn short(name: &str) -> &str {
     name.strip_prefix("obvhs ")
+        .or_else(|| name.strip_prefix("gridtrace "))
         .or_else(|| name.strip_prefix("Embree "))
         .unwrap_or(name)
 }

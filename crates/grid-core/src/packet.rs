@@ -1,4 +1,4 @@
-//! Packets of coherent rays through the uniform grid, after Wald, Ize,
+//! Packets of coherent rays through the grid, after Wald, Ize,
 //! Kensler, Knoll & Parker, "Ray tracing animated scenes using coherent
 //! grid traversal" (SIGGRAPH 2006): the packet's frustum is walked through
 //! the grid slice by slice along the rays' common dominant axis; in each
@@ -32,8 +32,14 @@
 //! - Rays that miss the box as the packet clips them, and every ray of a
 //!   packet that cannot be walked as one (rays with different axis
 //!   permutations of the watertight test, so different signs on the
-//!   dominant axis; a grid with polygons; the nested structure; a frustum
-//!   wider than [`WIDE_CELLS`] in a slice), are traced alone.
+//!   dominant axis; a grid with polygons; a frustum wider than
+//!   [`WIDE_CELLS`] top voxels in a slice), are traced alone.
+//! - The nested grid: each top voxel of a slice's rectangle that has a
+//!   sub-grid is walked in turn the same way, its sub-slices along the
+//!   same axis and each sub-slice's rectangle of sub-voxels from the same
+//!   frustum (`Packet::sub_grid`); a sub-voxel lists every triangle its
+//!   overlap box touches, so the argument above holds with sub-voxels for
+//!   cells. Rays still retire only at a top slice's far wall.
 //!
 //! The property tests below compare both queries with the single-ray path
 //! on random scenes and coherent packets, the shared ray sets compare the
@@ -44,10 +50,12 @@ use core::cmp::Ordering;
 use glam::{DVec3, Vec3};
 
 use crate::grid::{Grid, Voxels};
+use crate::nested::Nested;
 use crate::packet_lanes::{Beam, RayLanes4};
 use crate::query::Hit;
 use crate::ray::Ray;
 use crate::scratch::Scratch;
+use crate::spec::GridSpec;
 use crate::triangle::{self, ShearedRay, TriHit};
 use crate::uniform::Uniform;
 
@@ -141,8 +149,7 @@ struct Frame {
 }
 
 impl Frame {
-    fn new(u: &Uniform) -> Frame {
-        let spec = u.spec();
+    fn new(spec: &GridSpec) -> Frame {
         let r = spec.resolution();
         Frame {
             min: spec.bounds().min().as_dvec3(),
@@ -251,7 +258,7 @@ impl Frame {
 /// A packet's walk over one grid: its lanes and what the walk reads.
 struct Packet<'a> {
     grid: &'a Grid,
-    u: &'a Uniform<'static>,
+    level: Level<'a>,
     frame: &'a Frame,
     lanes: [Lane; PACKET_RAYS],
     /// The lane constants of each group of four rays.
@@ -276,6 +283,38 @@ struct Frustum {
     to: f64,
 }
 
+/// The voxels a packet walks: the paper's uniform grid, or the nested
+/// grid, whose top voxels' sub-grids are walked slice by slice in turn.
+#[derive(Clone, Copy)]
+enum Level<'a> {
+    Uniform(&'a Uniform<'static>),
+    Nested(&'a Nested<'static>),
+}
+
+impl Frustum {
+    /// The range of the frustum's coordinate on kx (`n` = 0) or ky (1),
+    /// in top cells and not yet rounded, over the slicing axis's
+    /// coordinates `[lo, hi]`: interval arithmetic on `offset + slope · (a
+    /// − reference)`.
+    #[inline]
+    fn across(&self, n: usize, lo: f64, hi: f64) -> (f64, f64) {
+        let (d0, d1) = (lo - self.reference, hi - self.reference);
+        let [s0, s1] = self.slope[n];
+        let corners = [s0 * d0, s0 * d1, s1 * d0, s1 * d1];
+        let low = corners.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+        let high = corners.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+        (self.offset[n][0] + low, self.offset[n][1] + high)
+    }
+}
+
+/// The cells `[⌊lo − CELL_MARGIN⌋, ⌊hi + CELL_MARGIN⌋]` of a coordinate
+/// range, clamped to `0..=top` first so that the cast is ⌊x⌋.
+#[inline]
+fn cell_range((lo, hi): (f64, f64), top: f64) -> (i64, i64) {
+    let clamp = |x: f64| x.max(0.0).min(top) as i64;
+    (clamp(lo - CELL_MARGIN), clamp(hi + CELL_MARGIN))
+}
+
 /// The set bits of `mask`, lowest first.
 #[inline]
 fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
@@ -291,12 +330,7 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
 impl<'a> Packet<'a> {
     /// The packet of `rays` (at most [`PACKET_RAYS`]), or `None` when they
     /// cannot be walked together (their axis permutations differ).
-    fn new(
-        grid: &'a Grid,
-        u: &'a Uniform<'static>,
-        frame: &'a Frame,
-        rays: &[Ray],
-    ) -> Option<Packet<'a>> {
+    fn new(grid: &'a Grid, level: Level<'a>, frame: &'a Frame, rays: &[Ray]) -> Option<Packet<'a>> {
         let first = rays.first()?;
         // The width estimate first, from the first ray's axes alone: a
         // packet judged wide costs only this before its rays go alone.
@@ -340,7 +374,7 @@ impl<'a> Packet<'a> {
             .fold(0, |m, (i, l)| m | u32::from(l.fate == Fate::Active) << i);
         Some(Packet {
             grid,
-            u,
+            level,
             frame,
             lanes,
             groups,
@@ -414,20 +448,8 @@ impl<'a> Packet<'a> {
             let (wall_lo, wall_hi) = (j as f64, (j + 1) as f64);
             let (lo, hi) = (f.from.max(wall_lo), f.to.min(wall_hi));
             let in_slice = if lo <= hi { self.active } else { 0 };
-            let cells = |n: usize, top: f64| {
-                let (d0, d1) = (lo - f.reference, hi - f.reference);
-                let [s0, s1] = f.slope[n];
-                let corners = [s0 * d0, s0 * d1, s1 * d0, s1 * d1];
-                let low = corners.iter().fold(f64::INFINITY, |m, &x| m.min(x));
-                let high = corners.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
-                // Clamped into the grid first, so that the cast is ⌊x⌋.
-                let clamp = |x: f64| x.max(0.0).min(top) as i64;
-                (
-                    clamp(f.offset[n][0] + low - CELL_MARGIN),
-                    clamp(f.offset[n][1] + high + CELL_MARGIN),
-                )
-            };
-            let ((b0, b1), (c0, c1)) = (cells(0, top_b), cells(1, top_c));
+            let (b0, b1) = cell_range(f.across(0, lo, hi), top_b);
+            let (c0, c1) = cell_range(f.across(1, lo, hi), top_c);
             if in_slice != 0 {
                 if (b1 - b0 + 1) * (c1 - c0 + 1) > WIDE_CELLS {
                     for i in bits(self.active) {
@@ -437,12 +459,27 @@ impl<'a> Packet<'a> {
                 }
                 let s = self.frame.strides;
                 let base = j as usize * s[ka];
-                let words = self.u.bits().words();
+                let level = self.level;
+                let words = match level {
+                    Level::Uniform(u) => u.bits().words(),
+                    Level::Nested(n) => n.bits().words(),
+                };
                 for cc in c0..=c1 {
                     for bb in b0..=b1 {
                         let p = base + bb as usize * s[kb] + cc as usize * s[kc];
-                        if words.contains(p) {
-                            self.cell::<ANY>(p, scratch);
+                        if !words.contains(p) {
+                            continue;
+                        }
+                        match level {
+                            Level::Uniform(u) => {
+                                self.cell::<ANY>(&u.refs().refs[u.list(p)], scratch)
+                            }
+                            Level::Nested(n) => {
+                                self.sub_grid::<ANY>(n, p, [bb, cc, j], (lo, hi), &f, scratch);
+                            }
+                        }
+                        if ANY && self.active == 0 {
+                            return;
                         }
                     }
                 }
@@ -475,8 +512,7 @@ impl<'a> Packet<'a> {
     /// One non-empty cell: each triangle new to the packet against every
     /// active ray (paper §II, "Intersection calculations", per packet).
     #[inline]
-    fn cell<const ANY: bool>(&mut self, p: usize, scratch: &mut Scratch) {
-        let refs = &self.u.refs().refs[self.u.list(p)];
+    fn cell<const ANY: bool>(&mut self, refs: &[u32], scratch: &mut Scratch) {
         let triangles = self.grid.triangles();
         let [kx, ky, kz] = self.k;
         let mut signatures = scratch.triangles.for_ray();
@@ -504,6 +540,66 @@ impl<'a> Packet<'a> {
             if ANY && self.active == 0 {
                 return;
             }
+        }
+    }
+
+    /// Top voxel `p` of a nested grid, at `cell` (its coordinates on kx,
+    /// ky and the slicing axis), which the frustum `f` crosses over the
+    /// slicing axis's coordinates `range`: its sub-grid walked as the top
+    /// level is, slice by slice along the slicing axis in the rays'
+    /// direction, each slice's rectangle of sub-voxels from the same
+    /// frustum in the sub-grid's units (`2^l` sub-voxels to a top voxel on
+    /// an axis of subdivision `l`), each non-empty sub-voxel's list tested
+    /// once for the packet. Rays retire only at the top slice's far wall,
+    /// so the order of the sub-voxels decides no answer (module doc).
+    fn sub_grid<const ANY: bool>(
+        &mut self,
+        n: &'a Nested<'static>,
+        p: usize,
+        cell: [i64; 3],
+        (lo, hi): (f64, f64),
+        f: &Frustum,
+        scratch: &mut Scratch,
+    ) {
+        let [kb, kc, ka] = self.k;
+        let top = n.top(p);
+        let l = top.log2;
+        // The sub-voxel strides of the real axes, as `SubGrid::cell_of`
+        // numbers them.
+        let strides = [1usize, 1 << l[0], 1 << (l[0] + l[1])];
+        let scale = [kb, kc, ka].map(|a| f64::from(1u32 << l[a]));
+        let last = scale.map(|r| r - 1.0);
+        let [b, c, j] = cell.map(|x| x as f64);
+        // The sub-slices the frustum crosses in this top slice.
+        let (first, end) = cell_range(((lo - j) * scale[2], (hi - j) * scale[2]), last[2]);
+        let forward = self.lanes[0].c > 0.0;
+        let mut js = if forward { first } else { end };
+        loop {
+            let wall = |x: i64| j + x as f64 / scale[2];
+            let (slo, shi) = (lo.max(wall(js)), hi.min(wall(js + 1)));
+            if slo <= shi {
+                let (xb, yb) = f.across(0, slo, shi);
+                let (xc, yc) = f.across(1, slo, shi);
+                let (b0, b1) = cell_range(((xb - b) * scale[0], (yb - b) * scale[0]), last[0]);
+                let (c0, c1) = cell_range(((xc - c) * scale[1], (yc - c) * scale[1]), last[1]);
+                let base = top.first as usize + js as usize * strides[ka];
+                for cc in c0..=c1 {
+                    for bb in b0..=b1 {
+                        let sub = base + bb as usize * strides[kb] + cc as usize * strides[kc];
+                        let list = n.list(sub);
+                        if !list.is_empty() {
+                            self.cell::<ANY>(&n.refs().refs[list], scratch);
+                            if ANY && self.active == 0 {
+                                return;
+                            }
+                        }
+                    }
+                }
+            }
+            if (forward && js == end) || (!forward && js == first) {
+                return;
+            }
+            js += if forward { 1 } else { -1 };
         }
     }
 
@@ -535,8 +631,8 @@ impl Grid {
     /// same answers, bit for bit, found faster when neighbouring rays are
     /// coherent (a camera's rays in tiles, shadow rays from nearby points
     /// to one light). Consecutive runs of [`PACKET_RAYS`] rays are walked
-    /// through the grid together (see the module doc); rays that cannot
-    /// be are traced alone, as is every ray of a nested grid or of a grid
+    /// through the grid together, uniform or nested (see the module doc);
+    /// rays that cannot be are traced alone, as is every ray of a grid
     /// with polygons.
     ///
     /// # Panics
@@ -571,6 +667,24 @@ impl Grid {
         });
     }
 
+    /// Whether `rays`, in the order given, are coherent enough for the
+    /// packet queries to walk most of their runs of [`PACKET_RAYS`] as
+    /// packets: the estimate [`Grid::closest_hits`] makes for itself (the
+    /// width test of every eighth run). A caller holding rays in an
+    /// arbitrary order can ask first and sort them into coherent runs
+    /// (`packet_key`) only when their own order would not do: a camera's
+    /// rows of pixels already do, and sorting costs about as much as
+    /// tracing a third of a primary ray.
+    pub fn runs_are_coherent(&self, rays: &[Ray]) -> bool {
+        let packets = match self.voxels() {
+            _ if !self.polygons().is_empty() => false,
+            Voxels::Uniform(_) | Voxels::Nested(_) => true,
+        };
+        packets
+            && Frame::new(self.spec())
+                .mostly_narrow(rays.chunks(PACKET_RAYS).step_by(SAMPLE_STRIDE))
+    }
+
     /// Walks `rays` in packets, handing each ray's lane (or `None`, to be
     /// traced alone) to `answer` with its index.
     fn packets<const ANY: bool>(
@@ -579,23 +693,24 @@ impl Grid {
         scratch: &mut Scratch,
         mut answer: impl FnMut(usize, &Grid, Option<&Lane>, &mut Scratch),
     ) {
-        let uniform = match self.voxels() {
-            Voxels::Uniform(u) if self.polygons().is_empty() => Some(u),
-            _ => None,
+        let level = match self.voxels() {
+            _ if !self.polygons().is_empty() => None,
+            Voxels::Uniform(u) => Some(Level::Uniform(u)),
+            Voxels::Nested(n) => Some(Level::Nested(n)),
         };
-        let frame = uniform.map(Frame::new);
+        let frame = level.map(|_| Frame::new(self.spec()));
         // A cheap coherence estimate for the whole call: the width test of
         // every SAMPLE_STRIDE-th run. When most runs would go alone anyway,
         // every ray does, without a width test each (a run judged wide
         // costs its test on top of its rays' single-ray queries).
-        let uniform = uniform.filter(|_| {
+        let level = level.filter(|_| {
             frame
                 .as_ref()
                 .is_some_and(|f| f.mostly_narrow(rays.chunks(PACKET_RAYS).step_by(SAMPLE_STRIDE)))
         });
         for (n, chunk) in rays.chunks(PACKET_RAYS).enumerate() {
-            let packet = match (uniform, &frame) {
-                (Some(u), Some(f)) if chunk.len() > 1 => Packet::new(self, u, f, chunk),
+            let packet = match (level, &frame) {
+                (Some(l), Some(f)) if chunk.len() > 1 => Packet::new(self, l, f, chunk),
                 _ => None,
             };
             match packet {

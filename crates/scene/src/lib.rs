@@ -32,6 +32,7 @@
 
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+mod batch;
 mod bundle;
 mod camera;
 mod default_scene;
@@ -44,6 +45,9 @@ mod mtl;
 mod obj;
 mod prepare;
 
+#[cfg(not(target_arch = "wasm32"))]
+pub use batch::BatchTracer;
+pub use batch::coherent_order;
 pub use bundle::load_obj_bundle;
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
