@@ -29,6 +29,51 @@
 //! calculated by numerically minimizing (10)"), then checks the memory the
 //! build will need against the budget and takes the largest n that fits.
 //!
+//! ## Flat and thin scenes: the model in the dimensions the grid divides
+//!
+//! (10) assumes n voxels along each of three axes. A floor, a terrain patch
+//! or a decal sheet has a box one voxel thick at any sensible n: measured in
+//! L = ∛volume its triangles look enormous and (10) asks for millions of
+//! voxels (a single triangle got 4017×4017×1). [`Geometry::fitted`] applies
+//! the model in the dimensions the grid actually divides ([`Dimensions`]):
+//! the same derivation as (5a)–(8), with the augmented areas (1)–(3) of §III
+//! in a sheet (and augmented lengths on a line), n voxels along each of the
+//! d widest axes and one across the rest, L the d-th root of their product.
+//! The decision is the model's own: when (10)'s optimal grid gives the
+//! thinnest axis a single voxel (while dividing another), the model's "n
+//! voxels along each axis" does not describe that grid; the axis's
+//! resolution is then fixed at 1 and the model evaluated in two
+//! dimensions, and likewise from two to one. Where (10)'s grid divides
+//! every axis nothing changes (the shared scenes' grids are those of (10)).
+//!
+//! Why not (10) over the thin box: its rays are uniform inside the box, so
+//! in a slab of thickness h their chords are about 2h, shorter than a
+//! voxel, and every term but the steps favours finer voxels; measured in
+//! L = ∛volume the padded sheet's triangles are also enormous. Neither is a
+//! property of the scene (h is the build's padding).
+//!
+//! In d dimensions, for an object of d-measure α (area in three and two
+//! dimensions, the length of its projection on a line in one) and
+//! circumference χ, with voxel side x = 1/n and c_d the cells a unit
+//! segment crosses per unit of n (3/2 by (5b), 4/π by (3a), 1 on a line):
+//! ```text
+//! references       V_d(x)/x^d: 3/2·α·n² + 3/4·χ·n + 1     (5a)
+//!                              α·n² + 2/π·χ·n + 1          (3b)
+//!                              α·n + 1                     (segment + x)
+//! steps            c_d·ρ·n                                 (6), (3a)
+//! checks (7a)      c_d·ρ·n^(1−d) per entered voxel × references
+//! starting (7b)    references / n^d
+//! initial (8)      c_d·ρ·P_d(x): P_3 = α/2 + χ/(2n) + 1/n²,
+//!                  P_2 = χ/π + 1/n (a convex body's mean width is χ/π),
+//!                  P_1 = 1 (the augmented measure of the object's
+//!                  projections onto the box's walls)
+//! ```
+//! Rays are taken as the paper takes them, uniform in position and
+//! direction in the space the grid divides: ρ₀ is that box's mean chord
+//! (Cauchy: 4·V/S, π·A/P, the length), and objects lying in a sheet or on a
+//! line do not stop rays running along it (δ = 0, ρ = ρ₀). Rays that cross
+//! a sheet from outside start in one voxel and are the (7b) term.
+//!
 //! The unit costs t_x, t_i, t_r are [`CostModel::MEASURED`]: calibrated on
 //! this project's machine by `gridtrace analyze calibrate` (docs/analysis.md),
 //! once, and kept here. On another machine rerun it and read its
@@ -39,6 +84,7 @@
 use std::fmt;
 use std::str::FromStr;
 
+use glam::DVec3;
 use grid_core::{Aabb, GridError, GridSpec, Layout, MAX_AXIS_RESOLUTION, MAX_VOXELS};
 
 /// The unit costs and sizes of equations (10) and (13).
@@ -97,6 +143,24 @@ impl CostModel {
         self.time_of(&g.counts(n, g.ray_length, RayStarts::Inside))
     }
 
+    /// The integer n minimising (10) (or its model in fewer dimensions) for
+    /// `g`, with its predicted ns per ray (without t₀). (10) is smooth with
+    /// one minimum; a scan over integers is cheap (the paper's optimum lies
+    /// in 50..1000) and needs no derivative.
+    pub fn optimum(&self, g: &Geometry) -> (f64, f64) {
+        let mut best = (1.0, f64::INFINITY);
+        let max_n = g.dimensions.max_n();
+        let mut n = 1.0;
+        while n <= max_n {
+            let t = self.time_per_ray(g, n);
+            if t < best.1 {
+                best = (n, t);
+            }
+            n += 1.0;
+        }
+        best
+    }
+
     /// (10)'s weighting of a ray's operations, without t₀: t_x per step,
     /// t_i per initial check, t_r per repeated check. For predicted counts
     /// ([`Geometry::counts`]) or counted ones alike.
@@ -113,7 +177,7 @@ impl CostModel {
     pub fn space_terms(&self, g: &Geometry, n: f64) -> SpaceTerms {
         let per_object = g.references_per_object(n);
         SpaceTerms {
-            bit_table: self.s_b * n * n * n / g.objects.max(1.0),
+            bit_table: self.s_b * g.dimensions.voxels(n) / g.objects.max(1.0),
             voxel_table: self.s_h_over_lambda * per_object,
             references: self.s_r * per_object,
             objects: self.s_o,
@@ -129,7 +193,7 @@ impl CostModel {
 /// Equation (13)'s terms: bytes per object at n.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpaceTerms {
-    /// s_b·n³/N: the bit table's share.
+    /// s_b·n³/N (n^d in d [`Dimensions`]): the bit table's share.
     pub bit_table: f64,
     /// s_h/λ per reference: the voxel table's share.
     pub voxel_table: f64,
@@ -179,36 +243,179 @@ const T_I_NS: f64 = 4.77;
 /// ("t_r_triangle").
 const T_R_NS: f64 = 8.05;
 
-/// A scene's quantities in the model's units (the box scaled to unit volume).
+/// How many axes of its box a grid divides: three for a volume, two for a
+/// flat scene (a floor, a terrain patch, a decal sheet), one for a line of
+/// thin objects. The model of (10) is derived for each from the paper's
+/// augmented volumes (2), (5) and areas (1), (3) (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dimensions {
+    /// A line: n voxels along one axis.
+    One,
+    /// A sheet: n × n voxels, one across.
+    Two,
+    /// A volume: n³ voxels, the paper's (10).
+    Three,
+}
+
+impl Dimensions {
+    /// d as a number.
+    pub fn count(self) -> u32 {
+        match self {
+            Dimensions::One => 1,
+            Dimensions::Two => 2,
+            Dimensions::Three => 3,
+        }
+    }
+
+    /// n^d: the voxels of a grid with n voxels along each divided axis.
+    pub fn voxels(self, n: f64) -> f64 {
+        match self {
+            Dimensions::One => n,
+            Dimensions::Two => n * n,
+            Dimensions::Three => n * n * n,
+        }
+    }
+
+    /// The model's n of a grid of `voxels` voxels: their d-th root.
+    pub fn n_of(self, voxels: f64) -> f64 {
+        match self {
+            Dimensions::One => voxels,
+            Dimensions::Two => voxels.sqrt(),
+            Dimensions::Three => voxels.cbrt(),
+        }
+    }
+
+    /// c_d: voxel walls a unit segment of uniform direction crosses per
+    /// unit of n, (5b)'s 3/2 in a volume, (3a)'s 4/π in a sheet, 1 on a
+    /// line.
+    pub fn crossings(self) -> f64 {
+        match self {
+            Dimensions::One => 1.0,
+            Dimensions::Two => 4.0 / std::f64::consts::PI,
+            Dimensions::Three => 1.5,
+        }
+    }
+
+    /// The largest useful n: within the voxel cap and the per-axis cap.
+    fn max_n(self) -> f64 {
+        self.n_of(MAX_VOXELS as f64)
+            .floor()
+            .min(f64::from(MAX_AXIS_RESOLUTION))
+    }
+}
+
+/// A scene's quantities in the model's units (the box scaled to unit
+/// measure in the dimensions the grid divides).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Geometry {
     /// N.
     pub objects: f64,
-    /// α, in units of L².
+    /// α, in units of L² (on a line: the objects' mean length along it, in
+    /// units of L).
     pub area: f64,
-    /// χ, in units of L.
+    /// χ, in units of L (unused on a line).
     pub circumference: f64,
     /// ρ, in units of L: equation (16) with ρ₀ the mean chord of the box.
     pub ray_length: f64,
+    /// The axes the grid divides, whose model this is.
+    pub dimensions: Dimensions,
 }
 
 impl Geometry {
     /// From a scene's N, mean area and mean circumference (in the scene's
-    /// own units) and the grid box. ρ₀ is the mean length of a random chord
-    /// of the box, 4·volume/surface (Cauchy's formula; 2/3 for the unit
-    /// cube), and ρ follows (16).
+    /// own units) and the grid box, in three dimensions. ρ₀ is the mean
+    /// length of a random chord of the box, 4·volume/surface (Cauchy's
+    /// formula; 2/3 for the unit cube), and ρ follows (16).
     pub fn new(objects: usize, mean_area: f64, mean_circumference: f64, bounds: &Aabb) -> Geometry {
-        let e = bounds.extent().as_dvec3();
-        let volume = e.x * e.y * e.z;
-        let l = volume.cbrt();
-        let surface = 2.0 * (e.x * e.y + e.y * e.z + e.z * e.x);
-        let rho0 = 4.0 * volume / surface / l;
-        Geometry::with_chord(
-            objects as f64,
-            mean_area / (l * l),
-            mean_circumference / l,
-            rho0,
+        Geometry::in_dimensions(
+            Dimensions::Three,
+            objects,
+            mean_area,
+            mean_circumference,
+            bounds.extent().as_dvec3(),
         )
+    }
+
+    /// As [`Geometry::new`], in the dimensions the grid that `model`'s
+    /// optimum divides (module doc): (10) if its optimal grid gives every
+    /// axis more than one voxel; else, that axis's resolution fixed at 1,
+    /// the sheet's model, and, if its optimum leaves the middle axis one
+    /// voxel too, the line's. A grid of one voxel (n = 1) is a volume's.
+    pub fn fitted(
+        model: &CostModel,
+        objects: usize,
+        mean_area: f64,
+        mean_circumference: f64,
+        bounds: &Aabb,
+    ) -> Geometry {
+        let extent = bounds.extent().as_dvec3();
+        let axes = axes_by_extent(extent);
+        let of = |d| Geometry::in_dimensions(d, objects, mean_area, mean_circumference, extent);
+        // Whether the optimum of `g`'s model gives `axis` one voxel and
+        // some other axis more.
+        let flattens = |g: &Geometry, axis: usize| {
+            let voxels = g.dimensions.voxels(model.optimum(g).0);
+            grid_of(g.dimensions, *bounds, voxels).is_ok_and(|s| {
+                let r = s.resolution();
+                r[axis] == 1 && r.iter().any(|&k| k > 1)
+            })
+        };
+        let volume = of(Dimensions::Three);
+        if !flattens(&volume, axes[2]) {
+            return volume;
+        }
+        let sheet = of(Dimensions::Two);
+        if !flattens(&sheet, axes[1]) {
+            return sheet;
+        }
+        of(Dimensions::One)
+    }
+
+    /// The model of a scene over a box of `extent` in `dimensions`: the d
+    /// longest axes divided, L the d-th root of their product. Over fewer
+    /// than three axes, the objects' measures are those of their
+    /// projections (at most α and χ in a sheet, at most χ/2 on a line: a
+    /// closed boundary projects onto a line at most twice), and ρ is the
+    /// chord of the divided box (module doc).
+    pub fn in_dimensions(
+        dimensions: Dimensions,
+        objects: usize,
+        mean_area: f64,
+        mean_circumference: f64,
+        extent: DVec3,
+    ) -> Geometry {
+        let l = wide_side(dimensions, extent);
+        let mut e = extent.to_array();
+        e.sort_by(|a, b| b.total_cmp(a));
+        match dimensions {
+            Dimensions::Three => {
+                let volume = extent.x * extent.y * extent.z;
+                let surface =
+                    2.0 * (extent.x * extent.y + extent.y * extent.z + extent.z * extent.x);
+                let rho0 = 4.0 * volume / surface / l;
+                Geometry::with_chord(
+                    objects as f64,
+                    mean_area / (l * l),
+                    mean_circumference / l,
+                    rho0,
+                )
+            }
+            Dimensions::Two => Geometry {
+                objects: objects as f64,
+                area: mean_area / (l * l),
+                circumference: mean_circumference / l,
+                // Cauchy in the plane: the mean chord is π·area/perimeter.
+                ray_length: std::f64::consts::PI * e[0] * e[1] / (2.0 * (e[0] + e[1])) / l,
+                dimensions,
+            },
+            Dimensions::One => Geometry {
+                objects: objects as f64,
+                area: mean_circumference / 2.0 / l,
+                circumference: 0.0,
+                ray_length: 1.0,
+                dimensions,
+            },
+        }
     }
 
     /// From quantities already in the model's units (a box of unit
@@ -221,13 +428,20 @@ impl Geometry {
             area,
             circumference,
             ray_length: mean_ray_length(chord, delta),
+            dimensions: Dimensions::Three,
         }
     }
 
     /// Equation (5a): references per object at `n`, 3/2·α·n² + 3/4·χ·n + 1
-    /// (the voxels an object's augmented volume overlaps).
+    /// (the voxels an object's augmented volume overlaps); in a sheet
+    /// (3b)'s α·n² + 2/π·χ·n + 1, on a line α·n + 1.
     pub fn references_per_object(&self, n: f64) -> f64 {
-        1.5 * self.area * n * n + 0.75 * self.circumference * n + 1.0
+        let (a, c) = (self.area, self.circumference);
+        match self.dimensions {
+            Dimensions::Three => 1.5 * a * n * n + 0.75 * c * n + 1.0,
+            Dimensions::Two => a * n * n + 2.0 / std::f64::consts::PI * c * n + 1.0,
+            Dimensions::One => a * n + 1.0,
+        }
     }
 
     /// The operations (10) charges for, per ray at `n`, for rays of mean
@@ -235,19 +449,86 @@ impl Geometry {
     /// geometry's own, from (16), or one measured): (6) 3/2·ρ·n steps;
     /// (8) 3/2·ρ·N·(α/2 + χ/(2n) + 1/n²) initial checks, plus (7b)
     /// N·(3/2·α/n + 3/4·χ/n² + 1/n³) for rays starting inside; (7a) − (8)
-    /// 3/2·ρ·N·(α + χ/(4n)) repeated ones.
+    /// 3/2·ρ·N·(α + χ/(4n)) repeated ones. In fewer dimensions the same
+    /// laws with the augmented areas and lengths (module doc).
     pub fn counts(&self, n: f64, ray_length: f64, starts: RayStarts) -> OperationCounts {
         let (big_n, a, c, rho) = (self.objects, self.area, self.circumference, ray_length);
-        let entering = 1.5 * rho * (a / 2.0 + c / (2.0 * n) + 1.0 / (n * n));
+        if self.dimensions == Dimensions::Three {
+            let entering = 1.5 * rho * (a / 2.0 + c / (2.0 * n) + 1.0 / (n * n));
+            let starting = match starts {
+                RayStarts::Inside => 1.5 * a / n + 0.75 * c / (n * n) + 1.0 / (n * n * n),
+                RayStarts::Outside => 0.0,
+            };
+            return OperationCounts {
+                steps: 1.5 * rho * n,
+                initial: big_n * (entering + starting),
+                repeated: big_n * 1.5 * rho * (a + c / (4.0 * n)),
+            };
+        }
+        let d = self.dimensions;
+        let cd = d.crossings();
+        let references = self.references_per_object(n);
+        // Rays entering a voxel, per ray: c_d·ρ·n steps shared by n^d voxels.
+        let entries_per_voxel = cd * rho * n / d.voxels(n);
+        let projection = match d {
+            Dimensions::Two => c / std::f64::consts::PI + 1.0 / n,
+            _ => 1.0,
+        };
+        let entering = cd * rho * projection;
         let starting = match starts {
-            RayStarts::Inside => 1.5 * a / n + 0.75 * c / (n * n) + 1.0 / (n * n * n),
+            RayStarts::Inside => references / d.voxels(n),
             RayStarts::Outside => 0.0,
         };
         OperationCounts {
-            steps: 1.5 * rho * n,
+            steps: cd * rho * n,
             initial: big_n * (entering + starting),
-            repeated: big_n * 1.5 * rho * (a + c / (4.0 * n)),
+            repeated: big_n * (references * entries_per_voxel - entering),
         }
+    }
+}
+
+/// The axes from the longest extent to the shortest (ties by axis order).
+fn axes_by_extent(extent: DVec3) -> [usize; 3] {
+    let mut axes = [0, 1, 2];
+    axes.sort_by(|&a, &b| extent[b].total_cmp(&extent[a]));
+    axes
+}
+
+/// The grid of about `voxels` near-cubic voxels over the `dimensions`
+/// longest axes of `bounds`, one voxel across the others: in three,
+/// [`GridSpec::cubic`] itself.
+pub fn grid_of(dimensions: Dimensions, bounds: Aabb, voxels: f64) -> Result<GridSpec, GridError> {
+    if dimensions == Dimensions::Three {
+        return GridSpec::cubic(bounds, voxels as u64);
+    }
+    let extent = bounds.extent().as_dvec3();
+    let side = wide_side(dimensions, extent) / dimensions.n_of(voxels.max(1.0));
+    let mut resolution = [1u32; 3];
+    for &a in axes_by_extent(extent)
+        .iter()
+        .take(dimensions.count() as usize)
+    {
+        resolution[a] = (extent[a] / side)
+            .round()
+            .clamp(1.0, f64::from(MAX_AXIS_RESOLUTION)) as u32;
+    }
+    // Rounding up can overshoot the voxel cap; shrink the longest axis.
+    while resolution.iter().map(|&k| u64::from(k)).product::<u64>() > MAX_VOXELS {
+        let a = axes_by_extent(extent)[0];
+        resolution[a] -= 1;
+    }
+    GridSpec::new(bounds, resolution)
+}
+
+/// L: the d-th root of the product of the d longest extents.
+pub(crate) fn wide_side(dimensions: Dimensions, extent: DVec3) -> f64 {
+    let mut e = extent.to_array();
+    e.sort_by(|a, b| b.total_cmp(a));
+    match dimensions {
+        // In the order (10)'s unit cube has always been scaled by.
+        Dimensions::Three => (extent.x * extent.y * extent.z).cbrt(),
+        Dimensions::Two => (e[0] * e[1]).sqrt(),
+        Dimensions::One => e[0],
     }
 }
 
@@ -340,7 +621,8 @@ impl fmt::Display for Resolution {
 pub struct ResolutionChoice {
     /// The grid to build.
     pub spec: GridSpec,
-    /// The model's n (voxels per side of the unit-volume box) for `spec`.
+    /// The model's n (voxels per side of the unit-volume box, in the
+    /// geometry's [`Dimensions`]) for `spec`.
     pub n: f64,
     /// Predicted ns per ray from (10), without t₀.
     pub predicted_ns_per_ray: f64,
@@ -380,27 +662,13 @@ pub fn choose_resolution(
             layout,
         ) <= budget as f64
     };
-    let max_n = (MAX_VOXELS as f64).cbrt().floor();
+    let d = geometry.dimensions;
     let mut spec = match resolution {
         Resolution::PerAxis(r) => GridSpec::new(bounds, r)?,
         Resolution::Cubic(n) => GridSpec::cubic(bounds, u64::from(n).pow(3))?,
-        Resolution::Auto => {
-            // (10) is smooth with one minimum; a scan over integers is cheap
-            // (the paper's optimum lies in 50..1000) and needs no derivative.
-            let mut best = (f64::INFINITY, 1.0);
-            let mut n = 1.0;
-            while n <= max_n {
-                let t = model.time_per_ray(geometry, n);
-                if t < best.0 {
-                    best = (t, n);
-                }
-                n += 1.0;
-            }
-            let n = best.1;
-            GridSpec::cubic(bounds, (n * n * n) as u64)?
-        }
+        Resolution::Auto => grid_of(d, bounds, d.voxels(model.optimum(geometry).0))?,
     };
-    let n_of = |s: &GridSpec| (s.voxel_count() as f64).cbrt();
+    let n_of = |s: &GridSpec| d.n_of(s.voxel_count() as f64);
     let mut reduced_from = None;
     if !fits(spec.voxel_count() as u64, n_of(&spec)) {
         reduced_from = Some(spec.voxel_count() as u64);
@@ -409,7 +677,7 @@ pub fn choose_resolution(
         let mut n = n_of(&spec);
         loop {
             n = (n * 0.98).min(n - 1.0).max(1.0);
-            let candidate = GridSpec::cubic(bounds, (n * n * n).ceil() as u64)?;
+            let candidate = grid_of(d, bounds, d.voxels(n).ceil())?;
             if fits(candidate.voxel_count() as u64, n_of(&candidate)) || n <= 1.0 {
                 spec = candidate;
                 break;
@@ -583,5 +851,159 @@ mod tests {
                 Layout::Hashed
             ) <= (1u64 << 30) as f64
         );
+    }
+
+    /// The grid box and (α, χ) of a triangle soup, as the scene crate gives
+    /// them to [`Geometry::fitted`].
+    fn soup(triangles: &[[Vec3; 3]]) -> (Aabb, f64, f64) {
+        let bounds = crate::grid_bounds(triangles, &[]).unwrap();
+        let (mut area, mut circumference) = (0.0, 0.0);
+        for t in triangles {
+            let [a, b, c] = t.map(|v| v.as_dvec3());
+            area += 0.5 * (b - a).cross(c - a).length();
+            circumference += (b - a).length() + (c - b).length() + (a - c).length();
+        }
+        let k = triangles.len() as f64;
+        (bounds, area / k, circumference / k)
+    }
+
+    fn auto(triangles: &[[Vec3; 3]]) -> (Geometry, ResolutionChoice) {
+        let m = CostModel::MEASURED;
+        let (bounds, area, circumference) = soup(triangles);
+        let g = Geometry::fitted(&m, triangles.len(), area, circumference, &bounds);
+        let c =
+            choose_resolution(Resolution::Auto, &g, bounds, Layout::Hashed, u64::MAX, &m).unwrap();
+        (g, c)
+    }
+
+    /// The floor of `side` × `side` unit squares, two triangles each.
+    fn floor(side: u32) -> Vec<[Vec3; 3]> {
+        let mut t = Vec::new();
+        for i in 0..side {
+            for j in 0..side {
+                let p = |di: u32, dj: u32| Vec3::new((i + di) as f32, (j + dj) as f32, 0.0);
+                t.push([p(0, 0), p(1, 0), p(1, 1)]);
+                t.push([p(0, 0), p(1, 1), p(0, 1)]);
+            }
+        }
+        t
+    }
+
+    /// The issue's new user: one triangle got 4017×4017×1 voxels (8
+    /// million references) because its padded flat box was a volume.
+    #[test]
+    fn a_single_triangle_is_a_sheet_with_a_small_grid() {
+        let (g, c) = auto(&[[Vec3::ZERO, Vec3::X, Vec3::Y]]);
+        assert_eq!(g.dimensions, Dimensions::Two);
+        let [nx, ny, nz] = c.spec.resolution();
+        assert_eq!(nz, 1);
+        assert!(nx * ny <= 16, "{:?}", c.spec.resolution());
+        assert!(c.predicted_references < 20.0, "{}", c.predicted_references);
+        assert_eq!(c.reduced_from, None);
+    }
+
+    /// A floor of 100 × 100 squares (20,000 triangles): a sheet, one voxel
+    /// thick, with about one voxel per square or two (the 2-D optimum of the
+    /// module doc: n ≈ 65 at the measured unit costs).
+    #[test]
+    fn a_floor_gets_a_sheet_of_voxels() {
+        let (g, c) = auto(&floor(100));
+        assert_eq!(g.dimensions, Dimensions::Two);
+        let [nx, ny, nz] = c.spec.resolution();
+        assert_eq!((nz, nx), (1, ny), "{:?}", c.spec.resolution());
+        assert!((30..=150).contains(&nx), "{nx}");
+        // (3b): references stay a few per triangle, not thousands.
+        assert!(c.predicted_references < 10.0 * 20_000.0);
+        // The same floor tilted out of the axes' planes is a slab: (10).
+        let tilted: Vec<[Vec3; 3]> = floor(100)
+            .iter()
+            .map(|t| t.map(|v| Vec3::new(v.x, v.y, 0.3 * v.x)))
+            .collect();
+        assert_eq!(auto(&tilted).0.dimensions, Dimensions::Three);
+    }
+
+    /// A line of 100 thin triangles along x: a line of voxels, one across.
+    #[test]
+    fn a_thin_strip_gets_a_line_of_voxels() {
+        let strip: Vec<[Vec3; 3]> = (0..100)
+            .map(|i| {
+                let x = i as f32;
+                [
+                    Vec3::new(x, 0.0, 0.0),
+                    Vec3::new(x + 1.0, 0.0, 0.0),
+                    Vec3::new(x + 0.5, 0.01, 0.0),
+                ]
+            })
+            .collect();
+        let (g, c) = auto(&strip);
+        assert_eq!(g.dimensions, Dimensions::One);
+        let [nx, ny, nz] = c.spec.resolution();
+        assert_eq!((ny, nz), (1, 1), "{:?}", c.spec.resolution());
+        assert!(nx > 1, "{nx}");
+        eprintln!("strip {:?} n = {}", c.spec.resolution(), c.n);
+    }
+
+    /// In a sheet and on a line the counts are (3a), (3b) and their 1-D
+    /// forms, and the model reduces to (10)'s structure: every term but the
+    /// steps falls with n.
+    #[test]
+    fn the_reduced_models_follow_1_to_3() {
+        let pi = std::f64::consts::PI;
+        let sheet = Geometry {
+            objects: 100.0,
+            area: 1e-3,
+            circumference: 0.2,
+            ray_length: pi / 4.0,
+            dimensions: Dimensions::Two,
+        };
+        let n = 10.0;
+        assert!((sheet.references_per_object(n) - (0.1 + 2.0 / pi * 2.0 + 1.0)).abs() < 1e-12);
+        let c = sheet.counts(n, 0.5, RayStarts::Inside);
+        assert!((c.steps - 4.0 / pi * 0.5 * n).abs() < 1e-12);
+        // Every check: the references times the entries per voxel.
+        let all = 100.0 * sheet.references_per_object(n) * (4.0 / pi * 0.5 / n);
+        let starting = 100.0 * sheet.references_per_object(n) / (n * n);
+        assert!((c.initial + c.repeated - starting - all).abs() < 1e-9);
+        let entering = 100.0 * 4.0 / pi * 0.5 * (0.2 / pi + 1.0 / n);
+        assert!((c.initial - starting - entering).abs() < 1e-9);
+        let line = Geometry {
+            objects: 10.0,
+            area: 0.05,
+            circumference: 0.0,
+            ray_length: 1.0,
+            dimensions: Dimensions::One,
+        };
+        assert_eq!(line.references_per_object(20.0), 2.0);
+        let c = line.counts(20.0, 1.0, RayStarts::Outside);
+        assert_eq!((c.steps, c.initial), (20.0, 10.0));
+        assert!((c.repeated - 10.0 * 0.05 * 20.0).abs() < 1e-12);
+    }
+
+    /// Where (10)'s own grid divides every axis, the fitted model is (10)
+    /// ([`Geometry::new`]); where it leaves an axis one voxel, it is not.
+    #[test]
+    fn volumes_keep_10() {
+        let m = CostModel::MEASURED;
+        let mut kept = 0;
+        for b in [
+            unit(),
+            Aabb::new(Vec3::ZERO, Vec3::new(4.0, 2.0, 0.5)).unwrap(),
+        ] {
+            for (k, a, c) in [
+                (10usize, 0.01, 0.4),
+                (100_000, 1e-5, 0.01),
+                (2000, 1e-3, 0.1),
+            ] {
+                let volume = Geometry::new(k, a, c, &b);
+                let grid =
+                    choose_resolution(Resolution::Auto, &volume, b, Layout::Hashed, u64::MAX, &m)
+                        .unwrap();
+                let divides_all = grid.spec.resolution().iter().all(|&r| r > 1);
+                let fitted = Geometry::fitted(&m, k, a, c, &b);
+                assert_eq!(fitted == volume, divides_all, "{k} in {b:?}: {fitted:?}");
+                kept += usize::from(divides_all);
+            }
+        }
+        assert!(kept >= 4, "{kept}");
     }
 }

@@ -43,9 +43,9 @@ pub use build::{
 };
 pub use calibration::{CALIBRATION_HEADER, Calibration, CalibrationError};
 pub use cost::{
-    CostModel, Geometry, OperationCounts, RayStarts, Resolution, ResolutionChoice, SpaceTerms,
-    build_bytes, choose_resolution, mean_ray_length, miss_probability, objects_crossed,
-    ray_overhead,
+    CostModel, Dimensions, Geometry, OperationCounts, RayStarts, Resolution, ResolutionChoice,
+    SpaceTerms, build_bytes, choose_resolution, grid_of, mean_ray_length, miss_probability,
+    objects_crossed, ray_overhead,
 };
 pub use order::morton_order;
 pub use subdivision::{NestedOptions, SubdivisionRule, nested_top};

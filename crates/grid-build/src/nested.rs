@@ -78,21 +78,21 @@ pub(crate) fn subdivide<S: Send>(
             let voxel = spec.voxel_of(cell as usize);
             let (lo, hi) = spec.overlap_box(voxel);
             let extent = hi - lo;
-            let side = (extent.x * extent.y * extent.z).cbrt();
-            let (mut area, mut circumference) = (0.0, 0.0);
+            let mut sums = [(0.0, 0.0); 2];
             for &id in items {
                 let (a, c) = subdivision::measures(triangles, polygons, id as usize);
-                let (a, c) = subdivision::clipped(a, c, side);
-                area += a;
-                circumference += c;
+                for (sum, (a, c)) in sums.iter_mut().zip(subdivision::clipped(a, c, extent)) {
+                    sum.0 += a;
+                    sum.1 += c;
+                }
             }
             let log2 = subdivision::choose(
                 &options.model,
                 &options.nested,
                 extent,
                 items.len(),
-                area,
-                circumference,
+                sums[0],
+                sums[1],
             );
             let Some(sub) = spec.subgrid(voxel, log2) else {
                 continue;

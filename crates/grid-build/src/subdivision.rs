@@ -9,13 +9,15 @@
 //! n sub-voxels per side; n = 2^l, l = 0..=4, plus for n > 1 the cost of
 //! setting up the sub-walk ([`NestedOptions::t_sub`]), and within a cap
 //! on the sub-voxels per reference (memory). The cheapest n wins. A voxel
-//! that is not a cube (the top grid of a flat scene) is cut so that its
-//! sub-voxels are as near cubes as powers of two allow.
+//! that is not a cube is cut so that its sub-voxels are as near cubes as
+//! powers of two allow; a flat one (a top voxel of a floor or a sheet) is
+//! judged by the model in the dimensions it has ([`Geometry::fitted`]), so
+//! it is cut across the sheet and not through it.
 
 use glam::{DVec3, Vec3};
 use grid_core::{Aabb, GridError, GridSpec, MAX_SUBDIVISION_LOG2, Polygon};
 
-use crate::cost::{CostModel, Geometry};
+use crate::cost::{CostModel, Dimensions, Geometry, wide_side};
 
 /// How a nested grid's top level and its sub-grids are sized.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,17 +81,20 @@ impl Default for NestedOptions {
 }
 
 /// The top level of a nested grid over `primitives` primitives for a
-/// scene whose best uniform grid (by the cost model) is `uniform`: by the
-/// cost model, `options.top_coarsening` times fewer voxels over the same
-/// box; by density, `top` voxels per primitive.
+/// scene whose best uniform grid (by the cost model) is `uniform`, dividing
+/// `dimensions` axes: by the cost model, `options.top_coarsening` times
+/// fewer voxels over the same box (the same coarsening per axis in a sheet
+/// or on a line: its d/3-th power); by density, `top` voxels per primitive.
 pub fn nested_top(
     uniform: &GridSpec,
     primitives: usize,
+    dimensions: Dimensions,
     options: &NestedOptions,
 ) -> Result<GridSpec, GridError> {
     let voxels = match options.rule {
         SubdivisionRule::CostModel => {
-            uniform.voxel_count() as f64 / options.top_coarsening.max(1.0)
+            let per_axis = options.top_coarsening.max(1.0).cbrt();
+            uniform.voxel_count() as f64 / dimensions.voxels(per_axis)
         }
         SubdivisionRule::Density { top, .. } => top * primitives as f64,
     };
@@ -116,15 +121,17 @@ pub(crate) fn measures(triangles: &[[Vec3; 3]], polygons: &[Polygon], id: usize)
 }
 
 /// log2 of the sub-resolution per axis for a top voxel of `extent` whose
-/// list holds `count` primitives with these summed (already clipped)
-/// areas and circumferences.
+/// list holds `count` primitives with these summed areas and
+/// circumferences, clipped as [`clipped`] does: `in_cube` to a cube of the
+/// voxel's volume (the volume's model), `in_face` to the voxel's largest
+/// face (the model of a flat voxel).
 pub(crate) fn choose(
     model: &CostModel,
     options: &NestedOptions,
     extent: DVec3,
     count: usize,
-    area_sum: f64,
-    circumference_sum: f64,
+    in_cube: (f64, f64),
+    in_face: (f64, f64),
 ) -> [u8; 3] {
     if count == 0 {
         return [0; 3];
@@ -134,19 +141,35 @@ pub(crate) fn choose(
         return [0; 3];
     };
     let n = count as f64;
-    let g = Geometry::new(
-        count,
-        area_sum / n / (side * side),
-        circumference_sum / n / side,
-        &cube,
-    );
+    let fit = |(area_sum, circumference_sum): (f64, f64)| {
+        Geometry::fitted(
+            model,
+            count,
+            area_sum / n / (side * side),
+            circumference_sum / n / side,
+            &cube,
+        )
+    };
+    // A flat voxel holds more of a primitive than a cube of its volume
+    // would: judged flat on the cube's measures, it is modelled on the
+    // face's (which can only make it flatter).
+    let g = match fit(in_cube) {
+        g if g.dimensions == Dimensions::Three => g,
+        _ => fit(in_face),
+    };
+    // The side of the divided axes' unit (L of the model, in the voxel's
+    // units): sub-voxels are near cubes of side side/n.
+    let side = match g.dimensions {
+        Dimensions::Three => side,
+        d => side * wide_side(d, cube.extent().as_dvec3()),
+    };
     let cap = options.sub_voxels_per_reference * n;
     let best_l = match options.rule {
         SubdivisionRule::CostModel => cheapest(model, options, &g, cap),
         SubdivisionRule::Density { leaf, .. } => {
             // Cubic sub-voxels, leaf·N of them (at least one), under the cap.
             let wanted = (leaf * n).min(cap.max(1.0)).max(1.0);
-            (wanted.log2() / 3.0)
+            (wanted.log2() / f64::from(g.dimensions.count()))
                 .round()
                 .clamp(0.0, f64::from(MAX_SUBDIVISION_LOG2)) as u8
         }
@@ -167,7 +190,7 @@ fn cheapest(model: &CostModel, options: &NestedOptions, g: &Geometry, cap: f64) 
     let mut best = (f64::INFINITY, 0u8);
     for l in 0..=MAX_SUBDIVISION_LOG2 {
         let cuts = f64::from(1u32 << l);
-        if l > 0 && cuts * cuts * cuts > cap {
+        if l > 0 && g.dimensions.voxels(cuts) > cap {
             break;
         }
         let setup = if l == 0 { 0.0 } else { options.t_sub };
@@ -180,10 +203,21 @@ fn cheapest(model: &CostModel, options: &NestedOptions, g: &Geometry, cap: f64) 
 }
 
 /// A primitive's area and circumference clipped to what can lie inside a
-/// voxel of side `side`: a plane cuts a cube in at most about side² (up to
-/// √3·side² on the diagonal) and along at most about 4·side of boundary.
-pub(crate) fn clipped(area: f64, circumference: f64, side: f64) -> (f64, f64) {
-    (area.min(side * side), circumference.min(4.0 * side))
+/// voxel of `extent`, twice: in a cube of the voxel's volume, of side s, a
+/// plane cuts at most about s² (up to √3·s² on the diagonal) along at most
+/// about 4·s of boundary; in a flat voxel whose two longest extents are
+/// a ≥ b, its largest face, at most a·b along 2·(a + b).
+pub(crate) fn clipped(area: f64, circumference: f64, extent: DVec3) -> [(f64, f64); 2] {
+    let side = (extent.x * extent.y * extent.z).cbrt();
+    let mut e = extent.to_array();
+    e.sort_by(|a, b| b.total_cmp(a));
+    [
+        (area.min(side * side), circumference.min(4.0 * side)),
+        (
+            area.min(e[0] * e[1]),
+            circumference.min(2.0 * (e[0] + e[1])),
+        ),
+    ]
 }
 
 #[cfg(test)]
@@ -196,28 +230,54 @@ mod tests {
         let o = NestedOptions::default();
         let e = DVec3::ONE;
         // One small triangle: not worth a sub-walk.
-        assert_eq!(choose(&model, &o, e, 1, 0.001, 0.1), [0; 3]);
+        assert_eq!(choose(&model, &o, e, 1, (0.001, 0.1), (0.001, 0.1)), [0; 3]);
         // Hundreds of small triangles: cut.
-        let l = choose(&model, &o, e, 400, 400.0 * 0.0005, 400.0 * 0.1);
+        let l = choose(
+            &model,
+            &o,
+            e,
+            400,
+            (400.0 * 0.0005, 400.0 * 0.1),
+            (400.0 * 0.0005, 400.0 * 0.1),
+        );
         assert!(l[0] >= 2 && l == [l[0]; 3], "{l:?}");
         // But never into more sub-voxels than the cap allows.
         let capped = NestedOptions {
             sub_voxels_per_reference: 0.1,
             ..o
         };
-        let c = choose(&model, &capped, e, 400, 400.0 * 0.0005, 400.0 * 0.1);
+        let sums = (400.0 * 0.0005, 400.0 * 0.1);
+        let c = choose(&model, &capped, e, 400, sums, sums);
         assert_eq!(c, [1; 3]);
         // A flat voxel is cut more along its long axes.
-        let flat = choose(
-            &model,
-            &o,
-            DVec3::new(4.0, 4.0, 1.0),
-            400,
-            400.0 * 0.0005,
-            400.0 * 0.1,
-        );
+        let flat = choose(&model, &o, DVec3::new(4.0, 4.0, 1.0), 400, sums, sums);
         assert!(flat[0] > flat[2], "{flat:?}");
         assert!(flat.iter().all(|&l| l <= MAX_SUBDIVISION_LOG2));
+    }
+
+    /// A top voxel of a floor, 4 × 4 and as thick as the box's padding,
+    /// listing 400 triangles: judged as a sheet, it is cut across the sheet
+    /// and not through it, into about a voxel per few triangles.
+    #[test]
+    fn a_flat_voxel_is_cut_as_a_sheet() {
+        let model = CostModel::MEASURED;
+        let o = NestedOptions::default();
+        let e = DVec3::new(4.0, 4.0, 1e-5);
+        let [cube, face] = clipped(0.02, 0.7, e);
+        let l = choose(
+            &model,
+            &o,
+            e,
+            400,
+            (400.0 * cube.0, 400.0 * cube.1),
+            (400.0 * face.0, 400.0 * face.1),
+        );
+        assert_eq!(l[2], 0, "{l:?}");
+        assert_eq!(l[0], l[1], "{l:?}");
+        // 4^l sub-voxels: at least 16, within the cap of 2 per triangle.
+        assert!((2..=4).contains(&l[0]), "{l:?}");
+        // A cube of the voxel's volume would hold far less of each triangle.
+        assert!(cube.0 < face.0 / 5.0);
     }
 
     #[test]
@@ -230,12 +290,12 @@ mod tests {
         let e = DVec3::ONE;
         // 2.4 · 1 rounds to one sub-voxel; 2.4 · 400 = 960 to 8³ = 512
         // (log2 960 / 3 = 3.3), within the cap of 2 · 400.
-        assert_eq!(choose(&model, &o, e, 1, 0.001, 0.1), [0; 3]);
-        assert_eq!(choose(&model, &o, e, 400, 0.2, 40.0), [3; 3]);
+        assert_eq!(choose(&model, &o, e, 1, (0.001, 0.1), (0.001, 0.1)), [0; 3]);
+        assert_eq!(choose(&model, &o, e, 400, (0.2, 40.0), (0.2, 40.0)), [3; 3]);
         // The density rule's top level: 0.12 voxels per primitive.
         let bounds = Aabb::new(Vec3::ZERO, Vec3::ONE).expect("a unit box");
         let uniform = GridSpec::cubic(bounds, 1000).expect("a grid");
-        let top = nested_top(&uniform, 10_000, &o).expect("a grid");
+        let top = nested_top(&uniform, 10_000, Dimensions::Three, &o).expect("a grid");
         assert!((1000..=1331).contains(&top.voxel_count()), "{top:?}");
     }
 }

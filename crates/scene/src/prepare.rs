@@ -188,7 +188,8 @@ impl MeshGrid {
 
         let stats = mesh.stats();
         let bounds = grid_bounds(&triangles, &polygons).unwrap_or_else(empty_bounds);
-        let geometry = Geometry::new(
+        let geometry = Geometry::fitted(
+            &options.model,
             stats.count,
             stats.mean_area,
             stats.mean_circumference,
@@ -206,9 +207,14 @@ impl MeshGrid {
         if options.structure == Structure::Nested && options.resolution == Resolution::Auto {
             // The top level of a nested grid is coarser than the uniform
             // optimum; the cost model then cuts each of its voxels.
-            choice.spec = grid_build::nested_top(&choice.spec, stats.count, &options.nested)
-                .map_err(grid_error)?;
-            choice.n = (choice.spec.voxel_count() as f64).cbrt();
+            choice.spec = grid_build::nested_top(
+                &choice.spec,
+                stats.count,
+                geometry.dimensions,
+                &options.nested,
+            )
+            .map_err(grid_error)?;
+            choice.n = geometry.dimensions.n_of(choice.spec.voxel_count() as f64);
         }
         let build = BuildOptions {
             structure: options.structure,
