@@ -60,10 +60,15 @@ mod plot;
 mod polygons;
 mod run;
 mod scaling;
+mod sheet;
 mod synth;
 
 pub use error::AnalysisError;
 pub use run::{Experiment, Options, PLOTS, run};
+pub use sheet::{
+    SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,
+    along_rays, sheet_box, sheet_csv, sheet_laws, sheet_squares,
+};
 pub use synth::{
     BEAM_DIRECTION, DOT_SIDE, SQUARE_SIDE_AT_MATCH, SQUARES_MATCH_N, SynthScene, WEB_ASPECT,
     parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,

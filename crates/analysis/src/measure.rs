@@ -156,7 +156,7 @@ pub(crate) fn measure_interleaved(grids: &[&Grid], rays: &[Ray], repeats: usize)
 
 /// The counted pass of [`measure`]: per-ray means of the operations and
 /// of the ray geometry (times left at zero).
-fn counted(grid: &Grid, rays: &[Ray], scratch: &mut Scratch) -> Measure {
+pub(crate) fn counted(grid: &Grid, rays: &[Ray], scratch: &mut Scratch) -> Measure {
     scratch.reset_stats();
     let bounds = grid.spec().bounds();
     let res = grid.spec().resolution();

@@ -7,7 +7,7 @@ use std::str::FromStr;
 use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
-use crate::{auto, counts, examples, fig10, polygons, scaling};
+use crate::{auto, counts, examples, fig10, polygons, scaling, sheet};
 
 /// Whether this build can draw figures (the crate's `plots` feature).
 pub const PLOTS: bool = cfg!(feature = "plots");
@@ -28,6 +28,8 @@ pub enum Experiment {
     Examples,
     /// The counting laws.
     Counts,
+    /// The counting laws of a flat scene, (1)–(3).
+    Sheet,
     /// Polygons against triangles, hashed against dense.
     Polygons,
     /// `--resolution auto` on the shared scenes.
@@ -38,13 +40,14 @@ pub enum Experiment {
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 9] = [
+    pub const ALL: [Experiment; 10] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
         Experiment::Fig12,
         Experiment::Examples,
         Experiment::Counts,
+        Experiment::Sheet,
         Experiment::Polygons,
         Experiment::Auto,
         Experiment::All,
@@ -59,16 +62,20 @@ impl Experiment {
             Experiment::Fig12 => "fig12",
             Experiment::Examples => "examples",
             Experiment::Counts => "counts",
+            Experiment::Sheet => "sheet",
             Experiment::Polygons => "polygons",
             Experiment::Auto => "auto",
             Experiment::All => "all",
         }
     }
 
-    /// It draws figures besides its CSV (`calibrate` and `auto` write only
-    /// CSV).
+    /// It draws figures besides its CSV (`calibrate`, `auto` and `sheet`
+    /// write only CSV).
     pub fn has_figures(self) -> bool {
-        !matches!(self, Experiment::Calibrate | Experiment::Auto)
+        !matches!(
+            self,
+            Experiment::Calibrate | Experiment::Auto | Experiment::Sheet
+        )
     }
 
     /// What it measures, in a line.
@@ -86,6 +93,9 @@ impl Experiment {
                 "Examples 2 and 3: exponents for the spider's web and stellar dots"
             }
             Experiment::Counts => "The counting laws (5a), (6), (7a), (7b), (8), (15), (16)",
+            Experiment::Sheet => {
+                "A flat scene's counting laws: (3a), (3b) and the sheet's (7a), (7b), (8)"
+            }
             Experiment::Polygons => "Polygons against triangles, hashed against dense",
             Experiment::Auto => "`--resolution auto` against a sweep of n on the shared scenes",
             Experiment::All => "Every experiment, calibrating first",
@@ -160,6 +170,7 @@ pub fn run(
         }
         // The counting laws need no unit costs.
         Experiment::Counts => counts::counts(&ctx)?,
+        Experiment::Sheet => sheet::sheet(&ctx)?,
         Experiment::Fig10 => fig10::fig10(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Fig11 | Experiment::Fig12 => {
             // One sweep serves both figures.
@@ -175,6 +186,7 @@ pub fn run(
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
             counts::counts(&ctx)?;
+            sheet::sheet(&ctx)?;
             fig10::fig10(&ctx, &cal)?;
             auto::auto(&ctx, &cal)?;
             polygons::polygons(&ctx)?;
