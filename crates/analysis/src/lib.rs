@@ -55,6 +55,7 @@ mod figure;
 mod fit;
 mod measure;
 mod model;
+mod optimum;
 #[cfg(feature = "plots")]
 mod plot;
 mod polygons;
@@ -64,6 +65,7 @@ mod sheet;
 mod synth;
 
 pub use error::AnalysisError;
+pub use optimum::{OPTIMUM_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
 pub use run::{Experiment, Options, PLOTS, run};
 pub use sheet::{
     SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,

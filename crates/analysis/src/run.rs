@@ -7,7 +7,7 @@ use std::str::FromStr;
 use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
-use crate::{auto, counts, examples, fig10, polygons, scaling, sheet};
+use crate::{auto, counts, examples, fig10, optimum, polygons, scaling, sheet};
 
 /// Whether this build can draw figures (the crate's `plots` feature).
 pub const PLOTS: bool = cfg!(feature = "plots");
@@ -34,13 +34,15 @@ pub enum Experiment {
     Polygons,
     /// `--resolution auto` on the shared scenes.
     Auto,
+    /// (11a) against (10)'s optimum and the measured best n.
+    Optimum,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 10] = [
+    pub const ALL: [Experiment; 11] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -50,6 +52,7 @@ impl Experiment {
         Experiment::Sheet,
         Experiment::Polygons,
         Experiment::Auto,
+        Experiment::Optimum,
         Experiment::All,
     ];
 
@@ -65,16 +68,17 @@ impl Experiment {
             Experiment::Sheet => "sheet",
             Experiment::Polygons => "polygons",
             Experiment::Auto => "auto",
+            Experiment::Optimum => "optimum",
             Experiment::All => "all",
         }
     }
 
-    /// It draws figures besides its CSV (`calibrate`, `auto` and `sheet`
-    /// write only CSV).
+    /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet` and
+    /// `optimum` write only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
             self,
-            Experiment::Calibrate | Experiment::Auto | Experiment::Sheet
+            Experiment::Calibrate | Experiment::Auto | Experiment::Sheet | Experiment::Optimum
         )
     }
 
@@ -98,6 +102,9 @@ impl Experiment {
             }
             Experiment::Polygons => "Polygons against triangles, hashed against dense",
             Experiment::Auto => "`--resolution auto` against a sweep of n on the shared scenes",
+            Experiment::Optimum => {
+                "(11a) as printed and as derived against (10)'s optimum and the measured best n"
+            }
             Experiment::All => "Every experiment, calibrating first",
         }
     }
@@ -182,6 +189,7 @@ pub fn run(
         Experiment::Examples => examples::examples(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Polygons => polygons::polygons(&ctx)?,
         Experiment::Auto => auto::auto(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Optimum => optimum::optimum(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -194,6 +202,8 @@ pub fn run(
             scaling::fig11(&ctx, &rows)?;
             scaling::fig12(&ctx, &cal, &rows)?;
             examples::examples(&ctx, &cal)?;
+            // Last: it reads the best n that fig10, fig11 and auto measured.
+            optimum::optimum(&ctx, &cal)?;
         }
     }
     Ok(())
