@@ -63,9 +63,10 @@ mod run;
 mod scaling;
 mod sheet;
 mod synth;
+mod terms;
 
 pub use error::AnalysisError;
-pub use optimum::{OPTIMUM_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
+pub use optimum::{OPTIMUM_HEADER, SLOPES_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
 pub use run::{Experiment, Options, PLOTS, run};
 pub use sheet::{
     SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,
@@ -75,3 +76,4 @@ pub use synth::{
     BEAM_DIRECTION, DOT_SIDE, SQUARE_SIDE_AT_MATCH, SQUARES_MATCH_N, SynthScene, WEB_ASPECT,
     parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,
 };
+pub use terms::TERMS_HEADER;

@@ -70,6 +70,18 @@ impl Setting {
     /// minimizing (10)"): finer than `auto`'s integer scan above n = 100,
     /// and not limited by a memory budget.
     pub(crate) fn n_opt(&self, cal: &Calibration, m: &CostModel) -> f64 {
+        self.scan(cal, m, |n| n + if n < 100.0 { 1.0 } else { n * 0.01 })
+    }
+
+    /// [`Setting::n_opt`] to 0.1%: a geometric scan over 1…[`MODEL_MAX_N`]
+    /// (local slopes of n against N need more than integer n at n ≈ 4).
+    pub(crate) fn n_opt_fine(&self, cal: &Calibration, m: &CostModel) -> f64 {
+        self.scan(cal, m, |n| n * 1.001)
+    }
+
+    /// The least of (10) at n = 1, next(1), next(next(1)), … up to
+    /// [`MODEL_MAX_N`].
+    fn scan(&self, cal: &Calibration, m: &CostModel, next: impl Fn(f64) -> f64) -> f64 {
         let mut best = (f64::INFINITY, 1.0);
         let mut n = 1.0;
         while n <= MODEL_MAX_N {
@@ -77,7 +89,7 @@ impl Setting {
             if t < best.0 {
                 best = (t, n);
             }
-            n += if n < 100.0 { 1.0 } else { n * 0.01 };
+            n = next(n);
         }
         best.1
     }

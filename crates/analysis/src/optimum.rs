@@ -9,7 +9,8 @@
 //! (7b), the rays starting inside a voxel: for rays from outside (the beam)
 //! it is absent, and [`n_11a`] drops it. Deterministic: the model only; the
 //! measured best n are those fig10, fig11 and auto wrote into the same
-//! directory (their CSVs, read back when present).
+//! directory (their CSVs, read back when present). Also `slopes.csv`: the
+//! optimum n's local exponent against N, per decade (Fig. 11b).
 
 use std::fmt::Write as _;
 
@@ -112,7 +113,7 @@ fn row(
     );
 }
 
-/// Runs the experiment: `optimum.csv`.
+/// Runs the experiment: `optimum.csv` and `slopes.csv`.
 pub(crate) fn optimum(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisError> {
     ctx.log("optimum: (11a) printed and derived against (10)'s optimum and the measured best n");
     let mut csv = String::from(OPTIMUM_HEADER);
@@ -188,6 +189,7 @@ pub(crate) fn optimum(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisEr
             big_n *= 10;
         }
     }
+    slopes(ctx, cal, &fig11, rho0)?;
     // The shared scenes, as `auto` models them (triangles, rays starting
     // inside, t₀ left out); auto.csv and auto_sweep.csv hold the timed and
     // the counted best n of primary and bounce rays.
@@ -241,6 +243,61 @@ pub(crate) fn optimum(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisEr
         );
     }
     ctx.write("optimum.csv", &csv)
+}
+
+/// The header of `slopes.csv`.
+pub const SLOPES_HEADER: &str = "family,N_from,N_to,slope_model,slope_counted,slope_timed\n";
+
+/// `slopes.csv`: the local exponent of the optimum n against N per decade,
+/// d log n / d log N between N = 10^k and 10^(k+1), for the model (its
+/// optimum to 0.1%) and the counted and timed best n of `fig11` (`fig11`:
+/// the rows of fig11.csv), on the beam.
+fn slopes(
+    ctx: &Ctx<'_>,
+    cal: &Calibration,
+    fig11: &[Vec<String>],
+    rho0: f64,
+) -> Result<(), AnalysisError> {
+    let m = cal.polygon_model();
+    let mut csv = String::from(SLOPES_HEADER);
+    for family in ["scaled", "unscaled"] {
+        let model_n = |big_n: usize| {
+            let s = if family == "scaled" {
+                SynthScene::scaled_squares(big_n, SEED + big_n as u64)
+            } else {
+                SynthScene::unscaled_squares(big_n, SEED + big_n as u64)
+            };
+            Setting::of(&s, rho0, RayStarts::Outside).n_opt_fine(cal, &m)
+        };
+        let measured = |big_n: usize, col: usize| {
+            fig11
+                .iter()
+                .find(|r| {
+                    r.first().map(String::as_str) == Some(family)
+                        && r.get(1) == Some(&big_n.to_string())
+                })
+                .and_then(|r| r.get(col)?.parse::<f64>().ok())
+        };
+        let slope = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (Some(a), Some(b)) => format!("{:.3}", (b / a).log10()),
+            _ => String::new(),
+        };
+        let mut big_n = 10usize;
+        let mut n_model = model_n(big_n);
+        while big_n < 1_000_000 {
+            let next = big_n * 10;
+            let n_next = model_n(next);
+            let _ = writeln!(
+                csv,
+                "{family},{big_n},{next},{:.3},{},{}",
+                (n_next / n_model).log10(),
+                slope(measured(big_n, 4), measured(next, 4)),
+                slope(measured(big_n, 3), measured(next, 3)),
+            );
+            (big_n, n_model) = (next, n_next);
+        }
+    }
+    ctx.write("slopes.csv", &csv)
 }
 
 #[cfg(test)]

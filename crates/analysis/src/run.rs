@@ -7,7 +7,7 @@ use std::str::FromStr;
 use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
-use crate::{auto, counts, examples, fig10, optimum, polygons, scaling, sheet};
+use crate::{auto, counts, examples, fig10, optimum, polygons, scaling, sheet, terms};
 
 /// Whether this build can draw figures (the crate's `plots` feature).
 pub const PLOTS: bool = cfg!(feature = "plots");
@@ -36,13 +36,15 @@ pub enum Experiment {
     Auto,
     /// (11a) against (10)'s optimum and the measured best n.
     Optimum,
+    /// Figure 10's statements about (10)'s n⁻² and n⁻³ terms.
+    Terms,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 11] = [
+    pub const ALL: [Experiment; 12] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -53,6 +55,7 @@ impl Experiment {
         Experiment::Polygons,
         Experiment::Auto,
         Experiment::Optimum,
+        Experiment::Terms,
         Experiment::All,
     ];
 
@@ -69,16 +72,21 @@ impl Experiment {
             Experiment::Polygons => "polygons",
             Experiment::Auto => "auto",
             Experiment::Optimum => "optimum",
+            Experiment::Terms => "terms",
             Experiment::All => "all",
         }
     }
 
-    /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet` and
-    /// `optimum` write only CSV).
+    /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
+    /// `optimum` and `terms` write only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
             self,
-            Experiment::Calibrate | Experiment::Auto | Experiment::Sheet | Experiment::Optimum
+            Experiment::Calibrate
+                | Experiment::Auto
+                | Experiment::Sheet
+                | Experiment::Optimum
+                | Experiment::Terms
         )
     }
 
@@ -104,6 +112,9 @@ impl Experiment {
             Experiment::Auto => "`--resolution auto` against a sweep of n on the shared scenes",
             Experiment::Optimum => {
                 "(11a) as printed and as derived against (10)'s optimum and the measured best n"
+            }
+            Experiment::Terms => {
+                "Figure 10's n^-2 and n^-3 terms at the model's and the measured optimum"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -190,6 +201,7 @@ pub fn run(
         Experiment::Polygons => polygons::polygons(&ctx)?,
         Experiment::Auto => auto::auto(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Optimum => optimum::optimum(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Terms => terms::terms(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -204,6 +216,7 @@ pub fn run(
             examples::examples(&ctx, &cal)?;
             // Last: it reads the best n that fig10, fig11 and auto measured.
             optimum::optimum(&ctx, &cal)?;
+            terms::terms(&ctx, &cal)?;
         }
     }
     Ok(())

@@ -168,6 +168,29 @@ impl CostModel {
         self.t_x * counts.steps + self.t_i * counts.initial + self.t_r * counts.repeated
     }
 
+    /// (10) split into its powers of n, without t₀, for rays that start
+    /// inside (the paper's (10)) or outside (no (7b)); `None` for a sheet's
+    /// or a line's model, whose terms are not (10)'s. The terms add up to
+    /// [`CostModel::time_of`] of [`Geometry::counts`].
+    pub fn terms_of_10(&self, g: &Geometry, n: f64, starts: RayStarts) -> Option<TimeTerms> {
+        if g.dimensions != Dimensions::Three {
+            return None;
+        }
+        let (big_n, a, c, rho) = (g.objects, g.area, g.circumference, g.ray_length);
+        let (ti, tr) = (self.t_i, self.t_r);
+        let inside = match starts {
+            RayStarts::Inside => 1.0,
+            RayStarts::Outside => 0.0,
+        };
+        Some(TimeTerms {
+            steps: 1.5 * self.t_x * rho * n,
+            constant: 1.5 * big_n * (tr + ti / 2.0) * rho * a,
+            inverse: 1.5 * big_n * (rho * c * ti / 2.0 + inside * a * ti + rho * c * tr / 4.0) / n,
+            inverse_square: 1.5 * big_n * ti * (rho + inside * c / 2.0) / (n * n),
+            inverse_cube: inside * big_n * ti / (n * n * n),
+        })
+    }
+
     /// Equation (5a) summed over the scene: predicted references at `n`.
     pub fn references(&self, g: &Geometry, n: f64) -> f64 {
         g.objects * g.references_per_object(n)
@@ -187,6 +210,28 @@ impl CostModel {
     /// Equation (13): predicted bytes per object at `n`.
     pub fn bytes_per_object(&self, g: &Geometry, n: f64) -> f64 {
         self.space_terms(g, n).total()
+    }
+}
+
+/// (10)'s terms by power of n, ns per ray (t₀ apart).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeTerms {
+    /// 3/2·t_x·ρ·n: the steps.
+    pub steps: f64,
+    /// 3/2·N·(t_r + t_i/2)·ρα: the checks of objects the rays strike.
+    pub constant: f64,
+    /// The n⁻¹ term: rays passing near objects' edges (and (7b)'s α·t_i).
+    pub inverse: f64,
+    /// The n⁻² term: rays passing the corners of objects' voxels.
+    pub inverse_square: f64,
+    /// The n⁻³ term: (7b)'s rays starting in an object's voxel.
+    pub inverse_cube: f64,
+}
+
+impl TimeTerms {
+    /// Their sum: (10) without t₀.
+    pub fn total(&self) -> f64 {
+        self.steps + self.constant + self.inverse + self.inverse_square + self.inverse_cube
     }
 }
 
@@ -748,6 +793,33 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_terms_of_10_add_up() {
+        let m = CostModel::MEASURED;
+        let g = Geometry::with_chord(10_000.0, 4e-4, 0.08, 0.7);
+        for starts in [RayStarts::Inside, RayStarts::Outside] {
+            for n in [3.0, 40.0, 300.0] {
+                let t = m.terms_of_10(&g, n, starts).unwrap();
+                let whole = m.time_of(&g.counts(n, g.ray_length, starts));
+                assert!(
+                    (t.total() - whole).abs() < 1e-9 * whole,
+                    "{n}: {t:?} {whole}"
+                );
+            }
+        }
+        assert_eq!(
+            m.terms_of_10(&g, 8.0, RayStarts::Outside)
+                .unwrap()
+                .inverse_cube,
+            0.0
+        );
+        let sheet = Geometry {
+            dimensions: Dimensions::Two,
+            ..g
+        };
+        assert_eq!(m.terms_of_10(&sheet, 8.0, RayStarts::Inside), None);
     }
 
     #[test]
