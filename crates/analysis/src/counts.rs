@@ -6,15 +6,19 @@
 
 use std::fmt::Write as _;
 
+use glam::Vec3;
 use grid_build::{RayStarts, miss_probability};
 use grid_core::{Grid, Hit, Layout, Ray, Scratch};
 
 use crate::AnalysisError;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
-use crate::measure::{measure, measure_rho0};
+use crate::measure::{counted, measure_rho0};
 use crate::model::Setting;
-use crate::synth::{Prims, RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, random_rays};
+use crate::synth::{
+    BEAM_DIRECTION, Prims, RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, parallel_rays,
+    random_rays,
+};
 
 /// Voxels in which a ray meets the object it finally hits: those it
 /// visits up to the hit whose overlap box the object touches.
@@ -37,36 +41,63 @@ fn voxels_meeting_hit(g: &Grid, ray: &Ray, hit: &Hit) -> u32 {
     meets
 }
 
-/// Runs the experiment: `counts.csv` and its figure.
-pub(crate) fn counts(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
-    ctx.log("counts: the counting laws (5a), (6), (7a), (7b), (8), (15), (16), three voxels");
-    let mut csv = String::from("scene,rays,n,law,predicted,measured,ratio\n");
-    let beam = ctx.beam();
-    let inside = random_rays(ctx.rays, RAY_SEED);
-    let scenes = [
-        (
-            "squares",
-            SynthScene::unscaled_squares(SQUARES_MATCH_N, SEED),
-        ),
-        (
-            "web",
-            SynthScene::spiders_web(SQUARES_MATCH_N, WEB_LENGTH, SEED),
-        ),
-        ("dots", SynthScene::stellar_dots(100_000, SEED)),
-    ];
+/// The header of `counts.csv`.
+pub const COUNTS_HEADER: &str = "scene,rays,n,law,predicted,measured,ratio\n";
+
+/// The scenes of `counts.csv`, by name, built only when `keep` wants one
+/// of their rows.
+const COUNTS_SCENES: [&str; 3] = ["squares", "web", "dots"];
+
+/// The resolutions of `counts.csv`.
+pub const COUNTS_NS: [u32; 5] = [8, 16, 32, 64, 128];
+
+/// The rows of `counts.csv` (after [`COUNTS_HEADER`]) for `rays` rays per
+/// set, restricted to the (scene, ray set, n) that `keep` accepts: the
+/// whole file with `|_, _, _| true`. Deterministic: counts, no timing.
+pub fn counts_rows(
+    rays: usize,
+    keep: &dyn Fn(&str, &str, u32) -> bool,
+) -> Result<String, AnalysisError> {
+    Ok(laws(rays, keep)?.0)
+}
+
+/// Counts against predictions: the CSV rows, and the points of the figure
+/// by law.
+#[allow(clippy::type_complexity)]
+fn laws(
+    rays: usize,
+    keep: &dyn Fn(&str, &str, u32) -> bool,
+) -> Result<(String, Vec<(String, Vec<(f64, f64)>)>), AnalysisError> {
+    let mut csv = String::new();
+    let beam = parallel_rays(rays, Vec3::from_array(BEAM_DIRECTION), RAY_SEED);
+    let inside = random_rays(rays, RAY_SEED);
+    let scene = |name: &str| match name {
+        "squares" => SynthScene::unscaled_squares(SQUARES_MATCH_N, SEED),
+        "web" => SynthScene::spiders_web(SQUARES_MATCH_N, WEB_LENGTH, SEED),
+        _ => SynthScene::stellar_dots(100_000, SEED),
+    };
     let mut figure_points: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for (name, s) in &scenes {
+    for name in COUNTS_SCENES {
+        let wanted = |rname: &str| COUNTS_NS.iter().any(|&n| keep(name, rname, n));
+        if !wanted("beam") && !wanted("inside") {
+            continue;
+        }
+        let s = &scene(name);
         for (rname, rays, starts) in [
             ("beam", &beam, RayStarts::Outside),
             ("inside", &inside, RayStarts::Inside),
         ] {
             let rho0 = measure_rho0(rays);
             let set = Setting::of(s, rho0, starts);
-            for n in [8u32, 16, 32, 64, 128] {
+            for n in COUNTS_NS {
+                if !keep(name, rname, n) {
+                    continue;
+                }
                 let Some(g) = s.grid(n, Prims::Polygons, Layout::Hashed)? else {
                     continue;
                 };
-                let me = measure(&g, rays, 1);
+                // Counts only: the timed passes `measure` adds are not used.
+                let me = counted(&g, rays, &mut Scratch::new());
                 let nf = f64::from(n);
                 let p = set.counts(nf, me.rho);
                 let mut three = (0u64, 0u64);
@@ -123,7 +154,14 @@ pub(crate) fn counts(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
             }
         }
     }
-    ctx.write("counts.csv", &csv)?;
+    Ok((csv, figure_points))
+}
+
+/// Runs the experiment: `counts.csv` and its figure.
+pub(crate) fn counts(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
+    ctx.log("counts: the counting laws (5a), (6), (7a), (7b), (8), (15), (16), three voxels");
+    let (rows, figure_points) = laws(ctx.rays, &|_, _, _| true)?;
+    ctx.write("counts.csv", &format!("{COUNTS_HEADER}{rows}"))?;
     let series: Vec<Series> = figure_points
         .into_iter()
         .enumerate()

@@ -65,6 +65,7 @@ mod sheet;
 mod synth;
 mod terms;
 
+pub use counts::{COUNTS_HEADER, COUNTS_NS, counts_rows};
 pub use error::AnalysisError;
 pub use optimum::{OPTIMUM_HEADER, SLOPES_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
 pub use run::{Experiment, Options, PLOTS, run};

@@ -1,0 +1,107 @@
+//! The committed CSVs of docs/analysis that are deterministic (counts and
+//! the model, no timing) are what the current code produces, so that they
+//! cannot go stale again (issue 17: `counts.csv` predated the polygon fix
+//! of a531db7). Each is regenerated here with the rays the report's
+//! commands use and compared byte for byte:
+//! - `sheet.csv`, `fig10_terms.csv` and `slopes.csv` in full;
+//! - `optimum.csv`'s synthetic rows (its shared-scene rows load the eight
+//!   shared meshes, the dragon's 871k triangles among them: too slow for
+//!   `cargo test`);
+//! - `counts.csv` on a representative subset: the squares and the spider's
+//!   web at n = 8 and 16, beam and inside rays (72 of its 260 rows; the
+//!   whole file, with 100,000 dots and n up to 128, takes over a minute in
+//!   release). `gridtrace analyze counts --out docs/analysis` regenerates
+//!   all of it.
+//!
+//! Timed CSVs (fig10, fig11, fig12, examples, polygons, auto, calibration)
+//! are not checked: their numbers are measurements of a machine.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use analysis::{COUNTS_HEADER, Experiment, Options, counts_rows, sheet_csv};
+
+/// Rays per set of the committed files: `gridtrace analyze`'s default.
+const RAYS: usize = 16_384;
+
+fn docs() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../docs/analysis")
+}
+
+fn committed(name: &str) -> String {
+    std::fs::read_to_string(docs().join(name)).unwrap()
+}
+
+/// Runs `experiment` into a fresh directory holding copies of `inputs`
+/// (the committed files it reads back), without the shared scenes.
+fn run(experiment: Experiment, inputs: &[&str], tag: &str) -> PathBuf {
+    let out = std::env::temp_dir().join(format!("gridtrace-csvs-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    for name in inputs {
+        std::fs::copy(docs().join(name), out.join(name)).unwrap();
+    }
+    let options = Options {
+        out: out.clone(),
+        shared: PathBuf::from("/nonexistent/shared"),
+        rays: RAYS,
+        repeats: 1,
+        quick: false,
+        figures: false,
+    };
+    analysis::run(experiment, &options, &|_| {}).unwrap();
+    out
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap()
+}
+
+#[test]
+fn sheet_csv_is_current() {
+    assert_eq!(sheet_csv(RAYS).unwrap(), committed("sheet.csv"));
+}
+
+#[test]
+fn model_csvs_are_current() {
+    let inputs = ["calibration.csv", "fig10.csv", "fig11.csv"];
+    let terms = run(Experiment::Terms, &inputs, "terms");
+    assert_eq!(
+        read(&terms, "fig10_terms.csv"),
+        committed("fig10_terms.csv")
+    );
+    let optimum = run(Experiment::Optimum, &inputs, "optimum");
+    assert_eq!(read(&optimum, "slopes.csv"), committed("slopes.csv"));
+    let synthetic = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| l.starts_with("squares") || l.contains(" squares,"))
+            .map(str::to_owned)
+            .collect()
+    };
+    let ours = synthetic(&read(&optimum, "optimum.csv"));
+    assert_eq!(ours.len(), 14);
+    assert_eq!(ours, synthetic(&committed("optimum.csv")));
+    let _ = std::fs::remove_dir_all(terms);
+    let _ = std::fs::remove_dir_all(optimum);
+}
+
+#[test]
+fn counts_csv_is_current_on_a_subset() {
+    let keep = |scene: &str, _: &str, n: u32| scene != "dots" && n <= 16;
+    let ours = counts_rows(RAYS, &keep).unwrap();
+    let all = committed("counts.csv");
+    assert!(all.starts_with(COUNTS_HEADER));
+    // The committed rows of the same scenes, ray sets and n, in order.
+    let theirs: Vec<&str> = all
+        .lines()
+        .skip(1)
+        .filter(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            keep(f[0], f[1], f[2].parse().unwrap())
+        })
+        .collect();
+    let ours: Vec<&str> = ours.lines().collect();
+    assert_eq!(ours.len(), 72);
+    assert_eq!(ours, theirs);
+}
