@@ -10,7 +10,7 @@
 //! | `build` | [`build_grid`]: the paper's "each voxel has a list of the objects which intersect with it", by exact overlap tests in two parallel passes, within a memory budget, with progress and cancellation |
 //! | `calibration` | [`Calibration`]: the unit costs measured on a machine, read from (and written as) `calibration.csv` |
 //! | `order` | [`morton_order`]: the order triangles are stored in (locality) |
-//! | `cost` | the paper's cost model, the one implementation of its equations (5a), (6)–(8), (10), (13), (15) and (16) that `auto` and the analysis share; [`choose_resolution`] by (10) and (13) |
+//! | `cost` | the paper's cost model, the one implementation of its equations (5a), (6)–(8), (10), (13), (15) and (16) that `auto` and the analysis share, and its forms in a sheet or on a line from the augmented areas (1)–(3) ([`Geometry::fitted`]); [`choose_resolution`] by (10) and (13) |
 //!
 //! ```
 //! use glam::Vec3;
