@@ -19,6 +19,8 @@ struct Info {
     bounds_min: [f32; 3],
     bounds_max: [f32; 3],
     model_n: Option<f64>,
+    /// The axes the model divided: 3, or 2 for a flat scene, 1 for a line.
+    model_dimensions: Option<u32>,
 }
 
 pub fn run(global: &Global, args: &InfoArgs) -> Result<()> {
@@ -41,6 +43,7 @@ pub fn run(global: &Global, args: &InfoArgs) -> Result<()> {
                 bounds_min: lo,
                 bounds_max: hi,
                 model_n: loaded.choice.as_ref().map(|c| c.n),
+                model_dimensions: loaded.choice.as_ref().map(|c| c.dimensions.count()),
             }
         }
         None => {
@@ -55,6 +58,7 @@ pub fn run(global: &Global, args: &InfoArgs) -> Result<()> {
                 bounds_min: b.min().to_array(),
                 bounds_max: b.max().to_array(),
                 model_n: None,
+                model_dimensions: None,
             }
         }
     };
@@ -73,8 +77,13 @@ pub fn run(global: &Global, args: &InfoArgs) -> Result<()> {
         lines.push(format!("mean area    α = {area:.6e}"));
         lines.push(format!("mean circ.   χ = {circumference:.6e}"));
         lines.push(format!("bounds       {lo:?} .. {hi:?}"));
+        let unit = match info.model_dimensions {
+            Some(2) => "unit-area sheet: a flat scene, modelled in 2-D",
+            Some(1) => "unit line: a thin scene, modelled in 1-D",
+            _ => "unit-volume box",
+        };
         lines.push(format!(
-            "model        n = {model_n:.1} voxels per side (unit-volume box), {:.1} ns/ray predicted (without t0), {:.0} bytes predicted",
+            "model        n = {model_n:.1} voxels per side ({unit}), {:.1} ns/ray predicted (without t0), {:.0} bytes predicted",
             info.grid.predicted_ns_per_ray.unwrap_or(f64::NAN),
             info.grid.predicted_bytes.unwrap_or(f64::NAN)
         ));

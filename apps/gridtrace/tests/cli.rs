@@ -19,6 +19,17 @@ fn gridtrace(args: &[&str]) -> Output {
         .expect("runs")
 }
 
+/// `gridtrace info --json ARGS`, which must succeed, as JSON.
+fn info_json(args: &[&str]) -> serde_json::Value {
+    let run = gridtrace(&[&["info", "--json"], args].concat());
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_slice(&run.stdout).expect("JSON")
+}
+
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gridtrace-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -142,13 +153,7 @@ fn any_hit_marks_occluded_rays() {
 
 #[test]
 fn info_and_bake() {
-    let run = gridtrace(&["info", "--json"]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
+    let json = info_json(&[]);
     assert_eq!(json["n"], 36);
     assert!(json["mean_area"].as_f64().unwrap_or(0.0) > 0.0);
     let out = tmp("cornell.grid");
@@ -168,6 +173,20 @@ fn info_and_bake() {
     let grid = grid_core::Grid::from_bytes(&std::fs::read(&out).expect("written")).expect("loads");
     grid.validate().expect("valid");
     assert_eq!(grid.triangles().len(), 36);
+}
+
+/// The issue-17 triangle: `info` says the model ran in two dimensions and
+/// chose one voxel (it was 4017 × 4017 × 1).
+#[test]
+fn info_models_a_single_triangle_as_a_sheet() {
+    let obj = tmp("triangle.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let json = info_json(&[obj.to_str().unwrap()]);
+    assert_eq!(json["model_dimensions"], 2);
+    assert_eq!(json["resolution"], serde_json::json!([1, 1, 1]));
+    let text = gridtrace(&["info", obj.to_str().unwrap()]);
+    // The summary is written to stderr (stdout carries only --json).
+    assert!(String::from_utf8_lossy(&text.stderr).contains("modelled in 2-D"));
 }
 
 /// A baked grid traces on the host exactly as a device would, and its hits
@@ -236,13 +255,7 @@ fn baked_grids_trace_with_the_models_triangle_numbers() {
         ]);
         assert!(run.status.success());
         assert_eq!(hits(&direct), ours, "{structure}");
-        let run = gridtrace(&["info", "--json", baked.to_str().unwrap()]);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
+        let json = info_json(&[baked.to_str().unwrap()]);
         assert_eq!(json["baked"], true);
         assert_eq!(json["structure"], structure);
     }

@@ -678,6 +678,9 @@ pub struct ResolutionChoice {
     /// Set when the resolution asked for (or the model's optimum) would not
     /// fit the memory budget: the voxel count that was wanted.
     pub reduced_from: Option<u64>,
+    /// The axes the model divided ([`Geometry::fitted`]): `n` is voxels per
+    /// side of a unit-volume box, a unit-area sheet or a unit line.
+    pub dimensions: Dimensions,
 }
 
 /// Bytes a build at `voxels` voxels and `references` references needs at its
@@ -737,6 +740,7 @@ pub fn choose_resolution(
         predicted_references: model.references(geometry, n),
         predicted_bytes: model.bytes_per_object(geometry, n) * geometry.objects,
         reduced_from,
+        dimensions: d,
     })
 }
 
