@@ -14,13 +14,15 @@
 //!   one voxel and checks every object listed there, references/n² per
 //!   object, (3b) divided by the voxels; no steps.
 //!
-//! References per object are (3b): α·n² + 2/π·χ·n + 1. Deterministic for
-//! the seeds: no timing.
+//! References per object are (3b): α·n² + 2/π·χ·n + 1. And the cost `auto`
+//! minimises, (10)'s weighting of the predicted and of the counted
+//! operations at [`CostModel::MEASURED`]'s unit costs, at each n: the n
+//! where each is least. Deterministic for the seeds: no timing.
 
 use std::fmt::Write as _;
 
 use glam::Vec3;
-use grid_build::{BuildOptions, Dimensions, Geometry, RayStarts, build_grid};
+use grid_build::{BuildOptions, CostModel, Dimensions, Geometry, RayStarts, build_grid};
 use grid_core::{Aabb, GridSpec, Ray, Scratch};
 use protocol::SplitMix64;
 
@@ -39,8 +41,10 @@ pub const SHEET_SQUARES: usize = 2000;
 /// Their side: α·N = 0.2 of the sheet covered, χ·n between 0.3 and 5.
 pub const SHEET_SIDE: f32 = 0.01;
 
-/// Resolutions (voxels per side of the sheet) the laws are checked at.
-pub const SHEET_NS: [u32; 5] = [8, 16, 32, 64, 128];
+/// Resolutions (voxels per side of the sheet) the laws are checked at: a
+/// factor √2 apart, so that the counted cost's least n can be compared
+/// with the model's optimum.
+pub const SHEET_NS: [u32; 9] = [8, 11, 16, 23, 32, 45, 64, 90, 128];
 
 /// The header of `sheet.csv`.
 pub const SHEET_HEADER: &str = "rays,n,law,predicted,measured,ratio\n";
@@ -121,7 +125,12 @@ pub fn sheet_laws(rays: usize) -> Result<Vec<SheetLaw>, AnalysisError> {
     let side = f64::from(SHEET_SIDE);
     let along = along_rays(rays, RAY_SEED);
     let across = across_rays(rays, RAY_SEED);
+    let m = CostModel::MEASURED;
     let mut out = Vec::new();
+    // The counted cost at each n, and the model (the same at every n: no
+    // ray hits, so ρ does not depend on n).
+    let mut costs: Vec<(u32, f64)> = Vec::new();
+    let mut sheet_model = None;
     for n in SHEET_NS {
         let error = |source| AnalysisError::Grid {
             what: format!("the sheet of {SHEET_SQUARES} squares at n = {n}"),
@@ -168,6 +177,17 @@ pub fn sheet_laws(rays: usize) -> Result<Vec<SheetLaw>, AnalysisError> {
         );
         law("along", "(8)+(7b) initial checks", p.initial, me.initial);
         law("along", "(7a)-(8) repeated checks", p.repeated, me.repeated);
+        // What `auto` minimises, from the predicted and from the counted
+        // operations, at the triangle costs it uses (the same weights on
+        // both sides; the squares' own polygon tests cost more).
+        costs.push((n, m.time_of(&me.counts())));
+        sheet_model = Some(model);
+        law(
+            "along",
+            "cost t_x·steps + t_i·initial + t_r·repeated (ns)",
+            m.time_of(&p),
+            m.time_of(&me.counts()),
+        );
         let down = counted(&grid, &across, &mut scratch);
         let listed = SHEET_SQUARES as f64 * model.references_per_object(nf) / (nf * nf);
         law(
@@ -177,6 +197,19 @@ pub fn sheet_laws(rays: usize) -> Result<Vec<SheetLaw>, AnalysisError> {
             down.initial + down.repeated,
         );
         law("across", "steps", 0.0, down.steps);
+    }
+    // `auto`'s n for this sheet (its integer scan of the model) against the
+    // swept n of least counted cost.
+    if let (Some(model), Some(&(best, _))) =
+        (sheet_model, costs.iter().min_by(|a, b| a.1.total_cmp(&b.1)))
+    {
+        out.push(SheetLaw {
+            rays: "along",
+            n: best,
+            law: "optimum n: the model's vs the least counted cost's",
+            predicted: m.optimum(&model).0,
+            measured: f64::from(best),
+        });
     }
     Ok(out)
 }
@@ -231,11 +264,14 @@ mod tests {
     #[test]
     fn the_sheet_follows_its_laws() {
         let laws = sheet_laws(3000).unwrap();
-        assert_eq!(laws.len(), 6 * SHEET_NS.len());
+        assert_eq!(laws.len(), 7 * SHEET_NS.len() + 1);
         for l in &laws {
             let tolerance = match l.law {
                 "(3a) steps vs 4/π·ρ·n" => 0.01,
                 "(8)+(7b) initial checks" | "(7a)-(8) repeated checks" => 0.15,
+                l if l.starts_with("cost") => 0.15,
+                // Within one √2 step of the sweep.
+                l if l.starts_with("optimum") => 0.45,
                 "steps" => {
                     assert_eq!(l.measured, 0.0, "{l:?}");
                     continue;
