@@ -7,7 +7,7 @@ use std::str::FromStr;
 use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
-use crate::{auto, counts, examples, fig10, polygons, scaling};
+use crate::{auto, counts, examples, fig10, optimum, polygons, scaling, sheet, terms};
 
 /// Whether this build can draw figures (the crate's `plots` feature).
 pub const PLOTS: bool = cfg!(feature = "plots");
@@ -28,25 +28,34 @@ pub enum Experiment {
     Examples,
     /// The counting laws.
     Counts,
+    /// The counting laws of a flat scene, (1)–(3).
+    Sheet,
     /// Polygons against triangles, hashed against dense.
     Polygons,
     /// `--resolution auto` on the shared scenes.
     Auto,
+    /// (11a) against (10)'s optimum and the measured best n.
+    Optimum,
+    /// Figure 10's statements about (10)'s n⁻² and n⁻³ terms.
+    Terms,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 9] = [
+    pub const ALL: [Experiment; 12] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
         Experiment::Fig12,
         Experiment::Examples,
         Experiment::Counts,
+        Experiment::Sheet,
         Experiment::Polygons,
         Experiment::Auto,
+        Experiment::Optimum,
+        Experiment::Terms,
         Experiment::All,
     ];
 
@@ -59,16 +68,26 @@ impl Experiment {
             Experiment::Fig12 => "fig12",
             Experiment::Examples => "examples",
             Experiment::Counts => "counts",
+            Experiment::Sheet => "sheet",
             Experiment::Polygons => "polygons",
             Experiment::Auto => "auto",
+            Experiment::Optimum => "optimum",
+            Experiment::Terms => "terms",
             Experiment::All => "all",
         }
     }
 
-    /// It draws figures besides its CSV (`calibrate` and `auto` write only
-    /// CSV).
+    /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
+    /// `optimum` and `terms` write only CSV).
     pub fn has_figures(self) -> bool {
-        !matches!(self, Experiment::Calibrate | Experiment::Auto)
+        !matches!(
+            self,
+            Experiment::Calibrate
+                | Experiment::Auto
+                | Experiment::Sheet
+                | Experiment::Optimum
+                | Experiment::Terms
+        )
     }
 
     /// What it measures, in a line.
@@ -86,8 +105,17 @@ impl Experiment {
                 "Examples 2 and 3: exponents for the spider's web and stellar dots"
             }
             Experiment::Counts => "The counting laws (5a), (6), (7a), (7b), (8), (15), (16)",
+            Experiment::Sheet => {
+                "A flat scene's counting laws: (3a), (3b) and the sheet's (7a), (7b), (8)"
+            }
             Experiment::Polygons => "Polygons against triangles, hashed against dense",
             Experiment::Auto => "`--resolution auto` against a sweep of n on the shared scenes",
+            Experiment::Optimum => {
+                "(11a) as printed and as derived against (10)'s optimum and the measured best n"
+            }
+            Experiment::Terms => {
+                "Figure 10's n^-2 and n^-3 terms at the model's and the measured optimum"
+            }
             Experiment::All => "Every experiment, calibrating first",
         }
     }
@@ -160,6 +188,7 @@ pub fn run(
         }
         // The counting laws need no unit costs.
         Experiment::Counts => counts::counts(&ctx)?,
+        Experiment::Sheet => sheet::sheet(&ctx)?,
         Experiment::Fig10 => fig10::fig10(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Fig11 | Experiment::Fig12 => {
             // One sweep serves both figures.
@@ -171,10 +200,13 @@ pub fn run(
         Experiment::Examples => examples::examples(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Polygons => polygons::polygons(&ctx)?,
         Experiment::Auto => auto::auto(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Optimum => optimum::optimum(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Terms => terms::terms(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
             counts::counts(&ctx)?;
+            sheet::sheet(&ctx)?;
             fig10::fig10(&ctx, &cal)?;
             auto::auto(&ctx, &cal)?;
             polygons::polygons(&ctx)?;
@@ -182,6 +214,9 @@ pub fn run(
             scaling::fig11(&ctx, &rows)?;
             scaling::fig12(&ctx, &cal, &rows)?;
             examples::examples(&ctx, &cal)?;
+            // Last: it reads the best n that fig10, fig11 and auto measured.
+            optimum::optimum(&ctx, &cal)?;
+            terms::terms(&ctx, &cal)?;
         }
     }
     Ok(())

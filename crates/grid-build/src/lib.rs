@@ -10,7 +10,7 @@
 //! | `build` | [`build_grid`]: the paper's "each voxel has a list of the objects which intersect with it", by exact overlap tests in two parallel passes, within a memory budget, with progress and cancellation |
 //! | `calibration` | [`Calibration`]: the unit costs measured on a machine, read from (and written as) `calibration.csv` |
 //! | `order` | [`morton_order`]: the order triangles are stored in (locality) |
-//! | `cost` | the paper's cost model, the one implementation of its equations (5a), (6)–(8), (10), (13), (15) and (16) that `auto` and the analysis share; [`choose_resolution`] by (10) and (13) |
+//! | `cost` | the paper's cost model, the one implementation of its equations (5a), (6)–(8), (10), (13), (15) and (16) that `auto` and the analysis share, and its forms in a sheet or on a line from the augmented areas (1)–(3) ([`Geometry::fitted`]); [`choose_resolution`] by (10) and (13) |
 //!
 //! ```
 //! use glam::Vec3;
@@ -43,9 +43,9 @@ pub use build::{
 };
 pub use calibration::{CALIBRATION_HEADER, Calibration, CalibrationError};
 pub use cost::{
-    CostModel, Geometry, OperationCounts, RayStarts, Resolution, ResolutionChoice, SpaceTerms,
-    build_bytes, choose_resolution, mean_ray_length, miss_probability, objects_crossed,
-    ray_overhead,
+    CostModel, Dimensions, Geometry, OperationCounts, RayStarts, Resolution, ResolutionChoice,
+    SpaceTerms, build_bytes, choose_resolution, grid_of, mean_ray_length, miss_probability,
+    objects_crossed, ray_overhead,
 };
 pub use order::morton_order;
 pub use subdivision::{NestedOptions, SubdivisionRule, nested_top};
