@@ -85,6 +85,24 @@ pub(crate) struct Nested<'a> {
     /// Sub-voxel `s` lists `refs[offsets[s]..offsets[s + 1]]`.
     offsets: Cow<'a, [u32]>,
     refs: References<'a>,
+    /// The mean subdivision of the top voxels with a sub-grid, per axis
+    /// (`2^mean(l)`): how many sub-voxels a top voxel typically has across
+    /// on each axis, for the packet queries' width estimate.
+    typical: [f64; 3],
+}
+
+/// `2^mean(l)` per axis over the top voxels of `bits` (1 if none).
+fn typical_subdivision(bits: &BitTable<'_>, tops: &[Top]) -> [f64; 3] {
+    let (mut sum, mut count) = ([0u64; 3], 0u64);
+    for p in bits.iter_ones() {
+        if let Some(t) = tops.get(p) {
+            for (s, l) in sum.iter_mut().zip(t.log2) {
+                *s += u64::from(l);
+            }
+            count += 1;
+        }
+    }
+    sum.map(|s| libm::exp2(s as f64 / count.max(1) as f64))
 }
 
 /// The top-voxel records of the nested lists `cells`, `log2` (checked:
@@ -161,6 +179,7 @@ impl<'a> Nested<'a> {
             })
         });
         let refs = References::new(refs, triangles, polygons, sub_lists)?;
+        let typical = typical_subdivision(&bits, &tops);
         Ok(Nested {
             spec,
             frame: Frame::new(&spec),
@@ -168,6 +187,7 @@ impl<'a> Nested<'a> {
             tops: Cow::Owned(tops),
             offsets: Cow::Owned(offsets),
             refs,
+            typical,
         })
     }
 
@@ -180,6 +200,7 @@ impl<'a> Nested<'a> {
         offsets: &'a [u32],
         refs: &'a [u32],
     ) -> Nested<'a> {
+        let typical = typical_subdivision(&bits, tops);
         Nested {
             spec,
             frame: Frame::new(&spec),
@@ -187,6 +208,7 @@ impl<'a> Nested<'a> {
             tops: Cow::Borrowed(tops),
             offsets: Cow::Borrowed(offsets),
             refs: References::borrowed(refs),
+            typical,
         }
     }
 
@@ -203,6 +225,12 @@ impl<'a> Nested<'a> {
     /// The references and polygon cell records.
     pub(crate) fn refs(&self) -> &References<'a> {
         &self.refs
+    }
+
+    /// Sub-voxels across a typical subdivided top voxel, per axis
+    /// (`2^mean(l)`).
+    pub(crate) fn typical_subdivision(&self) -> [f64; 3] {
+        self.typical
     }
 
     /// The top bit table.

@@ -92,6 +92,12 @@ const WIDE_CELLS: i64 = 64;
 /// cells bunny 326.6M → 200.9M, dragon → 506.6M, conference → 183.2M (its
 /// 4×4-pixel tiles estimate 2.3 cells: they go alone; [`SAMPLE_STRIDE`] skips
 /// their tests); at 1.4 cells bunny → 283.2M (most of its packets go alone).
+/// On a nested grid the cells are a typical top voxel's sub-voxels
+/// ([`Frame::fine`]): counted in top voxels, the dragon's 4×4-pixel packets
+/// of a 1024² camera passed and took 12.2k instructions a ray against 5.4k
+/// alone (the bunny's 3.6k against 4.0k); counted in sub-voxels, the
+/// dragon's go alone (6.1k, the sort for packets included) and so do most
+/// of the bunny's (4.0k).
 const NARROW_CELLS: f64 = 2.0;
 
 /// [`Grid::closest_hits`] and [`Grid::any_hits`] estimate their rays'
@@ -146,10 +152,15 @@ struct Frame {
     inv_cell: DVec3,
     n: [i64; 3],
     strides: [usize; 3],
+    /// The cells of the width estimate ([`Frame::narrow`]) per grid cell
+    /// and axis: 1 for the uniform grid, a typical top voxel's
+    /// sub-voxels across for the nested grid, whose packets test the
+    /// lists of sub-voxels.
+    fine: [f64; 3],
 }
 
 impl Frame {
-    fn new(spec: &GridSpec) -> Frame {
+    fn new(spec: &GridSpec, fine: [f64; 3]) -> Frame {
         let r = spec.resolution();
         Frame {
             min: spec.bounds().min().as_dvec3(),
@@ -157,6 +168,7 @@ impl Frame {
             inv_cell: DVec3::ONE / spec.cell_size(),
             n: r.map(i64::from),
             strides: spec.strides(),
+            fine,
         }
     }
 
@@ -166,7 +178,7 @@ impl Frame {
     /// rests on it), so that incoherent rays go straight to the
     /// single-ray path without setting up a walk.
     fn narrow(&self, rays: &[Ray], k: [usize; 3]) -> bool {
-        let inv = self.inv_cell.to_array();
+        let inv = (self.inv_cell * DVec3::from_array(self.fine)).to_array();
         let ka = k[2];
         let range = |f: &dyn Fn(&Ray) -> f64| {
             let (lo, hi) = rays
@@ -183,7 +195,10 @@ impl Frame {
             let (o_lo, o_hi) = range(&|r| at(r.origin(), n));
             let (s_lo, s_hi) = range(&|r| at(r.direction(), n) / at(r.direction(), ka));
             let steep = s_lo.abs().max(s_hi.abs());
-            (o_hi - o_lo) + (s_hi - s_lo) * self.n[ka] as f64 + steep * (a_hi - a_lo) + 1.0
+            (o_hi - o_lo)
+                + (s_hi - s_lo) * self.n[ka] as f64 * self.fine[ka]
+                + steep * (a_hi - a_lo)
+                + 1.0
         };
         width(k[0]) * width(k[1]) <= NARROW_CELLS
     }
@@ -289,6 +304,16 @@ struct Frustum {
 enum Level<'a> {
     Uniform(&'a Uniform<'static>),
     Nested(&'a Nested<'static>),
+}
+
+impl Level<'_> {
+    /// [`Frame::fine`] for these voxels.
+    fn fine(self) -> [f64; 3] {
+        match self {
+            Level::Uniform(_) => [1.0; 3],
+            Level::Nested(n) => n.typical_subdivision(),
+        }
+    }
 }
 
 impl Frustum {
@@ -459,45 +484,31 @@ impl<'a> Packet<'a> {
                 }
                 let s = self.frame.strides;
                 let base = j as usize * s[ka];
-                let level = self.level;
-                let words = match level {
-                    Level::Uniform(u) => u.bits().words(),
-                    Level::Nested(n) => n.bits().words(),
-                };
-                for cc in c0..=c1 {
-                    for bb in b0..=b1 {
-                        let p = base + bb as usize * s[kb] + cc as usize * s[kc];
-                        if !words.contains(p) {
-                            continue;
-                        }
-                        match level {
-                            Level::Uniform(u) => {
-                                self.cell::<ANY>(&u.refs().refs[u.list(p)], scratch)
+                match self.level {
+                    Level::Uniform(u) => {
+                        let words = u.bits().words();
+                        for cc in c0..=c1 {
+                            for bb in b0..=b1 {
+                                let p = base + bb as usize * s[kb] + cc as usize * s[kc];
+                                if words.contains(p) {
+                                    self.cell::<ANY>(&u.refs().refs[u.list(p)], scratch);
+                                }
                             }
-                            Level::Nested(n) => {
-                                self.sub_grid::<ANY>(n, p, [bb, cc, j], (lo, hi), &f, scratch);
-                            }
-                        }
-                        if ANY && self.active == 0 {
-                            return;
                         }
                     }
+                    Level::Nested(n) => {
+                        let rect = [(b0, b1), (c0, c1)];
+                        self.nested_slice::<ANY>(n, j, rect, (lo, hi), &f, scratch);
+                    }
+                }
+                if ANY && self.active == 0 {
+                    return;
                 }
                 // Retire the rays that leave the grid in this slice, and
                 // those whose nearest hit lies before its far wall.
                 let far = if forward { wall_hi } else { wall_lo };
                 for i in bits(self.active & in_slice) {
-                    let l = &self.lanes[i];
-                    let found = l.best.is_some() && {
-                        let at = l.o + l.c * f64::from(l.tmax);
-                        let spare = DONE_MARGIN + DONE_RELATIVE * (at - l.o).abs();
-                        if forward {
-                            at <= far - spare
-                        } else {
-                            at >= far + spare
-                        }
-                    };
-                    if j == l.last || found {
+                    if j == self.lanes[i].last || self.found_before(i, far, forward) {
                         self.retire(i, Fate::Done);
                     }
                 }
@@ -543,20 +554,116 @@ impl<'a> Packet<'a> {
         }
     }
 
-    /// Top voxel `p` of a nested grid, at `cell` (its coordinates on kx,
-    /// ky and the slicing axis), which the frustum `f` crosses over the
-    /// slicing axis's coordinates `range`: its sub-grid walked as the top
-    /// level is, slice by slice along the slicing axis in the rays'
-    /// direction, each slice's rectangle of sub-voxels from the same
-    /// frustum in the sub-grid's units (`2^l` sub-voxels to a top voxel on
-    /// an axis of subdivision `l`), each non-empty sub-voxel's list tested
-    /// once for the packet. Rays retire only at the top slice's far wall,
-    /// so the order of the sub-voxels decides no answer (module doc).
-    fn sub_grid<const ANY: bool>(
+    /// Whether ray `i`'s nearest hit so far lies before the wall at
+    /// slicing coordinate `far` (its far side in the walk's direction),
+    /// with [`DONE_MARGIN`] to spare.
+    #[inline]
+    fn found_before(&self, i: usize, far: f64, forward: bool) -> bool {
+        let l = &self.lanes[i];
+        l.best.is_some() && {
+            let at = l.o + l.c * f64::from(l.tmax);
+            let spare = DONE_MARGIN + DONE_RELATIVE * (at - l.o).abs();
+            if forward {
+                at <= far - spare
+            } else {
+                at >= far + spare
+            }
+        }
+    }
+
+    /// Slice `j` of a nested grid, whose rectangle of top voxels is `rect`
+    /// (on kx and ky) and which the frustum `f` crosses over the slicing
+    /// coordinates `range`. Each top voxel with a sub-grid is walked as the
+    /// top level is, sub-slice by sub-slice along the slicing axis, each
+    /// sub-slice's rectangle of sub-voxels from the same frustum in the
+    /// sub-grid's units (`2^l` sub-voxels to a top voxel on an axis of
+    /// subdivision `l`), and each non-empty sub-voxel's list tested once
+    /// for the packet.
+    ///
+    /// The top voxels take turns in slabs of the finest subdivision among
+    /// them, in the rays' direction: after each slab every triangle listed
+    /// where any ray crosses the slice up to the slab's far wall has been
+    /// tested, so a ray whose nearest hit lies before that wall is done
+    /// (the module doc's argument, with slabs for slices) and the packet
+    /// stops testing triangles behind its hits.
+    fn nested_slice<const ANY: bool>(
+        &mut self,
+        n: &'a Nested<'static>,
+        j: i64,
+        [(b0, b1), (c0, c1)]: [(i64, i64); 2],
+        range: (f64, f64),
+        f: &Frustum,
+        scratch: &mut Scratch,
+    ) {
+        let [kb, kc, ka] = self.k;
+        let s = self.frame.strides;
+        let base = j as usize * s[ka];
+        let words = n.bits().words();
+        // The rectangle's top voxels with a sub-grid (at most WIDE_CELLS):
+        // index, coordinates on kx and ky, subdivision along the slicing
+        // axis, and the last sub-slice walked.
+        let mut cells = [(0usize, 0i64, 0i64, 0u8, -1i64); WIDE_CELLS as usize];
+        let mut count = 0;
+        let mut finest = 0u8;
+        for cc in c0..=c1 {
+            for bb in b0..=b1 {
+                let p = base + bb as usize * s[kb] + cc as usize * s[kc];
+                if words.contains(p) && count < cells.len() {
+                    let la = n.top(p).log2[ka];
+                    cells[count] = (p, bb, cc, la, -1);
+                    count += 1;
+                    finest = finest.max(la);
+                }
+            }
+        }
+        let cells = &mut cells[..count];
+        if cells.is_empty() {
+            return;
+        }
+        let slabs = f64::from(1u32 << finest);
+        let (lo, hi) = range;
+        let (first, last) = cell_range(
+            ((lo - j as f64) * slabs, (hi - j as f64) * slabs),
+            slabs - 1.0,
+        );
+        let forward = self.lanes[0].c > 0.0;
+        for k in 0..=last - first {
+            let slab = if forward { first + k } else { last - k };
+            for c in cells.iter_mut() {
+                // The sub-slice of this voxel that holds the slab: each is
+                // walked once, at the first of its slabs.
+                let js = slab >> (finest - c.3);
+                if js != c.4 {
+                    c.4 = js;
+                    self.sub_slice::<ANY>(n, c.0, [c.1, c.2, j], js, range, f, scratch);
+                    if ANY && self.active == 0 {
+                        return;
+                    }
+                }
+            }
+            let far = j as f64 + (if forward { slab + 1 } else { slab }) as f64 / slabs;
+            for i in bits(self.active) {
+                if self.found_before(i, far, forward) {
+                    self.retire(i, Fate::Done);
+                }
+            }
+            if self.active == 0 {
+                return;
+            }
+        }
+    }
+
+    /// Sub-slice `js` (along the slicing axis) of the sub-grid of top voxel
+    /// `p` at `cell` (its coordinates on kx, ky and the slicing axis): the
+    /// rectangle of sub-voxels the frustum `f` crosses there, within the
+    /// slicing coordinates `(lo, hi)`, each non-empty one's list tested.
+    #[allow(clippy::too_many_arguments)]
+    fn sub_slice<const ANY: bool>(
         &mut self,
         n: &'a Nested<'static>,
         p: usize,
         cell: [i64; 3],
+        js: i64,
         (lo, hi): (f64, f64),
         f: &Frustum,
         scratch: &mut Scratch,
@@ -568,38 +675,28 @@ impl<'a> Packet<'a> {
         // numbers them.
         let strides = [1usize, 1 << l[0], 1 << (l[0] + l[1])];
         let scale = [kb, kc, ka].map(|a| f64::from(1u32 << l[a]));
-        let last = scale.map(|r| r - 1.0);
         let [b, c, j] = cell.map(|x| x as f64);
-        // The sub-slices the frustum crosses in this top slice.
-        let (first, end) = cell_range(((lo - j) * scale[2], (hi - j) * scale[2]), last[2]);
-        let forward = self.lanes[0].c > 0.0;
-        let mut js = if forward { first } else { end };
-        loop {
-            let wall = |x: i64| j + x as f64 / scale[2];
-            let (slo, shi) = (lo.max(wall(js)), hi.min(wall(js + 1)));
-            if slo <= shi {
-                let (xb, yb) = f.across(0, slo, shi);
-                let (xc, yc) = f.across(1, slo, shi);
-                let (b0, b1) = cell_range(((xb - b) * scale[0], (yb - b) * scale[0]), last[0]);
-                let (c0, c1) = cell_range(((xc - c) * scale[1], (yc - c) * scale[1]), last[1]);
-                let base = top.first as usize + js as usize * strides[ka];
-                for cc in c0..=c1 {
-                    for bb in b0..=b1 {
-                        let sub = base + bb as usize * strides[kb] + cc as usize * strides[kc];
-                        let list = n.list(sub);
-                        if !list.is_empty() {
-                            self.cell::<ANY>(&n.refs().refs[list], scratch);
-                            if ANY && self.active == 0 {
-                                return;
-                            }
-                        }
+        let wall = |x: i64| j + x as f64 / scale[2];
+        let (slo, shi) = (lo.max(wall(js)), hi.min(wall(js + 1)));
+        if slo > shi {
+            return;
+        }
+        let (xb, yb) = f.across(0, slo, shi);
+        let (xc, yc) = f.across(1, slo, shi);
+        let (b0, b1) = cell_range(((xb - b) * scale[0], (yb - b) * scale[0]), scale[0] - 1.0);
+        let (c0, c1) = cell_range(((xc - c) * scale[1], (yc - c) * scale[1]), scale[1] - 1.0);
+        let base = top.first as usize + js as usize * strides[ka];
+        for cc in c0..=c1 {
+            for bb in b0..=b1 {
+                let sub = base + bb as usize * strides[kb] + cc as usize * strides[kc];
+                let list = n.list(sub);
+                if !list.is_empty() {
+                    self.cell::<ANY>(&n.refs().refs[list], scratch);
+                    if ANY && self.active == 0 {
+                        return;
                     }
                 }
             }
-            if (forward && js == end) || (!forward && js == first) {
-                return;
-            }
-            js += if forward { 1 } else { -1 };
         }
     }
 
@@ -676,13 +773,20 @@ impl Grid {
     /// rows of pixels already do, and sorting costs about as much as
     /// tracing a third of a primary ray.
     pub fn runs_are_coherent(&self, rays: &[Ray]) -> bool {
-        let packets = match self.voxels() {
-            _ if !self.polygons().is_empty() => false,
-            Voxels::Uniform(_) | Voxels::Nested(_) => true,
-        };
-        packets
-            && Frame::new(self.spec())
+        self.packet_level().is_some_and(|l| {
+            Frame::new(self.spec(), l.fine())
                 .mostly_narrow(rays.chunks(PACKET_RAYS).step_by(SAMPLE_STRIDE))
+        })
+    }
+
+    /// The voxels packets walk, or `None` for a grid with polygons (which
+    /// traces every ray alone).
+    fn packet_level(&self) -> Option<Level<'_>> {
+        match self.voxels() {
+            _ if !self.polygons().is_empty() => None,
+            Voxels::Uniform(u) => Some(Level::Uniform(u)),
+            Voxels::Nested(n) => Some(Level::Nested(n)),
+        }
     }
 
     /// Walks `rays` in packets, handing each ray's lane (or `None`, to be
@@ -693,12 +797,8 @@ impl Grid {
         scratch: &mut Scratch,
         mut answer: impl FnMut(usize, &Grid, Option<&Lane>, &mut Scratch),
     ) {
-        let level = match self.voxels() {
-            _ if !self.polygons().is_empty() => None,
-            Voxels::Uniform(u) => Some(Level::Uniform(u)),
-            Voxels::Nested(n) => Some(Level::Nested(n)),
-        };
-        let frame = level.map(|_| Frame::new(self.spec()));
+        let level = self.packet_level();
+        let frame = level.map(|l| Frame::new(self.spec(), l.fine()));
         // A cheap coherence estimate for the whole call: the width test of
         // every SAMPLE_STRIDE-th run. When most runs would go alone anyway,
         // every ray does, without a width test each (a run judged wide
