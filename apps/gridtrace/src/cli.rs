@@ -32,6 +32,16 @@ pub struct Global {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Render a picture (the built-in Cornell box if no scene is given).
+    ///
+    /// Lighting: a scene with emissive materials (MTL `Ke`) is lit by one
+    /// point light per emitter, as the Cornell box is. A scene without
+    /// emitters gets the default lighting: a white point light above, in
+    /// front of and to the right of the scene's box (it casts the shadows),
+    /// a headlight at the eye whose light does not fall off with distance
+    /// (it lights whatever the camera sees, also from inside a closed
+    /// building, where the first light reaches nothing), and an ambient
+    /// term of 8% of the first light, so shadowed surfaces keep their
+    /// shape. `--exposure` scales the result.
     Render(RenderArgs),
     /// Trace a ray file (shared/bench/PROTOCOL.md) and write the hit file.
     Trace(TraceArgs),
@@ -140,17 +150,17 @@ pub struct RenderArgs {
     /// Image height in pixels.
     #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(1..=16384))]
     pub height: u32,
-    /// Camera position (default: framing the scene's box).
-    #[arg(long, value_parser = parse_vec3)]
+    /// Camera position, x,y,z (default: framing the scene's box).
+    #[arg(long, value_parser = scene::parse_vec3, allow_hyphen_values = true)]
     pub eye: Option<[f32; 3]>,
-    /// Point looked at (default: the box's centre).
-    #[arg(long, value_parser = parse_vec3)]
+    /// Point looked at, x,y,z (default: the box's centre).
+    #[arg(long, value_parser = scene::parse_vec3, allow_hyphen_values = true)]
     pub target: Option<[f32; 3]>,
-    /// Up direction.
-    #[arg(long, value_parser = parse_vec3)]
+    /// Up direction, x,y,z (default: +y).
+    #[arg(long, value_parser = scene::parse_vec3, allow_hyphen_values = true)]
     pub up: Option<[f32; 3]>,
-    /// Vertical field of view in degrees.
-    #[arg(long)]
+    /// Vertical field of view in degrees (default: the framing view's, or 45 with --eye).
+    #[arg(long, value_parser = scene::parse_fov)]
     pub fov: Option<f32>,
     /// What to write: the shaded image, normals, depth, or heatmaps of the
     /// primary rays' voxels stepped (steps) or intersection checks (tests).
@@ -179,21 +189,6 @@ pub struct RenderArgs {
     pub polygons: bool,
     #[command(flatten)]
     pub grid: GridArgs,
-}
-
-/// `x,y,z`.
-fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
-    let v: Vec<f32> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f32>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("bad vector {s:?}: expected x,y,z"))?;
-    match v.as_slice() {
-        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
-        _ => Err(format!(
-            "bad vector {s:?}: expected three finite numbers x,y,z"
-        )),
-    }
 }
 
 #[derive(Args, Debug)]
@@ -297,14 +292,6 @@ mod tests {
         assert_eq!(parse_bytes("1000"), Ok(1000));
         for bad in ["", "0", "x", "1Q", "99999999999T"] {
             assert!(parse_bytes(bad).is_err(), "{bad}");
-        }
-    }
-
-    #[test]
-    fn vectors() {
-        assert_eq!(parse_vec3("1, 2,3.5"), Ok([1.0, 2.0, 3.5]));
-        for bad in ["", "1,2", "1,2,3,4", "a,b,c", "nan,0,0", "inf,0,0"] {
-            assert!(parse_vec3(bad).is_err(), "{bad}");
         }
     }
 }

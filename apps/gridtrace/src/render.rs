@@ -5,10 +5,9 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use render::{RenderSettings, Scene, render, to_srgb8};
-use scene::{Camera, DEFAULT_VFOV_DEG};
+use scene::{Camera, CameraArgs};
 use serde::Serialize;
 
 use crate::cli::{Global, RenderArgs};
@@ -44,18 +43,13 @@ fn camera(args: &RenderArgs, bounds: grid_core::Aabb, built_in: bool) -> Result<
     } else {
         Camera::framing(bounds, aspect)
     };
-    if args.eye.is_none() && args.target.is_none() && args.up.is_none() && args.fov.is_none() {
-        return Ok(framed);
-    }
-    let eye = args.eye.map_or(framed.eye(), Vec3::from_array);
-    let target = args.target.map_or(framed.target(), Vec3::from_array);
-    let up = args.up.map_or(Vec3::Y, Vec3::from_array);
-    let fov = args.fov.unwrap_or(if args.eye.is_some() {
-        DEFAULT_VFOV_DEG
-    } else {
-        framed.vfov_deg()
-    });
-    Camera::new(eye, target, up, fov).map_err(|e| anyhow!("bad camera: {e}"))
+    let given = CameraArgs {
+        eye: args.eye,
+        target: args.target,
+        up: args.up,
+        fov: args.fov,
+    };
+    given.camera(framed).map_err(|e| anyhow!("bad camera: {e}"))
 }
 
 fn run_in_pool(global: &Global, args: &RenderArgs, threads: usize) -> Result<()> {

@@ -16,6 +16,7 @@
 //! frame and egui's test harness (egui_kittest) calls in the tests below,
 //! with real pointer, wheel and dropped-file input.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
@@ -28,13 +29,17 @@ use eframe::egui::{
 use glam::Vec3;
 use grid_build::{BuildProgress, Resolution};
 use render::{Aov, MAX_DEPTH_LIMIT, RenderSettings, Scene, Totals, heat_colour};
-use scene::{Camera, Mesh, SceneStats};
+use scene::{Camera, CameraArgs, Mesh, SceneStats};
 use serde::{Deserialize, Serialize};
 
+use crate::camera_panel::camera_section;
 use crate::controls::{self, ViewSize, ZOOM_PER_POINT};
 use crate::dialog::OpenDialog;
+use crate::fly::{self, Fly};
 use crate::overlay::{self, DepthMap, OverlayOptions, PickedRay, Projector};
 use crate::scheduler::{PassResult, RenderJob};
+use crate::view_command::{render_args, shell_line};
+use crate::viewpoint::{Viewpoint, shared_viewpoint};
 use crate::worker::{BuildRequest, BuildWorker, Built, GridInfo, Notify, RenderWorker, Source};
 
 /// Largest n the resolution slider offers: 256³ voxels is already far past
@@ -49,11 +54,16 @@ const PATH_ROWS: usize = 12;
 
 /// What the app keeps between runs (besides the window, which eframe keeps).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(default)]
 pub(crate) struct Persisted {
     /// The last scene file opened successfully.
     pub(crate) last_file: Option<PathBuf>,
     /// The overlay toggles.
     pub(crate) overlays: Option<OverlayOptions>,
+    /// Orbit or fly, and the fly speed.
+    pub(crate) fly: Option<Fly>,
+    /// The viewpoint saved per scene file, where it opens.
+    pub(crate) viewpoints: BTreeMap<PathBuf, Viewpoint>,
 }
 
 /// The settings the side panel edits, apart from the scene and the grid.
@@ -105,6 +115,45 @@ pub(crate) struct Startup {
     pub(crate) aov: Aov,
     /// Screenshot mode, if asked for.
     pub(crate) screenshot: Option<ScreenshotPlan>,
+    /// The camera asked for on the command line (for the first scene).
+    pub(crate) camera: CameraArgs,
+    /// `--benchmark N`: render N full frames of an orbit, print the frame
+    /// rate as JSON on stdout and exit.
+    pub(crate) benchmark: Option<u32>,
+}
+
+/// `--benchmark`'s progress.
+struct Benchmark {
+    /// Full frames to time.
+    frames: u32,
+    /// Full frames timed so far.
+    done: u32,
+    /// When the first full frame (not timed) was on screen.
+    started: Option<Instant>,
+    /// The full passes' own render times, summed.
+    render_ms: f64,
+    /// Whether the report is out (the window takes a frame or two to close).
+    reported: bool,
+    /// Where main learns how it went.
+    outcome: Arc<Mutex<Option<Result<(), String>>>>,
+}
+
+/// What `--benchmark` prints on stdout.
+#[derive(Debug, Serialize)]
+struct BenchmarkReport {
+    /// Full frames timed.
+    frames: u32,
+    /// Wall time from the first full frame on screen to the last.
+    seconds: f64,
+    /// `frames / seconds`.
+    fps: f64,
+    /// The rendered image's size in pixels (the window less the panel).
+    width: u32,
+    /// Height.
+    height: u32,
+    /// Mean render time of a full pass alone (previews and display
+    /// excluded), in milliseconds.
+    full_pass_ms: f64,
 }
 
 /// `--screenshot`: what to do before saving the window and exiting.
@@ -197,6 +246,9 @@ pub(crate) struct ScreenshotInfo {
     pub(crate) refraction: bool,
     /// The grid resolution used (nx, ny, nz).
     pub(crate) resolution: [u32; 3],
+    /// The arguments of the `gridtrace render` command the panel copies for
+    /// this view (writing `view.png`).
+    pub(crate) command: Vec<String>,
 }
 
 /// Screenshot mode's progress.
@@ -239,6 +291,15 @@ pub(crate) struct ViewerApp {
     save_path: String,
     last_file: Option<PathBuf>,
     screenshot: Option<Screenshot>,
+    /// Orbit or fly.
+    fly: Fly,
+    /// Saved viewpoints per scene file.
+    viewpoints: BTreeMap<PathBuf, Viewpoint>,
+    /// The command-line camera, until the first scene is in.
+    startup_camera: Option<CameraArgs>,
+    /// The last command line copied.
+    copied: Option<String>,
+    benchmark: Option<Benchmark>,
 }
 
 impl ViewerApp {
@@ -249,7 +310,7 @@ impl ViewerApp {
         startup: Startup,
         outcome: Arc<Mutex<Option<Result<(), String>>>>,
     ) -> Result<ViewerApp> {
-        let persisted: Persisted = if startup.screenshot.is_some() {
+        let persisted: Persisted = if startup.screenshot.is_some() || startup.benchmark.is_some() {
             Persisted::default()
         } else {
             cc.storage
@@ -289,6 +350,14 @@ impl ViewerApp {
             resolution: startup.resolution,
         });
         let folder = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
+        let benchmark = startup.benchmark.map(|frames| Benchmark {
+            frames: frames.max(1),
+            done: 0,
+            started: None,
+            render_ms: 0.0,
+            reported: false,
+            outcome: outcome.clone(),
+        });
         let screenshot = startup.screenshot.map(|plan| {
             if plan.no_overlays {
                 controls.overlays = OverlayOptions {
@@ -340,6 +409,11 @@ impl ViewerApp {
             save_path: "gridtrace-view.png".into(),
             last_file: persisted.last_file,
             screenshot,
+            fly: persisted.fly.unwrap_or_default(),
+            viewpoints: persisted.viewpoints,
+            startup_camera: Some(startup.camera),
+            copied: None,
+            benchmark,
         })
     }
 
@@ -398,7 +472,12 @@ impl ViewerApp {
         if let (Some(position), Some(first)) = (self.controls.light, lights.first_mut()) {
             first.position = position;
         }
-        current.scene = Arc::new((*current.base).clone().with_lights(lights));
+        current.scene = Arc::new(
+            (*current.base)
+                .clone()
+                .with_lights(lights)
+                .with_headlight(current.base.headlight()),
+        );
         self.scene_versions += 1;
         current.version = self.scene_versions;
     }
@@ -414,7 +493,13 @@ impl ViewerApp {
             rebuild,
         } = built;
         if !rebuild {
-            self.camera = controls::home(source == Source::BuiltIn, scene.bounds(), self.view);
+            self.camera = self.home(&source, scene.bounds());
+            if let Some(given) = self.startup_camera.take() {
+                match given.camera(self.camera) {
+                    Ok(c) => self.camera = c,
+                    Err(e) => self.error = Some(format!("bad camera on the command line: {e}")),
+                }
+            }
             self.picked = None;
             // The old scene's surfaces hide nothing of the new one's.
             self.depth = None;
@@ -553,20 +638,115 @@ impl ViewerApp {
         if ctx.egui_wants_keyboard_input() {
             return;
         }
-        let (frame, reset) =
-            ctx.input(|i| (i.key_pressed(egui::Key::F), i.key_pressed(egui::Key::R)));
+        let (frame, reset, toggle) = ctx.input(|i| {
+            (
+                i.key_pressed(egui::Key::F),
+                i.key_pressed(egui::Key::R),
+                i.key_pressed(egui::Key::V),
+            )
+        });
+        if toggle {
+            self.fly.on = !self.fly.on;
+        }
         let Some(current) = &self.current else {
             return;
         };
+        let bounds = current.scene.bounds();
         if frame {
-            self.camera = controls::frame_all(&self.camera, current.scene.bounds(), self.view);
+            self.camera = controls::frame_all(&self.camera, bounds, self.view);
         }
         if reset {
-            self.camera = controls::home(
-                current.source == Source::BuiltIn,
-                current.scene.bounds(),
-                self.view,
-            );
+            let source = current.source.clone();
+            self.camera = self.home(&source, bounds);
+        }
+        if self.fly.on {
+            let (motion, dt, fast) =
+                ctx.input(|i| (fly::keys_motion(i), i.stable_dt, i.modifiers.shift));
+            if motion != Vec3::ZERO {
+                let boost = if fast { fly::FAST_FACTOR } else { 1.0 };
+                let step = self.fly.speed(bounds) * boost * dt.clamp(0.0, fly::MAX_STEP_S);
+                fly::fly(&mut self.camera, motion, step);
+                // Keep moving while the key is held, without waiting for
+                // other input.
+                ctx.request_repaint();
+            }
+        }
+    }
+
+    /// Where `source` opens (and R returns to): its saved viewpoint, else
+    /// its shared ray sets' camera if inside its box, else the framing view
+    /// (the classic one for the built-in scene).
+    fn home(&self, source: &Source, bounds: grid_core::Aabb) -> Camera {
+        if let Source::File(path) = source {
+            if let Some(c) = self.viewpoints.get(path).and_then(Viewpoint::camera) {
+                return c;
+            }
+            if let Some(c) = shared_viewpoint(path, bounds) {
+                return c;
+            }
+        }
+        controls::home(*source == Source::BuiltIn, bounds, self.view)
+    }
+
+    /// The `gridtrace render` arguments for the view shown, writing
+    /// `output`.
+    fn view_args(&self, output: &str) -> Option<Vec<String>> {
+        let current = self.current.as_ref()?;
+        let scene = match &current.source {
+            Source::BuiltIn => None,
+            Source::File(p) => Some(p.as_path()),
+        };
+        let [width, height] = self.render_size;
+        let settings = RenderSettings {
+            width,
+            height,
+            ..self.controls.settings
+        };
+        let resolution = current.scene.grid().spec().resolution();
+        Some(render_args(
+            scene,
+            &self.camera,
+            &settings,
+            resolution,
+            output,
+        ))
+    }
+
+    /// The camera section of the panel, and what its buttons do.
+    fn camera_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(current) = &self.current else {
+            return;
+        };
+        let speed = self.fly.speed(current.scene.bounds());
+        let file = match &current.source {
+            Source::File(p) => Some(p.clone()),
+            Source::BuiltIn => None,
+        };
+        let saved = file
+            .as_ref()
+            .is_some_and(|f| self.viewpoints.contains_key(f));
+        let line = self
+            .view_args("view.png")
+            .map(|a| shell_line(&a))
+            .unwrap_or_default();
+        let clicks = camera_section(ui, &mut self.fly, &self.camera, speed, saved, &line);
+        if clicks.copy {
+            ui.ctx().copy_text(line.clone());
+            self.status = Some(format!("copied: {line}"));
+            self.copied = Some(line);
+        }
+        match file {
+            Some(f) if clicks.save => {
+                self.viewpoints.insert(f, Viewpoint::of(&self.camera));
+                self.status = Some("viewpoint saved: the scene opens here".into());
+            }
+            Some(f) if clicks.forget => {
+                self.viewpoints.remove(&f);
+            }
+            None if clicks.save => {
+                self.status = Some("the built-in scene always opens at its classic view".into());
+            }
+            _ => {}
         }
     }
 
@@ -648,7 +828,10 @@ impl ViewerApp {
     fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, rect: Rect, ppp: f32) {
         let shift = ui.input(|i| i.modifiers.shift);
         let delta = response.drag_delta();
-        if response.dragged_by(PointerButton::Primary) && !shift {
+        if self.fly.on && response.dragged_by(PointerButton::Primary) {
+            // Mouse look while the button is held; Shift flies faster.
+            fly::look(&mut self.camera, delta.x, delta.y);
+        } else if response.dragged_by(PointerButton::Primary) && !shift {
             controls::orbit(&mut self.camera, delta.x, delta.y);
         } else if response.dragged_by(PointerButton::Secondary)
             || response.dragged_by(PointerButton::Middle)
@@ -658,12 +841,22 @@ impl ViewerApp {
         }
         if let Some(pos) = response.hover_pos() {
             let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
+            if self.fly.on {
+                // The wheel sets the speed in fly mode.
+                self.fly.scroll(scroll);
+                return self.click(response, rect, ppp);
+            }
             let factor = ZOOM_PER_POINT.powf(scroll) * zoom;
             if factor != 1.0 {
                 let cursor = [pos.x - rect.min.x, pos.y - rect.min.y];
                 controls::zoom_towards(&mut self.camera, self.view, cursor, factor);
             }
         }
+        self.click(response, rect, ppp);
+    }
+
+    /// A click on the image picks its pixel's ray.
+    fn click(&mut self, response: &egui::Response, rect: Rect, ppp: f32) {
         if response.clicked_by(PointerButton::Primary)
             && let Some(pos) = response.interact_pointer_pos()
         {
@@ -719,6 +912,7 @@ impl ViewerApp {
             grid_section(ui, current);
         }
         self.render_section(ui);
+        self.camera_ui(ui);
         ui.separator();
         let before = self.controls;
         let heat_max = self
@@ -736,6 +930,8 @@ impl ViewerApp {
         ui.collapsing("Mouse and keys", |ui| {
             ui.label("Left drag: orbit · right/middle or shift+left drag: pan");
             ui.label("Wheel: zoom towards the cursor · F: frame all · R: reset view");
+            ui.label("V: fly mode · WASD/arrows: move · Q/E or Ctrl/Space: down/up");
+            ui.label("Fly: left drag looks around · wheel: speed · Shift: faster");
             ui.label("Click: show that pixel's ray through the grid, then orbit to see it");
             ui.label("Drop an .obj file on the window to open it");
         });
@@ -787,8 +983,9 @@ impl ViewerApp {
                         let per = |x: u64| x as f64 / t.primary_rays.max(1) as f64;
                         let current = f.generation == self.generation;
                         ui.label(format!(
-                            "{:.1} ms per frame{}",
+                            "frame time {:.1} ms ({:.1} fps){}",
                             f.ms,
+                            1e3 / f.ms.max(1e-9),
                             if current { "" } else { " (refining…)" }
                         ));
                         ui.label(format!(
@@ -988,6 +1185,7 @@ impl ViewerApp {
                 .current
                 .as_ref()
                 .map_or([0; 3], |c| c.scene.grid().spec().resolution()),
+            command: self.view_args("view.png").unwrap_or_default(),
         };
         let json_path = s.plan.path.with_extension("json");
         let json = serde_json::to_string_pretty(&info).context("describing the screenshot")?;
@@ -1049,8 +1247,13 @@ fn scene_section(ui: &mut egui::Ui, current: &Current) {
                 b.max().y,
                 b.max().z
             ));
+            let headlight = if current.scene.headlight() == Vec3::ZERO {
+                ""
+            } else {
+                " and the headlight"
+            };
             ui.label(format!(
-                "{} materials, {} lights, loaded in {:.1} ms",
+                "{} materials, {} lights{headlight}, loaded in {:.1} ms",
                 current.mesh.materials().len(),
                 current.scene.lights().len(),
                 current.load_ms
@@ -1228,6 +1431,57 @@ impl ViewerApp {
         }
         self.submit_if_changed();
         self.screenshot_step(&ctx);
+        self.benchmark_step(&ctx);
+    }
+
+    /// `--benchmark`: each time the full frame of the view is on screen,
+    /// orbits by 1/N of a turn; after N full frames (the first, before any
+    /// move, is not timed) prints the rate and closes.
+    fn benchmark_step(&mut self, ctx: &egui::Context) {
+        let finished = self.pending.is_none()
+            && self.submitted.is_some()
+            && self
+                .shown
+                .as_ref()
+                .is_some_and(|s| s.generation == self.generation && s.downscale == 1);
+        let Some(b) = self.benchmark.as_mut().filter(|b| !b.reported) else {
+            return;
+        };
+        ctx.request_repaint();
+        if !finished {
+            return;
+        }
+        match b.started {
+            None => b.started = Some(Instant::now()),
+            Some(start) => {
+                b.done += 1;
+                b.render_ms += self.last_final.as_ref().map_or(0.0, |f| f.ms);
+                if b.done >= b.frames {
+                    let seconds = start.elapsed().as_secs_f64();
+                    let [width, height] = self.render_size;
+                    let report = BenchmarkReport {
+                        frames: b.done,
+                        seconds,
+                        fps: f64::from(b.done) / seconds.max(1e-9),
+                        width,
+                        height,
+                        full_pass_ms: b.render_ms / f64::from(b.done),
+                    };
+                    let result = serde_json::to_string(&report)
+                        .map(|json| println!("{json}"))
+                        .map_err(|e| e.to_string());
+                    b.reported = true;
+                    finish(ctx, &b.outcome, result);
+                    return;
+                }
+            }
+        }
+        let turn = std::f32::consts::TAU / b.frames as f32;
+        controls::orbit(
+            &mut self.camera,
+            turn / controls::ORBIT_RADIANS_PER_POINT,
+            0.0,
+        );
     }
 }
 
@@ -1237,12 +1491,14 @@ impl eframe::App for ViewerApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        if self.screenshot.is_some() {
+        if self.screenshot.is_some() || self.benchmark.is_some() {
             return;
         }
         let persisted = Persisted {
             last_file: self.last_file.clone(),
             overlays: Some(self.controls.overlays),
+            fly: Some(self.fly),
+            viewpoints: self.viewpoints.clone(),
         };
         eframe::set_value(storage, eframe::APP_KEY, &persisted);
     }
@@ -1356,6 +1612,35 @@ mod tests {
         }
     }
 
+    /// A left drag from [`ON_IMAGE`] in `steps` moves of `step` points.
+    fn drag_right(h: &mut Harness<'static, ViewerApp>, step: Vec2, steps: u32) {
+        h.hover_at(ON_IMAGE);
+        h.drag_at(ON_IMAGE);
+        for i in 1..=steps {
+            h.hover_at(ON_IMAGE + step * i as f32);
+        }
+        h.drop_at(ON_IMAGE + step * steps as f32);
+        h.step();
+    }
+
+    /// The angle between `a` and `b` seen along `up` (their parts
+    /// perpendicular to it).
+    fn turned_about_up(up: Vec3, a: Vec3, b: Vec3) -> f32 {
+        let flat = |v: Vec3| (v - up * v.dot(up)).normalize();
+        flat(a).dot(flat(b)).clamp(-1.0, 1.0).acos()
+    }
+
+    /// A drag of `steps` moves of `step` points turned the view by `turned`
+    /// at `rate` radians per point: by the drag's length, all but what egui
+    /// takes to tell a drag from a click (at most one step).
+    fn assert_turn(turned: f32, step: f32, steps: u32, rate: f32) {
+        let dragged = step * steps as f32;
+        assert!(
+            turned <= dragged * rate + 1e-4 && turned >= (dragged - step) * rate - 1e-4,
+            "turned {turned} rad for a {dragged}-point drag"
+        );
+    }
+
     fn scratch_dir(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("viewer-app-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -1412,15 +1697,8 @@ mod tests {
     fn a_left_drag_orbits_and_the_wheel_zooms() {
         let mut h = app_harness();
         let before = h.state().camera;
-        let step = Vec2::new(10.0, 0.0);
-        let steps = 10;
-        h.hover_at(ON_IMAGE);
-        h.drag_at(ON_IMAGE);
-        for i in 1..=steps {
-            h.hover_at(ON_IMAGE + step * i as f32);
-        }
-        h.drop_at(ON_IMAGE + step * steps as f32);
-        h.step();
+        let (step, steps) = (Vec2::new(10.0, 0.0), 10);
+        drag_right(&mut h, step, steps);
         let after = h.state().camera;
         assert_eq!(after.target(), before.target());
         assert!((after.distance() - before.distance()).abs() < 1e-4 * before.distance());
@@ -1428,17 +1706,12 @@ mod tests {
         // length in points (all but what egui takes to tell a drag from a
         // click, at most one step).
         assert!((after.eye() - before.eye()).dot(before.right()) < 0.0);
-        let flat = |c: &Camera| {
-            let v = c.eye() - c.target();
-            (v - c.up() * v.dot(c.up())).normalize()
-        };
-        let turned = flat(&before).dot(flat(&after)).clamp(-1.0, 1.0).acos();
-        let dragged = step.x * steps as f32;
-        let rate = controls::ORBIT_RADIANS_PER_POINT;
-        assert!(
-            turned <= dragged * rate + 1e-4 && turned >= (dragged - step.x) * rate - 1e-4,
-            "turned {turned} rad for a {dragged}-point drag"
+        let turned = turned_about_up(
+            before.up(),
+            before.eye() - before.target(),
+            after.eye() - after.target(),
         );
+        assert_turn(turned, step.x, steps, controls::ORBIT_RADIANS_PER_POINT);
         assert!(h.state().picked.is_none(), "a drag is not a click");
 
         // One wheel notch up, above the image's centre.
@@ -1534,6 +1807,158 @@ mod tests {
         harness.get_by_label("bounds").click();
         harness.run();
         assert!(!harness.state().overlays.bounds);
+    }
+
+    /// Presses V, as a user switching to fly mode.
+    fn fly_on(h: &mut Harness<'static, ViewerApp>) {
+        assert!(!h.state().fly.on, "the app starts in orbit mode");
+        h.key_press(egui::Key::V);
+        h.step();
+        assert!(h.state().fly.on, "V switches fly mode on");
+    }
+
+    #[test]
+    fn holding_w_flies_forward_by_speed_times_time() {
+        let mut h = app_harness();
+        // In orbit mode W does nothing.
+        let before = h.state().camera;
+        h.key_down(egui::Key::W);
+        h.step();
+        h.key_up(egui::Key::W);
+        h.step();
+        assert_eq!(h.state().camera, before);
+
+        fly_on(&mut h);
+        let before = h.state().camera;
+        let bounds = h.state().current.as_ref().unwrap().scene.bounds();
+        let speed = h.state().fly.speed(bounds);
+        // The harness steps 0.25 s per frame; a frame moves at most
+        // MAX_STEP_S. W is down in the frame of its press and the four
+        // after it, not in the frame of its release.
+        h.key_down(egui::Key::W);
+        h.step();
+        for _ in 0..4 {
+            h.step();
+        }
+        h.key_up(egui::Key::W);
+        h.step();
+        h.step();
+        let after = h.state().camera;
+        let expected = speed * 5.0 * fly::MAX_STEP_S;
+        let moved = after.eye() - before.eye();
+        assert!(
+            (moved - before.forward() * expected).length() < 1e-4 * expected.max(1.0),
+            "moved {moved:?}, expected {expected} along {:?}",
+            before.forward()
+        );
+        assert!((after.forward() - before.forward()).length() < 1e-5);
+        // Shift flies faster; Q goes down along up.
+        let before = after;
+        h.key_down_modifiers(egui::Modifiers::SHIFT, egui::Key::Q);
+        h.step();
+        h.key_up_modifiers(egui::Modifiers::SHIFT, egui::Key::Q);
+        h.step();
+        let moved = h.state().camera.eye() - before.eye();
+        let fast = speed * fly::FAST_FACTOR * fly::MAX_STEP_S;
+        assert!((moved - before.up() * -fast).length() < 1e-4, "{moved:?}");
+    }
+
+    #[test]
+    fn a_drag_in_fly_mode_looks_around_the_eye() {
+        let mut h = app_harness();
+        fly_on(&mut h);
+        let before = h.state().camera;
+        let (step, steps) = (Vec2::new(10.0, 0.0), 10);
+        drag_right(&mut h, step, steps);
+        let after = h.state().camera;
+        assert_eq!(after.eye(), before.eye(), "mouse look keeps the eye");
+        assert!(
+            after.forward().dot(before.right()) > 0.0,
+            "right looks right"
+        );
+        let turned = turned_about_up(before.up(), before.forward(), after.forward());
+        assert_turn(turned, step.x, steps, fly::LOOK_RADIANS_PER_POINT);
+        // The wheel sets the speed instead of zooming.
+        let exponent = h.state().fly.speed_exponent;
+        h.hover_at(ON_IMAGE);
+        h.event(egui::Event::MouseWheel {
+            unit: egui::MouseWheelUnit::Point,
+            delta: Vec2::new(0.0, fly::WHEEL_POINTS_PER_DOUBLING),
+            phase: egui::TouchPhase::Move,
+            source: egui::MouseWheelSource::Wheel,
+            modifiers: egui::Modifiers::NONE,
+        });
+        for _ in 0..40 {
+            h.step();
+        }
+        assert_eq!(h.state().camera.eye(), after.eye());
+        let doubled = h.state().fly.speed_exponent - exponent;
+        assert!((doubled - 1.0).abs() < 1e-3, "{doubled}");
+    }
+
+    #[test]
+    fn the_fly_toggle_and_the_settings_round_trip() {
+        let mut h = app_harness();
+        h.get_by_label(crate::camera_panel::FLY_LABEL).click();
+        h.step();
+        assert!(h.state().fly.on);
+        h.get_by_label("Orbit").click();
+        h.step();
+        assert!(!h.state().fly.on);
+        fly_on(&mut h);
+        h.key_press(egui::Key::V);
+        h.step();
+        assert!(!h.state().fly.on, "V switches it off again");
+
+        // What is kept between runs reads back, and a file of an older
+        // version (without the fly settings and viewpoints) still reads.
+        let mut viewpoints = BTreeMap::new();
+        viewpoints.insert(
+            PathBuf::from("room.obj"),
+            Viewpoint::of(&scene::default_camera()),
+        );
+        let kept = Persisted {
+            last_file: Some(PathBuf::from("room.obj")),
+            overlays: None,
+            fly: Some(Fly {
+                on: true,
+                speed_exponent: -1.5,
+            }),
+            viewpoints,
+        };
+        let json = serde_json::to_string(&kept).unwrap();
+        let back: Persisted = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.fly, kept.fly);
+        assert_eq!(back.viewpoints, kept.viewpoints);
+        let old: Persisted = serde_json::from_str(r#"{"last_file": "a.obj"}"#).unwrap();
+        assert!(old.fly.is_none() && old.viewpoints.is_empty());
+    }
+
+    #[test]
+    fn the_panel_copies_the_render_command_of_the_view() {
+        let mut h = app_harness();
+        h.step();
+        h.get_by_label("Copy command").click();
+        h.step();
+        let app = h.state();
+        let line = app.copied.clone().expect("copied");
+        let c = &app.camera;
+        let eye = format!("--eye {},{},{}", c.eye().x, c.eye().y, c.eye().z);
+        assert!(line.starts_with("gridtrace render --width "), "{line}");
+        assert!(line.contains(&eye), "{line}");
+        assert!(line.contains("--resolution 8,8,8"), "{line}");
+        let [w, h_px] = app.render_size;
+        assert!(
+            line.contains(&format!("--width {w} --height {h_px}")),
+            "{line}"
+        );
+        let copied = h
+            .output()
+            .platform_output
+            .commands
+            .iter()
+            .any(|c| matches!(c, egui::OutputCommand::CopyText(t) if *t == line));
+        assert!(copied, "the line went to the clipboard");
     }
 
     #[test]

@@ -45,9 +45,36 @@ pub(crate) struct Args {
     /// With --screenshot: fail if not done after this many seconds.
     #[arg(long, default_value_t = 300.0)]
     pub(crate) timeout: f64,
+    /// Camera position, x,y,z, as `gridtrace render --eye` (default: where
+    /// the scene opens).
+    #[arg(long, value_parser = scene::parse_vec3, allow_hyphen_values = true)]
+    pub(crate) eye: Option<[f32; 3]>,
+    /// Point looked at, x,y,z, as `gridtrace render --target`.
+    #[arg(long, value_parser = scene::parse_vec3, allow_hyphen_values = true)]
+    pub(crate) target: Option<[f32; 3]>,
+    /// Up direction, x,y,z (default +y), as `gridtrace render --up`.
+    #[arg(long, value_parser = scene::parse_vec3, allow_hyphen_values = true)]
+    pub(crate) up: Option<[f32; 3]>,
+    /// Vertical field of view in degrees, as `gridtrace render --fov`.
+    #[arg(long, value_parser = scene::parse_fov)]
+    pub(crate) fov: Option<f32>,
+    /// Render N full frames of an orbit in the window, print
+    /// {"frames", "seconds", "fps", ...} as JSON on stdout, and exit.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub(crate) benchmark: Option<u32>,
 }
 
 impl Args {
+    /// The camera given by --eye, --target, --up and --fov.
+    pub(crate) fn camera(&self) -> scene::CameraArgs {
+        scene::CameraArgs {
+            eye: self.eye,
+            target: self.target,
+            up: self.up,
+            fov: self.fov,
+        }
+    }
+
     /// The window size to open with, if one is forced.
     pub(crate) fn window_size(&self) -> Option<[f32; 2]> {
         self.window
@@ -115,5 +142,28 @@ mod tests {
         assert_eq!(args.resolution, Resolution::Cubic(16));
         assert!(Args::try_parse_from(["viewer", "--window", "0x5"]).is_err());
         assert!(Args::try_parse_from(["viewer", "--pick", "1"]).is_err());
+    }
+
+    #[test]
+    fn parses_a_camera_as_gridtrace_render_does() {
+        let args = Args::try_parse_from([
+            "viewer",
+            "--eye",
+            "-0.5,7.25,0",
+            "--target",
+            "1,7.25,0",
+            "--fov",
+            "70",
+            "--benchmark",
+            "20",
+        ])
+        .unwrap();
+        let c = args.camera();
+        assert_eq!(c.eye, Some([-0.5, 7.25, 0.0]));
+        assert_eq!(c.target, Some([1.0, 7.25, 0.0]));
+        assert_eq!((c.up, c.fov), (None, Some(70.0)));
+        assert_eq!(args.benchmark, Some(20));
+        assert!(Args::try_parse_from(["viewer", "--fov", "180"]).is_err());
+        assert!(Args::try_parse_from(["viewer", "--benchmark", "0"]).is_err());
     }
 }

@@ -11,7 +11,11 @@
 //! |---|---|
 //! | `cli` | the command line |
 //! | `app` | the state and the egui UI |
-//! | `controls` | mouse and keys to camera moves |
+//! | `controls` | mouse and keys to camera moves (orbit) |
+//! | `fly` | fly mode: keys move, a drag looks around |
+//! | `viewpoint` | where a scene opens: saved, shared `meta.json`, framed |
+//! | `camera_panel` | the panel's camera section |
+//! | `view_command` | the `gridtrace render` command for the view |
 //! | `scheduler` | progressive passes: preview, then full resolution |
 //! | `worker` | the render thread and the load/build thread |
 //! | `overlay` | the ray's voxel path, grid bounds, voxel wireframe |
@@ -20,11 +24,15 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod app;
+mod camera_panel;
 mod cli;
 mod controls;
 mod dialog;
+mod fly;
 mod overlay;
 mod scheduler;
+mod view_command;
+mod viewpoint;
 mod worker;
 
 use std::sync::{Arc, Mutex, PoisonError};
@@ -65,15 +73,17 @@ fn main() -> Result<()> {
         dithering: false,
         ..eframe::NativeOptions::default()
     };
-    if screenshot.is_some() || args.window.is_some() {
+    if screenshot.is_some() || args.window.is_some() || args.benchmark.is_some() {
         // A size given on the command line wins over the remembered one, and
         // screenshot runs leave the user's remembered state alone.
         options.persist_window = false;
     }
-    if screenshot.is_some() {
+    if screenshot.is_some() || args.benchmark.is_some() {
         options.persistence_path = Some(std::env::temp_dir().join("gridtrace-viewer-screenshot"));
     }
     let startup = Startup {
+        camera: args.camera(),
+        benchmark: args.benchmark,
         scene: args.scene,
         resolution: args.resolution,
         aov: args.aov,

@@ -1,7 +1,8 @@
 //! Whitted-style shading (T. Whitted, "An Improved Illumination Model for
 //! Shaded Display", CACM 1980): at each hit, emission, an ambient term,
-//! Lambert diffuse and a Blinn-Phong highlight from every point light not
-//! blocked by a shadow ray, plus recursively traced mirror reflection and
+//! Lambert diffuse and a Blinn-Phong highlight from every point light (and
+//! the headlight at the eye, for scenes without emitters) not blocked by a
+//! shadow ray, plus recursively traced mirror reflection and
 //! Fresnel-weighted refraction, up to a depth limit.
 //!
 //! Radiometry: the diffuse BRDF is Kd / π and the highlight the normalised
@@ -52,6 +53,8 @@ pub(crate) struct Options {
     pub(crate) refraction: bool,
     /// Bounces allowed after the primary hit.
     pub(crate) max_depth: u32,
+    /// The camera's eye: where the headlight is.
+    pub(crate) eye: Vec3,
 }
 
 /// One primary ray's result.
@@ -168,7 +171,7 @@ impl<'a> Tracer<'a> {
         let opacity = 1.0 - transparency;
         let diffuse = m.diffuse * opacity;
         colour += scene.ambient() * diffuse;
-        colour += self.direct(&s, d, diffuse * std::f32::consts::FRAC_1_PI, &m);
+        colour += self.direct(&s, d, diffuse * std::f32::consts::FRAC_1_PI, &m, depth);
 
         if depth >= self.options.max_depth {
             return colour;
@@ -215,10 +218,11 @@ impl<'a> Tracer<'a> {
         colour
     }
 
-    /// Light from the point lights: `diffuse` (Kd / π, already weighted by
-    /// opacity) plus the highlight, times irradiance, for every light in
-    /// front of the surface and not shadowed.
-    fn direct(&mut self, s: &Surface, d: Vec3, diffuse: Vec3, m: &Shading) -> Vec3 {
+    /// Light from the point lights and the headlight: `diffuse` (Kd / π,
+    /// already weighted by opacity) plus the highlight, times irradiance,
+    /// for every light in front of the surface and not shadowed, at a hit
+    /// `depth` bounces after the primary one.
+    fn direct(&mut self, s: &Surface, d: Vec3, diffuse: Vec3, m: &Shading, depth: u32) -> Vec3 {
         let highlight = m.highlight && m.specular.max_element() > 0.0;
         if !highlight && diffuse.max_element() <= 0.0 {
             return Vec3::ZERO;
@@ -229,25 +233,9 @@ impl<'a> Tracer<'a> {
         for light in scene.lights() {
             let to_light = light.position - s.point;
             let distance_squared = to_light.dot(to_light);
-            let Some(l) = normalize(to_light) else {
+            let Some((brdf, cos)) = reflected(s, d, diffuse, m, highlight, to_light) else {
                 continue;
             };
-            // A light behind the geometric surface cannot reach it, whatever
-            // the interpolated normal says.
-            if l.dot(s.geometric) <= 0.0 {
-                continue;
-            }
-            let cos = l.dot(s.shading);
-            if cos <= 0.0 {
-                continue;
-            }
-            let mut brdf = diffuse;
-            if highlight {
-                let c = normalize(l - d).map_or(0.0, |h| h.dot(s.shading));
-                if c > 0.0 {
-                    brdf += m.specular * (m.highlight_norm * c.powf(m.shininess));
-                }
-            }
             let contribution = brdf * light.intensity * (cos / distance_squared);
             if !contribution.is_finite() || contribution.max_element() <= 0.0 {
                 continue;
@@ -261,8 +249,62 @@ impl<'a> Tracer<'a> {
             }
             sum += contribution;
         }
+        let headlight = scene.headlight();
+        if headlight.max_element() > 0.0 {
+            let eye = self.options.eye;
+            // Irradiance π · headlight at any distance: a white Lambertian
+            // surface facing the eye reflects radiance `headlight`.
+            let contribution = reflected(s, d, diffuse, m, highlight, eye - s.point)
+                .map(|(brdf, cos)| brdf * headlight * (cos * std::f32::consts::PI))
+                .filter(|c| c.is_finite() && c.max_element() > 0.0);
+            if let Some(contribution) = contribution {
+                // A primary hit is the closest thing on the segment from the
+                // eye, so nothing blocks the headlight there; only the hits
+                // of reflected and refracted rays need a shadow ray.
+                let visible = depth == 0 || !self.options.shadows || {
+                    let origin = *from.get_or_insert_with(|| {
+                        offset_ray_origin(s.point, s.geometric, s.magnitude)
+                    });
+                    !self.occluded(origin, eye)
+                };
+                if visible {
+                    sum += contribution;
+                }
+            }
+        }
         sum
     }
+}
+
+/// The BRDF and cos θ at surface `s` seen along unit `d`, for light
+/// arriving from `to_light` (not normalised): `None` if the light is behind
+/// the geometric or the shading normal.
+fn reflected(
+    s: &Surface,
+    d: Vec3,
+    diffuse: Vec3,
+    m: &Shading,
+    highlight: bool,
+    to_light: Vec3,
+) -> Option<(Vec3, f32)> {
+    let l = normalize(to_light)?;
+    // A light behind the geometric surface cannot reach it, whatever the
+    // interpolated normal says.
+    if l.dot(s.geometric) <= 0.0 {
+        return None;
+    }
+    let cos = l.dot(s.shading);
+    if cos <= 0.0 {
+        return None;
+    }
+    let mut brdf = diffuse;
+    if highlight {
+        let c = normalize(l - d).map_or(0.0, |h| h.dot(s.shading));
+        if c > 0.0 {
+            brdf += m.specular * (m.highlight_norm * c.powf(m.shininess));
+        }
+    }
+    Some((brdf, cos))
 }
 
 /// A counter as `u32`, held at `u32::MAX`.

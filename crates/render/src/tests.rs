@@ -664,3 +664,87 @@ fn mismatched_grids_are_refused() {
         })
     ));
 }
+
+/// A closed cube, faces wound outwards, no materials: a building seen from
+/// inside, with no emitters.
+const CLOSED_CUBE: &str = "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\n\
+    v -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n\
+    f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 4 8 7 3\nf 1 5 8 4\nf 2 3 7 6\n";
+
+#[test]
+fn the_default_lighting_lights_a_closed_room_from_inside() {
+    let mesh = mesh_of(CLOSED_CUBE, "");
+    let scene = Scene::new(grid_of(&mesh, false), mesh).unwrap();
+    assert_eq!(scene.lights().len(), 1, "the light placed from the box");
+    assert_eq!(scene.headlight(), Vec3::splat(scene::HEADLIGHT_EXPOSURE));
+    // Inside, looking at the far wall face on: the box's light is outside
+    // the closed cube and shadowed; the headlight alone lights the wall
+    // (a Lambertian Kd seen face on reflects Kd · headlight), plus ambient.
+    let camera = Camera::new(
+        Vec3::new(0.0, 0.0, 0.5),
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::Y,
+        20.0,
+    )
+    .unwrap();
+    let kd = scene::DEFAULT_DIFFUSE;
+    let expected = (scene.ambient() + scene.headlight()) * kd;
+    // Pixel centre (1.5, 1.5) of 4 × 4 is off axis by a fraction of a
+    // degree; cos θ of it is 1 to 1e-4.
+    let frame = run(&scene, &camera, &settings(4, 4));
+    let got = pixel(&frame, 1, 1);
+    assert!(close(got, expected, 1e-3), "{got} vs {expected}");
+    assert!(got.x > 0.3, "lit, not just ambient: {got}");
+    // The headlight needs no shadow ray for a primary hit: with no
+    // reflections, shadows on, one shadow ray per pixel (the box's light).
+    let s = RenderSettings {
+        reflections: false,
+        ..settings(4, 4)
+    };
+    assert_eq!(run(&scene, &camera, &s).totals.rays, 16 * 2);
+    // Explicit lights replace the default lighting, headlight included.
+    let lit = scene.clone().with_lights(Vec::new());
+    assert_eq!(lit.headlight(), Vec3::ZERO);
+    let dark = run(&lit, &camera, &settings(4, 4));
+    assert_eq!(pixel(&dark, 1, 1), Vec3::ZERO);
+    // A scene with emitters has no headlight.
+    let cornell = scene::default_scene(&LoadOptions::TRIANGLES).unwrap();
+    let with_emitters = Scene::new(grid_of(&cornell, false), cornell).unwrap();
+    assert_eq!(with_emitters.headlight(), Vec3::ZERO);
+}
+
+#[test]
+fn the_headlight_is_shadowed_for_reflected_hits() {
+    // A mirror floor; the eye at (0, 1, 2) looks at its centre, whose
+    // reflection shows a grey wall at z = -2, facing the eye, at (0, 1, -2).
+    // A panel at z = 0 between y 0.7 and 1.3 hides that point of the wall
+    // from the eye: the headlight cannot reach it, and its shadow ray (the
+    // hit is a reflected ray's, not a primary one) must say so.
+    let obj = "mtllib t.mtl\n\
+        v -4 0 -4\nv 4 0 -4\nv 4 0 4\nv -4 0 4\n\
+        v -1 0 -2\nv 1 0 -2\nv 1 3 -2\nv -1 3 -2\n\
+        v -1 0.7 0\nv 1 0.7 0\nv 1 1.3 0\nv -1 1.3 0\n\
+        usemtl mirror\nf 1 4 3\nf 1 3 2\n\
+        usemtl grey\nf 5 6 7\nf 5 7 8\nf 9 10 11\nf 9 11 12\n";
+    let mtl = "newmtl mirror\nKd 0 0 0\nKs 1 1 1\nNs 100\nillum 3\n\
+        newmtl grey\nKd 0.5 0.5 0.5\nKs 0 0 0\nillum 1\n";
+    let mesh = mesh_of(obj, mtl);
+    let headlight = Vec3::splat(0.4);
+    let scene = Scene::new(grid_of(&mesh, false), mesh)
+        .unwrap()
+        .with_lights(Vec::new())
+        .with_headlight(headlight);
+    assert_eq!(scene.ambient(), Vec3::ZERO);
+    let camera = Camera::new(Vec3::new(0.0, 1.0, 2.0), Vec3::ZERO, Vec3::Y, 10.0).unwrap();
+    // The centre pixel of 3 × 3 is the axis ray.
+    let shadowed = pixel(&run(&scene, &camera, &settings(3, 3)), 1, 1);
+    assert!(shadowed.max_element() < 1e-6, "{shadowed}");
+    let no_shadows = RenderSettings {
+        shadows: false,
+        ..settings(3, 3)
+    };
+    // Unshadowed: the wall, face on to the eye, reflects Kd · headlight,
+    // and the mirror passes all of it.
+    let unshadowed = pixel(&run(&scene, &camera, &no_shadows), 1, 1);
+    assert!(close(unshadowed, headlight * 0.5, 1e-4), "{unshadowed}");
+}

@@ -121,6 +121,7 @@ pub fn render(
         reflections: settings.reflections,
         refraction: settings.refraction,
         max_depth: settings.max_depth.min(MAX_DEPTH_LIMIT),
+        eye: camera.eye(),
     };
     // One scratch per worker thread, reused tile after tile: a scratch's
     // mailboxes hold a record per primitive, too much to allocate per tile.

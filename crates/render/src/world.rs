@@ -1,6 +1,7 @@
 //! What rendering needs besides the camera: the grid to trace, the mesh it
 //! was built from (for materials, vertex normals and faces), point lights,
-//! an ambient level and a background colour; and the surface at a hit.
+//! a headlight, an ambient level and a background colour; and the surface
+//! at a hit.
 //!
 //! Not from the paper. Invariants of a [`Scene`]: every primitive number of
 //! the grid is a number of the mesh ([`scene::Mesh::primitive`]): a
@@ -14,7 +15,8 @@ use std::sync::Arc;
 use glam::{DVec3, Vec3};
 use grid_core::{Aabb, Grid, Hit};
 use scene::{
-    Material, Mesh, MeshGrid, MeshPrimitive, PointLight, default_light, lights_from_emitters,
+    HEADLIGHT_EXPOSURE, Material, Mesh, MeshGrid, MeshPrimitive, PointLight, default_light,
+    lights_from_emitters,
 };
 
 use crate::optics::normalize;
@@ -196,6 +198,8 @@ pub struct Scene {
     polygon_centroids: Vec<DVec3>,
     /// One per mesh material, then a default for out-of-range indices.
     materials: Vec<Shading>,
+    /// The headlight's radiance factor (see [`Scene::headlight`]).
+    headlight: Vec3,
     ambient: Vec3,
     background: Vec3,
 }
@@ -209,6 +213,7 @@ impl fmt::Debug for Scene {
             .field("polygons", &self.grid.polygons().len())
             .field("mesh", &self.mesh)
             .field("lights", &self.lights)
+            .field("headlight", &self.headlight)
             .field("ambient", &self.ambient)
             .field("background", &self.background)
             .finish_non_exhaustive()
@@ -221,9 +226,11 @@ impl Scene {
     /// their protocol numbers, faces traced as polygons by
     /// [`scene::Mesh::polygon_number`]), as [`MeshGrid`] builds it. Lights:
     /// one per emissive material ([`lights_from_emitters`]), or if there is
-    /// none, [`default_light`] for the grid's box. Ambient level from the
-    /// lights (see [`Scene::with_lights`]), background
-    /// [`DEFAULT_BACKGROUND`].
+    /// none, the default lighting: [`default_light`] for the grid's box and
+    /// a headlight at the eye of [`HEADLIGHT_EXPOSURE`] (see
+    /// [`Scene::headlight`]), so that a camera inside a closed building
+    /// still sees what it looks at. Ambient level from the point lights
+    /// (see [`Scene::with_lights`]), background [`DEFAULT_BACKGROUND`].
     ///
     /// # Errors
     /// [`SceneMismatch`] if a primitive's number names nothing of its kind
@@ -266,8 +273,10 @@ impl Scene {
         materials.push(Shading::new(&Material::default()));
 
         let mut lights = lights_from_emitters(&mesh);
+        let mut headlight = Vec3::ZERO;
         if lights.is_empty() {
             lights.push(default_light(grid.spec().bounds()));
+            headlight = Vec3::splat(HEADLIGHT_EXPOSURE);
         }
         let scene = Scene {
             grid,
@@ -279,10 +288,11 @@ impl Scene {
             polygon_magnitudes,
             polygon_centroids,
             materials,
+            headlight: Vec3::ZERO,
             ambient: Vec3::ZERO,
             background: DEFAULT_BACKGROUND,
         };
-        Ok(scene.with_lights(lights))
+        Ok(scene.with_lights(lights).with_headlight(headlight))
     }
 
     /// The scene of a grid built by [`MeshGrid`] from `mesh`.
@@ -297,7 +307,9 @@ impl Scene {
     }
 
     /// Replaces the lights (lights with a non-finite position or intensity
-    /// are dropped; no lights at all is allowed) and sets the ambient level
+    /// are dropped; no lights at all is allowed), switches the headlight
+    /// off (the lights given are all there is; [`Scene::with_headlight`]
+    /// afterwards adds it back) and sets the ambient level
     /// to 8% of the light a white surface facing each light at the scene
     /// centre would receive, so it follows the lights' brightness. Call
     /// [`Scene::with_ambient`] afterwards to choose another.
@@ -307,6 +319,17 @@ impl Scene {
             .filter(|l| l.position.is_finite() && l.intensity.is_finite())
             .collect();
         self.ambient = auto_ambient(&self.lights, self.grid.spec().bounds());
+        self.headlight = Vec3::ZERO;
+        self
+    }
+
+    /// Sets the headlight: a light at the camera's eye whose irradiance
+    /// does not fall off with distance, so that a white Lambertian surface
+    /// facing the eye reflects radiance `headlight` (per channel) from it,
+    /// wherever the camera is. Zero switches it off. Non-finite or negative
+    /// components become 0.
+    pub fn with_headlight(mut self, headlight: Vec3) -> Scene {
+        self.headlight = finite_non_negative(headlight);
         self
     }
 
@@ -337,6 +360,12 @@ impl Scene {
     /// The lights.
     pub fn lights(&self) -> &[PointLight] {
         &self.lights
+    }
+
+    /// The headlight's radiance factor (zero: none), see
+    /// [`Scene::with_headlight`].
+    pub fn headlight(&self) -> Vec3 {
+        self.headlight
     }
 
     /// The ambient radiance factor.

@@ -4,8 +4,9 @@
 //! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `mesh` and
 //! `material` are what they produce), the step from a loaded mesh to a grid at the
 //! resolution the cost model picks (`prepare`, which calls `grid-build`),
-//! and what a renderer needs besides: cameras (`camera`) and point lights
-//! (`light`). Depends on `grid-core` and `grid-build`; never on egui, image
+//! and what a renderer needs besides: cameras (`camera`, and `camera_args`
+//! for the `--eye`/`--target`/`--up`/`--fov` flags both apps take) and
+//! point lights (`light`). Depends on `grid-core` and `grid-build`; never on egui, image
 //! or clap.
 //!
 //! OBJ and MTL text is read by our own single-pass parser rather than by
@@ -32,6 +33,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod camera;
+mod camera_args;
 mod default_scene;
 mod error;
 mod lexer;
@@ -43,9 +45,10 @@ mod obj;
 mod prepare;
 
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
+pub use camera_args::{CameraArgs, parse_fov, parse_vec3};
 pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
 pub use error::{IndexKind, LoadWarning, ParseErrorKind, SceneError};
-pub use light::{PointLight, default_light, lights_from_emitters};
+pub use light::{HEADLIGHT_EXPOSURE, PointLight, default_light, lights_from_emitters};
 pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, MeshPrimitive, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};

@@ -1,5 +1,6 @@
-//! Point lights: those standing in for a scene's emissive surfaces, and a
-//! default one for scenes that have none.
+//! Point lights: those standing in for a scene's emissive surfaces, and the
+//! default lighting for scenes that have none (a light placed from the
+//! scene's box, and a headlight at the eye, [`HEADLIGHT_EXPOSURE`]).
 //!
 //! Not from the paper (which shades nothing); Whitted's 1980 model lights a
 //! scene with point sources, which is what a renderer of the paper's era and
@@ -24,7 +25,17 @@ const DEFAULT_LIGHT_DIRECTION: DVec3 = DVec3::new(0.6, 1.8, 1.4);
 /// centre: a white Lambertian surface there facing the light reflects
 /// radiance 1, display white, so a typical surface (grey, at an angle) lands
 /// in the middle of the display range.
-const DEFAULT_LIGHT_EXPOSURE: f64 = 1.0;
+const DEFAULT_LIGHT_EXPOSURE: f64 = 0.6;
+
+/// The headlight of a scene without emitters: radiance a white Lambertian
+/// surface facing the eye reflects from a light at the eye whose
+/// irradiance does not fall off with distance (as CAD viewers' camera
+/// lights do). Together with [`default_light`] (0.6) and the renderer's
+/// ambient term it keeps a white surface facing both near display white,
+/// and it lights whatever the camera sees wherever the camera stands:
+/// inside a closed building the light placed from the box reaches nothing,
+/// the headlight everything visible.
+pub const HEADLIGHT_EXPOSURE: f32 = 0.4;
 
 /// Half-diagonal used by [`default_light`] for a box of zero size, relative
 /// to the magnitude of its coordinates (or absolute at the origin), as
@@ -82,11 +93,11 @@ pub fn lights_from_emitters(mesh: &Mesh) -> Vec<PointLight> {
         .collect()
 }
 
-/// The light for a scene without emitters: above, in front of and a little
-/// to the right of `bounds` (at about twice its size from the centre), with
-/// an intensity that grows with the square of the box's size so that the
-/// image is equally well exposed at any scale (see
-/// `DEFAULT_LIGHT_EXPOSURE`). White.
+/// The point light for a scene without emitters (beside the headlight,
+/// [`HEADLIGHT_EXPOSURE`]): above, in front of and a little to the right
+/// of `bounds` (at about twice its size from the centre), with an intensity
+/// that grows with the square of the box's size so that the image is
+/// equally well exposed at any scale (see `DEFAULT_LIGHT_EXPOSURE`). White.
 pub fn default_light(bounds: Aabb) -> PointLight {
     let (min, max) = (bounds.min().as_dvec3(), bounds.max().as_dvec3());
     let centre = (min + max) * 0.5;
