@@ -6,6 +6,7 @@ use analysis::Experiment;
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use grid_build::Resolution;
+use grid_build::{NestedOptions, SubdivisionRule};
 use grid_core::{Layout, Structure};
 
 /// Ray tracing on a uniform grid (Cleary & Wyvill 1988).
@@ -56,11 +57,20 @@ pub enum Command {
 /// How the grid is built.
 #[derive(Args, Debug, Clone)]
 pub struct GridArgs {
-    /// Structure: uniform (the paper's grid, one resolution everywhere) or
-    /// nested (a coarser uniform top level whose voxels the cost model cuts
-    /// into sub-grids of their own resolution).
-    #[arg(long, value_enum, default_value_t = StructureArg::Uniform)]
+    /// Structure: auto (nested for scenes of 32768 primitives and more,
+    /// where it measured faster; uniform below), uniform (the paper's grid,
+    /// one resolution everywhere) or nested (a coarser uniform top level
+    /// whose voxels the cost model cuts into sub-grids of their own
+    /// resolution).
+    #[arg(long, value_enum, default_value_t = StructureArg::Auto)]
     pub structure: StructureArg,
+    /// How a nested grid's levels are sized: cost (the paper's model, (10),
+    /// applied to each top voxel alone; the top level 8× coarser than the
+    /// best uniform grid) or density (Kalojanov et al.'s two-level grid at
+    /// hagrid's defaults: 0.12 top voxels per primitive, 2.4 sub-voxels per
+    /// primitive a top voxel lists).
+    #[arg(long, value_enum, default_value_t = NestedRuleArg::Cost)]
+    pub nested_rule: NestedRuleArg,
     /// Grid resolution: auto (the paper's cost model), n (about n³ cubic voxels) or nx,ny,nz
     /// (a nested grid's top level).
     #[arg(long, default_value = "auto")]
@@ -79,10 +89,24 @@ pub struct GridArgs {
 }
 
 impl GridArgs {
-    pub fn structure(&self) -> Structure {
+    /// The structure for a scene of `primitives` primitives.
+    pub fn structure(&self, primitives: usize) -> Structure {
         match self.structure {
+            StructureArg::Auto => scene::default_structure(primitives),
             StructureArg::Uniform => Structure::Uniform,
             StructureArg::Nested => Structure::Nested,
+        }
+    }
+
+    /// The nested grid's shape for `--nested-rule`.
+    pub fn nested(&self) -> NestedOptions {
+        let rule = match self.nested_rule {
+            NestedRuleArg::Cost => SubdivisionRule::CostModel,
+            NestedRuleArg::Density => SubdivisionRule::HAGRID_DENSITY,
+        };
+        NestedOptions {
+            rule,
+            ..NestedOptions::default()
         }
     }
 
@@ -96,8 +120,15 @@ impl GridArgs {
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StructureArg {
+    Auto,
     Uniform,
     Nested,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NestedRuleArg {
+    Cost,
+    Density,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -204,6 +235,10 @@ pub struct TraceArgs {
     /// Occlusion rays: any hit ends the ray (the hit file then gives t = 0 for occluded rays).
     #[arg(long)]
     pub any_hit: bool,
+    /// Trace every ray alone, in file order, instead of grouping coherent
+    /// rays into packets (the hits are the same either way).
+    #[arg(long)]
+    pub no_packets: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,

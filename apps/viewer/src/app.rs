@@ -19,7 +19,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
-use std::time::Instant;
 
 use anyhow::{Context, Result};
 use eframe::egui::{
@@ -31,6 +30,7 @@ use grid_build::{BuildProgress, Resolution};
 use render::{Aov, MAX_DEPTH_LIMIT, RenderSettings, Scene, Totals, heat_colour};
 use scene::{Camera, CameraArgs, Mesh, SceneStats};
 use serde::{Deserialize, Serialize};
+use web_time::Instant;
 
 use crate::camera_panel::camera_section;
 use crate::controls::{self, ViewSize, ZOOM_PER_POINT};
@@ -300,6 +300,9 @@ pub(crate) struct ViewerApp {
     /// The last command line copied.
     copied: Option<String>,
     benchmark: Option<Benchmark>,
+    /// The browser's file picker and dropped files.
+    #[cfg(target_arch = "wasm32")]
+    uploads: crate::upload::Uploads,
 }
 
 impl ViewerApp {
@@ -329,6 +332,8 @@ impl ViewerApp {
         startup: Startup,
         outcome: Arc<Mutex<Option<Result<(), String>>>>,
     ) -> Result<ViewerApp> {
+        #[cfg(target_arch = "wasm32")]
+        let uploads = crate::upload::Uploads::new(&ctx);
         let notify: Notify = Arc::new(move || ctx.request_repaint());
         let worker = RenderWorker::start(notify.clone())?;
         let mut builder = BuildWorker::start(notify)?;
@@ -414,6 +419,8 @@ impl ViewerApp {
             startup_camera: Some(startup.camera),
             copied: None,
             benchmark,
+            #[cfg(target_arch = "wasm32")]
+            uploads,
         })
     }
 
@@ -623,7 +630,17 @@ impl ViewerApp {
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        // A browser gives dropped and picked files as names and bytes, read
+        // asynchronously, not as paths.
+        #[cfg(target_arch = "wasm32")]
+        match self.uploads.poll(ctx) {
+            Some(Ok(upload)) => self.open(Source::Upload(Arc::new(upload))),
+            Some(Err(e)) => self.error = Some(e),
+            None => {}
+        }
+        #[cfg(not(target_arch = "wasm32"))]
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        #[cfg(not(target_arch = "wasm32"))]
         if let Some(file) = dropped.first() {
             let path = file.path().to_path_buf();
             if path.as_os_str().is_empty() {
@@ -828,7 +845,13 @@ impl ViewerApp {
     fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, rect: Rect, ppp: f32) {
         let shift = ui.input(|i| i.modifiers.shift);
         let delta = response.drag_delta();
-        if self.fly.on && response.dragged_by(PointerButton::Primary) {
+        // Two fingers on a touch screen pan (a pinch zooms, through
+        // `zoom_delta` below); the first finger's drag is then no orbit.
+        let touch = ui.input(|i| i.multi_touch());
+        if let Some(t) = touch.filter(|_| response.hovered() || response.dragged()) {
+            let d = t.translation_delta;
+            controls::pan(&mut self.camera, self.view, d.x, d.y);
+        } else if self.fly.on && response.dragged_by(PointerButton::Primary) {
             // Mouse look while the button is held; Shift flies faster.
             fly::look(&mut self.camera, delta.x, delta.y);
         } else if response.dragged_by(PointerButton::Primary) && !shift {
@@ -932,6 +955,7 @@ impl ViewerApp {
             ui.label("Wheel: zoom towards the cursor · F: frame all · R: reset view");
             ui.label("V: fly mode · WASD/arrows: move · Q/E or Ctrl/Space: down/up");
             ui.label("Fly: left drag looks around · wheel: speed · Shift: faster");
+            ui.label("Touch: one finger orbits, two pan, a pinch zooms");
             ui.label("Click: show that pixel's ray through the grid, then orbit to see it");
             ui.label("Drop an .obj file on the window to open it");
         });
@@ -940,8 +964,10 @@ impl ViewerApp {
     fn file_section(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             if ui.button("Open…").clicked() {
-                let near = self.last_file.clone();
-                self.dialog.show_at(near.as_deref());
+                #[cfg(target_arch = "wasm32")]
+                self.uploads.pick();
+                #[cfg(not(target_arch = "wasm32"))]
+                self.dialog.show_at(self.last_file.clone().as_deref());
             }
             if ui.button("Built-in scene").clicked() {
                 self.open(Source::BuiltIn);
@@ -1169,8 +1195,8 @@ impl ViewerApp {
             window: [image.size[0] as u32, image.size[1] as u32],
             image_rect: s.rect_px,
             scene: self.current.as_ref().and_then(|c| match &c.source {
-                Source::BuiltIn => None,
                 Source::File(p) => Some(p.display().to_string()),
+                _ => None,
             }),
             eye: c.eye().to_array(),
             target: c.target().to_array(),

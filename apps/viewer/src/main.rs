@@ -18,6 +18,9 @@
 //! | `view_command` | the `gridtrace render` command for the view |
 //! | `scheduler` | progressive passes: preview, then full resolution |
 //! | `worker` | the render thread and the load/build thread |
+//! | `slices` | the same two workers on a web page, without threads |
+//! | `upload` | the browser's file picker and dropped files (web) |
+//! | `web` | the page's entry point and what it tells its test (web) |
 //! | `overlay` | the ray's voxel path, grid bounds, voxel wireframe |
 //! | `dialog` | the in-window "Open scene" file browser |
 
@@ -25,28 +28,44 @@
 
 mod app;
 mod camera_panel;
+#[cfg(not(target_arch = "wasm32"))]
 mod cli;
 mod controls;
 mod dialog;
 mod fly;
 mod overlay;
 mod scheduler;
+#[cfg(target_arch = "wasm32")]
+mod slices;
+#[cfg(target_arch = "wasm32")]
+mod upload;
 mod view_command;
 mod viewpoint;
+#[cfg(target_arch = "wasm32")]
+mod web;
 mod worker;
 
-use std::sync::{Arc, Mutex, PoisonError};
-
-use anyhow::{Result, anyhow};
-use clap::Parser;
-use eframe::egui;
-
-use crate::app::{ScreenshotPlan, Startup, ViewerApp};
-use crate::cli::Args;
+#[cfg(not(target_arch = "wasm32"))]
+use {
+    crate::app::{ScreenshotPlan, Startup, ViewerApp},
+    crate::cli::Args,
+    anyhow::{Result, anyhow},
+    clap::Parser,
+    eframe::egui,
+    std::sync::{Arc, Mutex, PoisonError},
+};
 
 /// The name eframe keeps the window size and settings under.
+#[cfg(not(target_arch = "wasm32"))]
 const APP_NAME: &str = "gridtrace-viewer";
 
+/// On a web page: wasm-bindgen calls this when the module is loaded.
+#[cfg(target_arch = "wasm32")]
+fn main() {
+    web::start();
+}
+
+#[cfg(not(target_arch = "wasm32"))]
 fn main() -> Result<()> {
     let args = Args::parse();
     let screenshot = args.screenshot.clone().map(|path| ScreenshotPlan {

@@ -29,7 +29,9 @@
 //! and handed over as [`VoxelLists`], with the caller's number of each
 //! primitive ([`Grid::with_ids`]: a [`Hit`] names the caller's primitive,
 //! whatever order the grid stores them in); [`Grid::to_bytes`] and
-//! [`Grid::from_bytes`] move a built grid to a device.
+//! [`Grid::from_bytes`] move a built grid to a device,
+//! which can also trace the bytes where they lie, in flash, with no copy and
+//! no heap ([`GridView::in_place`], [`ScratchView::with_buffer`]).
 //!
 //! Module map beyond the paper's mechanisms: `grid` (the [`Grid`] type and
 //! its queries), `lists` and `refs` (the lists as built and as traced),
@@ -80,6 +82,9 @@ mod lists;
 mod mailbox;
 mod nested;
 mod overlap;
+mod packet;
+mod packet_lanes;
+mod packet_order;
 mod polygon;
 mod query;
 mod ray;
@@ -96,13 +101,16 @@ pub use bytes::DEFAULT_LOAD_LIMIT;
 pub use diagnostic::VoxelVisit;
 pub use error::GridError;
 pub use fixed::{FRACTION_BITS, WALK_RESOLUTION};
-pub use grid::{Grid, MemoryBytes, Structure};
+pub use grid::{Grid, GridView, MemoryBytes, Structure};
 pub use lists::{Layout, NestedLists, VoxelLists};
+pub use mailbox::SignatureRecord;
 pub use overlap::triangle_box_overlap;
+pub use packet::PACKET_RAYS;
+pub use packet_order::packet_key;
 pub use polygon::Polygon;
 pub use query::Hit;
 pub use ray::Ray;
-pub use scratch::Scratch;
+pub use scratch::{Scratch, ScratchView};
 pub use spec::{
     Aabb, GridSpec, MAX_AXIS_RESOLUTION, MAX_SUBDIVISION_LOG2, MAX_VOXELS, OVERLAP_MARGIN, SubGrid,
 };

@@ -262,6 +262,21 @@ impl ShearedRay {
         ray
     }
 
+    /// The per-ray scalars of the four-lane prefilter, for tests that put
+    /// rays rather than triangles in the lanes (`packet_lanes`): the
+    /// origin on the axes kx, ky, kz, the shear Sx, Sy, the box bound, the
+    /// axes themselves, and σ of the error bound ([`error_bound`]).
+    #[inline]
+    pub(crate) fn lane_constants(&self) -> ([f32; 3], [f32; 2], f32, [usize; 3], f32) {
+        (
+            self.o.map(|o| o.x),
+            self.s.map(|s| s.x),
+            self.box_bound.x,
+            self.k,
+            self.sigma.x,
+        )
+    }
+
     /// Woop et al.'s `A = V − O; Ax = A[kx] − Sx·A[kz]` (and y) for four
     /// points side by side in SIMD lanes, given their coordinates on the
     /// ray-space axes kx, ky, kz: the sheared x and y, and for the error
@@ -292,10 +307,19 @@ impl ShearedRay {
     /// `|x| + |y|` and `|az|` over its vertices (per lane).
     #[inline]
     fn bound(&self, rho: Vec4, z: Vec4) -> Vec4 {
-        let n = (rho + self.sigma * z) + Vec4::splat(MAGNITUDE_FLOOR);
-        let r = rho + n * SHEAR_ERROR;
-        (r * n) * EDGE_ERROR
+        error_bound(rho, z, self.sigma)
     }
+}
+
+/// The error bound T of [`EDGE_ERROR`] per lane from a triangle's largest
+/// `|x| + |y|` and `|az|` over its vertices and the ray's σ (a lane's own
+/// σ when the lanes hold different rays, `packet_lanes`): one home for
+/// the operations, so every form of the test computes the same bits.
+#[inline(always)]
+pub(crate) fn error_bound(rho: Vec4, z: Vec4, sigma: Vec4) -> Vec4 {
+    let n = (rho + sigma * z) + Vec4::splat(MAGNITUDE_FLOOR);
+    let r = rho + n * SHEAR_ERROR;
+    (r * n) * EDGE_ERROR
 }
 
 /// The largest of lanes 0, 1 and 2, in each of them (lane 3 is not used):
@@ -360,11 +384,13 @@ pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -
 /// the error bound on opposite sides of zero).
 ///
 /// Lane i computes exactly the f32 operations, in the same order, that
-/// [`intersect`] computes for triangle i, and rejects on its first rule
-/// (the ray's bound for its whole box, [`ShearedRay::within`]), so it
-/// clears a bit only when [`intersect`] would return None without the
-/// exact path; every other lane goes to [`intersect`] itself, which keeps
-/// the whole test exact and the hits bit-identical.
+/// [`intersect`] computes for triangle i, and rejects by its two rules
+/// (the ray's bound for its whole box, then for the lanes that leaves the
+/// triangle's own bound, which the box bound never contradicts: it is at
+/// least as large), so it clears a bit only when
+/// [`intersect`] would return None without the exact path; every other
+/// lane goes to [`intersect`] itself, which keeps the whole test exact and
+/// the hits bit-identical.
 #[inline]
 pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     let [kx, ky, kz] = ray.k;
@@ -375,21 +401,54 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
     let lanes =
         |j: usize, k: usize| Vec4::new(at(&a[j], k), at(&b[j], k), at(&c[j], k), at(&d[j], k));
     let sheared = |j: usize| ray.shear_lanes(lanes(j, kx), lanes(j, ky), lanes(j, kz));
-    let [[x0, y0, ..], [x1, y1, ..], [x2, y2, ..]] = [sheared(0), sheared(1), sheared(2)];
+    candidate_lanes(
+        [sheared(0), sheared(1), sheared(2)],
+        ray.box_bound,
+        ray.sigma,
+    )
+}
+
+/// [`candidates4`]'s two rules per lane, from the three sheared vertices
+/// (`v[j] = [x, y, |x| + |y|, |az|]` of vertex j, as `shear_lanes` gives
+/// them), the box bound and σ per lane: the edge functions U, V, W as
+/// `intersect` computes them (edge p→q gives q.x·p.y − q.y·p.x), and a bit
+/// set unless det is finite and two of them lie beyond the bound on
+/// opposite sides of zero, first by the box bound, then by the triangle's
+/// own ([`error_bound`]). The lanes hold four triangles against one ray
+/// (`candidates4`) or one triangle against four rays (`packet_lanes`);
+/// either way a cleared bit is a lane `intersect` rejects too.
+#[inline(always)]
+pub(crate) fn candidate_lanes(v: [[Vec4; 4]; 3], box_bound: Vec4, sigma: Vec4) -> u32 {
+    let [[x0, y0, r0, z0], [x1, y1, r1, z1], [x2, y2, r2, z2]] = v;
     // U, V, W as in `intersect`: edge p→q gives q.x·p.y − q.y·p.x.
     let eu = x2 * y1 - y2 * x1;
     let ev = x0 * y2 - y0 * x2;
     let ew = x1 * y0 - y1 * x0;
     let det = eu + ev + ew;
     let finite = det.abs().cmplt(Vec4::INFINITY);
-    // The ray's bound for its whole box: looser than a triangle's own, so
-    // a few certain misses more go on to `intersect`, but free here.
-    let bound = ray.box_bound;
-    let below = -bound;
-    let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
-    let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
-    let rejected = finite & positive & negative;
-    !rejected.bitmask() & 0b1111
+    let rejected_by = |bound: Vec4| {
+        let below = -bound;
+        let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
+        let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
+        (finite & positive & negative).bitmask() & 0b1111
+    };
+    // First the ray's bound for its whole box ([`ShearedRay::within`]),
+    // which costs nothing here and rejects most lists of a ray that starts
+    // near the mesh (a bounce or shadow ray).
+    let rejected = rejected_by(box_bound);
+    if rejected == 0b1111 {
+        return 0;
+    }
+    // Then each triangle's own bound, exactly as `intersect` computes it
+    // (max is exact, so the order of the three does not matter). The box
+    // bound grows with the box's distance from the origin, a triangle's
+    // own with its distance from the ray: from a camera far from a fine
+    // mesh, the box bound alone would send most certain misses on to
+    // `intersect` (bunny primary rays: 32.1M instructions, against 23.1M
+    // before the exact decisions; 26.1M with this second rule, bounce
+    // rays 91.3M → 92.4M, shadow rays unchanged at 75.8M).
+    let own = error_bound(r0.max(r1).max(r2), z0.max(z1).max(z2), sigma);
+    !(rejected | rejected_by(own)) & 0b1111
 }
 
 /// The exact decision, for a triangle some edge function of which lies
@@ -618,8 +677,8 @@ mod tests {
         }
 
         /// The four-lane prefilter rejects exactly the lanes whose edge
-        /// functions are beyond the ray's box bound on both sides of zero
-        /// (same operations, same bits as the one-lane test), the box bound
+        /// functions are beyond the triangle's own bound on both sides of
+        /// zero (same operations, same bits as the one-lane test), the box bound
         /// covers every triangle in the box (it is at least each one's own
         /// bound), and what it rejects are exact misses: it never rejects a
         /// triangle the one-lane test hits or sends to the exact path.
@@ -645,9 +704,12 @@ mod tests {
             for (i, t) in tris.iter().enumerate() {
                 let (e, own) = scalar_edges(&ray, t);
                 prop_assert!(b >= own || b.is_nan() || own.is_nan(), "box bound {} below {}", b, own);
+                // The box bound is a shortcut: it is at least the own
+                // bound, so what it rejects the own bound rejects too, and
+                // the lanes rejected are exactly the own bound's.
                 let det = e[0] + e[1] + e[2];
-                let positive = e.iter().any(|&x| x > b);
-                let negative = e.iter().any(|&x| x < -b);
+                let positive = e.iter().any(|&x| x > own);
+                let negative = e.iter().any(|&x| x < -own);
                 let rejected = det.is_finite() && positive && negative;
                 prop_assert_eq!(mask >> i & 1 == 0, rejected, "lane {}", i);
                 if rejected {

@@ -1,7 +1,8 @@
 //! # scene
 //!
 //! Everything between a model file and a traceable grid: OBJ/MTL loading
-//! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `mesh` and
+//! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `bundle`
+//! finds the OBJ and its MTL files among files held in memory; `mesh` and
 //! `material` are what they produce), the step from a loaded mesh to a grid at the
 //! resolution the cost model picks (`prepare`, which calls `grid-build`),
 //! and what a renderer needs besides: cameras (`camera`, and `camera_args`
@@ -32,6 +33,7 @@
 
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+mod bundle;
 mod camera;
 mod camera_args;
 mod default_scene;
@@ -44,6 +46,7 @@ mod mtl;
 mod obj;
 mod prepare;
 
+pub use bundle::load_obj_bundle;
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use camera_args::{CameraArgs, parse_fov, parse_vec3};
 pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
@@ -52,4 +55,4 @@ pub use light::{HEADLIGHT_EXPOSURE, PointLight, default_light, lights_from_emitt
 pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, MeshPrimitive, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
-pub use prepare::{GridOptions, MeshGrid};
+pub use prepare::{GridOptions, MeshGrid, NESTED_FROM_PRIMITIVES, default_structure};
