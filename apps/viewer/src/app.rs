@@ -1879,10 +1879,25 @@ mod tests {
         );
         assert!((after.forward() - before.forward()).length() < 1e-5);
         // Shift flies faster; Q goes down along up.
+        // As winit reports it: Shift goes down, Q is pressed and released
+        // with Shift held, Shift goes up; the harness runs a frame per event,
+        // so Q is down in one frame, with Shift. (egui_kittest's
+        // key_down_modifiers/key_up_modifiers release Shift again in the
+        // frames of the press and of the release, which is no user's hand.)
         let before = after;
-        h.key_down_modifiers(egui::Modifiers::SHIFT, egui::Key::Q);
+        let shift = egui::Modifiers::SHIFT;
+        let q = |pressed| egui::Event::Key {
+            key: egui::Key::Q,
+            physical_key: None,
+            pressed,
+            repeat: false,
+            modifiers: shift,
+        };
+        h.event(egui::Event::ModifiersChanged(shift));
+        h.event(q(true));
+        h.event(q(false));
+        h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
         h.step();
-        h.key_up_modifiers(egui::Modifiers::SHIFT, egui::Key::Q);
         h.step();
         let moved = h.state().camera.eye() - before.eye();
         let fast = speed * fly::FAST_FACTOR * fly::MAX_STEP_S;
@@ -1964,6 +1979,17 @@ mod tests {
     fn the_panel_copies_the_render_command_of_the_view() {
         let mut h = app_harness();
         h.step();
+        // The panel scrolls: in the harness's 540-point window the camera
+        // section starts below the fold, so scroll to the button first, as
+        // a user would.
+        let window = Rect::from_min_size(Pos2::ZERO, WINDOW);
+        h.get_by_label("Copy command").scroll_to_me();
+        // egui animates the scroll over a few frames.
+        for _ in 0..20 {
+            h.step();
+        }
+        let button = h.get_by_label("Copy command").rect();
+        assert!(window.contains_rect(button), "{button:?} is in the window");
         h.get_by_label("Copy command").click();
         h.step();
         let app = h.state();
