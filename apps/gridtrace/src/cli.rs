@@ -8,6 +8,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use grid_build::Resolution;
 use grid_build::{NestedOptions, SubdivisionRule};
 use grid_core::{Layout, Structure};
+use scene::StructureChoice;
 
 /// Ray tracing on a uniform grid (Cleary & Wyvill 1988).
 #[derive(Parser, Debug)]
@@ -62,8 +63,8 @@ pub struct GridArgs {
     /// one resolution everywhere) or nested (a coarser uniform top level
     /// whose voxels the cost model cuts into sub-grids of their own
     /// resolution).
-    #[arg(long, value_enum, default_value_t = StructureArg::Auto)]
-    pub structure: StructureArg,
+    #[arg(long, default_value = "auto")]
+    pub structure: StructureChoice,
     /// How a nested grid's levels are sized: cost (the paper's model, (10),
     /// applied to each top voxel alone; the top level 8× coarser than the
     /// best uniform grid) or density (Kalojanov et al.'s two-level grid at
@@ -91,11 +92,7 @@ pub struct GridArgs {
 impl GridArgs {
     /// The structure for a scene of `primitives` primitives.
     pub fn structure(&self, primitives: usize) -> Structure {
-        match self.structure {
-            StructureArg::Auto => scene::default_structure(primitives),
-            StructureArg::Uniform => Structure::Uniform,
-            StructureArg::Nested => Structure::Nested,
-        }
+        self.structure.resolve(primitives)
     }
 
     /// The nested grid's shape for `--nested-rule`.
@@ -116,13 +113,6 @@ impl GridArgs {
             LayoutArg::Dense => Layout::Dense,
         }
     }
-}
-
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StructureArg {
-    Auto,
-    Uniform,
-    Nested,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]

@@ -27,8 +27,9 @@ use eframe::egui::{
 };
 use glam::Vec3;
 use grid_build::{BuildProgress, Resolution};
+use grid_core::Structure;
 use render::{Aov, MAX_DEPTH_LIMIT, RenderSettings, Scene, Totals, heat_colour};
-use scene::{Camera, CameraArgs, Mesh, SceneStats};
+use scene::{Camera, CameraArgs, Mesh, SceneStats, StructureChoice};
 use serde::{Deserialize, Serialize};
 use web_time::Instant;
 
@@ -40,7 +41,9 @@ use crate::overlay::{self, DepthMap, OverlayOptions, PickedRay, Projector};
 use crate::scheduler::{PassResult, RenderJob};
 use crate::view_command::{render_args, shell_line};
 use crate::viewpoint::{Viewpoint, shared_viewpoint};
-use crate::worker::{BuildRequest, BuildWorker, Built, GridInfo, Notify, RenderWorker, Source};
+use crate::worker::{
+    BuildRequest, BuildWorker, Built, GridAsk, GridInfo, Notify, RenderWorker, Source,
+};
 
 /// Largest n the resolution slider offers: 256³ voxels is already far past
 /// the cost model's optimum for any scene that loads in a viewer.
@@ -75,6 +78,8 @@ pub(crate) struct Controls {
     pub(crate) auto_resolution: bool,
     /// The paper's n when not automatic.
     pub(crate) n: u32,
+    /// Uniform, nested, or the default for the scene's size.
+    pub(crate) structure: StructureChoice,
     /// Overlays on the image.
     pub(crate) overlays: OverlayOptions,
     /// A position for the first light instead of the scene's own.
@@ -87,6 +92,7 @@ impl Default for Controls {
             settings: RenderSettings::default(),
             auto_resolution: true,
             n: 32,
+            structure: StructureChoice::Auto,
             overlays: OverlayOptions::default(),
             light: None,
         }
@@ -102,6 +108,14 @@ impl Controls {
             Resolution::Cubic(self.n)
         }
     }
+
+    /// The grid asked for: resolution and structure.
+    pub(crate) fn grid(&self) -> GridAsk {
+        GridAsk {
+            resolution: self.resolution(),
+            structure: self.structure,
+        }
+    }
 }
 
 /// How the viewer was started.
@@ -111,6 +125,8 @@ pub(crate) struct Startup {
     pub(crate) scene: Option<PathBuf>,
     /// The grid resolution to start with.
     pub(crate) resolution: Resolution,
+    /// The grid structure to start with (`--structure`).
+    pub(crate) structure: StructureChoice,
     /// The view to start with.
     pub(crate) aov: Aov,
     /// Screenshot mode, if asked for.
@@ -210,7 +226,7 @@ struct Pending {
     id: u64,
     what: String,
     started: Instant,
-    resolution: Resolution,
+    grid: GridAsk,
 }
 
 /// What went on screen in screenshot mode, written next to the PNG so the
@@ -244,8 +260,10 @@ pub(crate) struct ScreenshotInfo {
     pub(crate) reflections: bool,
     /// Refraction.
     pub(crate) refraction: bool,
-    /// The grid resolution used (nx, ny, nz).
+    /// The grid resolution used (nx, ny, nz; a nested grid's top level).
     pub(crate) resolution: [u32; 3],
+    /// The grid's structure, uniform or nested.
+    pub(crate) structure: String,
     /// The arguments of the `gridtrace render` command the panel copies for
     /// this view (writing `view.png`).
     pub(crate) command: Vec<String>,
@@ -339,6 +357,7 @@ impl ViewerApp {
         let mut builder = BuildWorker::start(notify)?;
         let mut controls = Controls {
             auto_resolution: startup.resolution == Resolution::Auto,
+            structure: startup.structure,
             overlays: persisted.overlays.unwrap_or_default(),
             ..Controls::default()
         };
@@ -350,10 +369,11 @@ impl ViewerApp {
         }
         let source = startup.scene.map_or(Source::BuiltIn, Source::File);
         let what = format!("loading {}", source.name());
-        let id = builder.submit(BuildRequest::Load {
-            source,
+        let grid = GridAsk {
             resolution: startup.resolution,
-        });
+            structure: startup.structure,
+        };
+        let id = builder.submit(BuildRequest::Load { source, grid });
         let folder = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
         let benchmark = startup.benchmark.map(|frames| Benchmark {
             frames: frames.max(1),
@@ -397,7 +417,7 @@ impl ViewerApp {
                 id,
                 what,
                 started: Instant::now(),
-                resolution: startup.resolution,
+                grid,
             }),
             generation: 0,
             submitted: None,
@@ -434,39 +454,42 @@ impl ViewerApp {
     /// Queues the load of `source`, leaving any error shown.
     fn load(&mut self, source: Source) {
         let what = format!("loading {}", source.name());
-        let resolution = self.controls.resolution();
-        let id = self
-            .builder
-            .submit(BuildRequest::Load { source, resolution });
+        let grid = self.controls.grid();
+        let id = self.builder.submit(BuildRequest::Load { source, grid });
         self.pending = Some(Pending {
             id,
             what,
             started: Instant::now(),
-            resolution,
+            grid,
         });
     }
 
-    /// Starts a rebuild if the resolution asked for is neither the one
-    /// shown nor the one being built.
+    /// Starts a rebuild if the grid asked for (resolution and structure)
+    /// is neither the one shown nor the one being built.
     fn maybe_rebuild(&mut self) {
-        let wanted = self.controls.resolution();
+        let wanted = self.controls.grid();
         let Some(current) = &self.current else {
             return;
         };
-        let building = self.pending.as_ref().map(|p| p.resolution);
+        let building = self.pending.as_ref().map(|p| p.grid);
         if building == Some(wanted) || (building.is_none() && current.grid.asked == wanted) {
             return;
         }
         let id = self.builder.submit(BuildRequest::Rebuild {
             mesh: current.mesh.clone(),
             source: current.source.clone(),
-            resolution: wanted,
+            grid: wanted,
         });
+        let structure = wanted.structure.resolve(current.stats.count);
         self.pending = Some(Pending {
             id,
-            what: format!("building the grid at {wanted}"),
+            what: format!(
+                "building the {} grid at {}",
+                structure.name(),
+                wanted.resolution
+            ),
             started: Instant::now(),
-            resolution: wanted,
+            grid: wanted,
         });
     }
 
@@ -719,12 +742,13 @@ impl ViewerApp {
             height,
             ..self.controls.settings
         };
-        let resolution = current.scene.grid().spec().resolution();
+        let grid = current.scene.grid();
         Some(render_args(
             scene,
             &self.camera,
             &settings,
-            resolution,
+            grid.structure(),
+            grid.spec().resolution(),
             output,
         ))
     }
@@ -1067,6 +1091,10 @@ impl ViewerApp {
             return;
         };
         let mut clear = false;
+        let nested = self
+            .current
+            .as_ref()
+            .is_some_and(|c| c.scene.grid().structure() == Structure::Nested);
         egui::CollapsingHeader::new("Picked ray (Figure 1)")
             .default_open(true)
             .show(ui, |ui| {
@@ -1095,13 +1123,19 @@ impl ViewerApp {
                     picked.full_voxels(),
                     picked.listed_objects()
                 ));
+                if nested {
+                    ui.weak(
+                        "nested grid: the path is the walk's sub-voxels (voxel.sub); \
+                         the voxels overlay shows the top level",
+                    );
+                }
                 egui::Grid::new("path").striped(true).show(ui, |ui| {
                     ui.strong("voxel");
                     ui.strong("objects");
                     ui.strong("t in");
                     ui.end_row();
                     for v in picked.path.iter().take(PATH_ROWS) {
-                        ui.monospace(format!("{:?}", v.voxel));
+                        ui.monospace(overlay::visit_name(v));
                         ui.monospace(v.objects.to_string());
                         ui.monospace(format!("{:.3}", v.t_enter));
                         ui.end_row();
@@ -1211,6 +1245,11 @@ impl ViewerApp {
                 .current
                 .as_ref()
                 .map_or([0; 3], |c| c.scene.grid().spec().resolution()),
+            structure: self
+                .current
+                .as_ref()
+                .map_or("", |c| c.scene.grid().structure().name())
+                .to_owned(),
             command: self.view_args("view.png").unwrap_or_default(),
         };
         let json_path = s.plan.path.with_extension("json");
@@ -1294,18 +1333,40 @@ fn grid_section(ui: &mut egui::Ui, current: &Current) {
             let grid = current.scene.grid();
             let [nx, ny, nz] = grid.spec().resolution();
             let info = &current.grid;
+            let structure = grid.structure();
+            let why = match info.asked.structure {
+                StructureChoice::Auto => format!(
+                    "auto: the default for {} primitives",
+                    current.stats.count
+                ),
+                asked => format!("asked {asked}"),
+            };
+            ui.label(format!("{} grid ({why})", structure.name()));
+            let level = match structure {
+                Structure::Uniform => "",
+                Structure::Nested => "top level ",
+            };
             ui.label(format!(
-                "{nx} × {ny} × {nz} = {} voxels (asked {}, model n = {:.1})",
+                "{level}{nx} × {ny} × {nz} = {} voxels (asked {}, model n = {:.1})",
                 grid.spec().voxel_count(),
-                info.asked,
+                info.asked.resolution,
                 info.choice.n
             ));
-            ui.label(format!(
-                "{} non-empty voxels, {} references (predicted {:.0})",
-                grid.occupied_voxels(),
-                grid.references(),
-                info.choice.predicted_references
-            ));
+            match structure {
+                Structure::Uniform => ui.label(format!(
+                    "{} non-empty voxels, {} references (predicted {:.0})",
+                    grid.occupied_voxels(),
+                    grid.references(),
+                    info.choice.predicted_references
+                )),
+                Structure::Nested => ui.label(format!(
+                    "{} top voxels cut into {} sub-voxels, {} of them listing objects; {} references",
+                    grid.occupied_voxels(),
+                    grid.sub_voxels(),
+                    grid.listed_voxels(),
+                    grid.references(),
+                )),
+            };
             let m = grid.memory_bytes();
             ui.label(format!(
                 "memory {}: bit table {}, hash {}, references {}, objects {}",
@@ -1357,7 +1418,17 @@ fn bytes(b: usize) -> String {
     }
 }
 
-/// The render and grid controls: resolution, view mode (with the heatmap
+/// What the structure choices mean (the panel's tooltip).
+fn structure_help() -> String {
+    format!(
+        "auto: nested for scenes of {} primitives and more, uniform below (as gridtrace \
+         --structure auto) · uniform: the paper's grid · nested: a coarse top level whose \
+         voxels are cut into sub-grids of their own; n is the top level's",
+        scene::NESTED_FROM_PRIMITIVES
+    )
+}
+
+/// The render and grid controls: resolution, structure, view mode (with the heatmap
 /// legend when `heat_max` is given), ray options and overlays.
 pub(crate) fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, heat_max: Option<u32>) {
     ui.horizontal(|ui| {
@@ -1373,6 +1444,16 @@ pub(crate) fn controls_ui(ui: &mut egui::Ui, c: &mut Controls, heat_max: Option<
                 .text("n"),
         );
     }
+    ui.horizontal(|ui| {
+        ui.label("Structure").on_hover_text(structure_help());
+        for choice in [
+            StructureChoice::Auto,
+            StructureChoice::Uniform,
+            StructureChoice::Nested,
+        ] {
+            ui.radio_value(&mut c.structure, choice, choice.name());
+        }
+    });
     egui::ComboBox::from_label("View")
         .selected_text(c.settings.aov.name())
         .show_ui(ui, |ui| {
@@ -1805,7 +1886,44 @@ mod tests {
         wait_until(&mut h, "the rebuilt grid", |a| a.pending.is_none());
         let current = h.state().current.as_ref().unwrap();
         assert_eq!(current.scene.grid().spec().resolution(), [12, 12, 12]);
-        assert_eq!(current.grid.asked, Resolution::Cubic(12));
+        assert_eq!(current.grid.asked, GridAsk::at(Resolution::Cubic(12)));
+    }
+
+    #[test]
+    fn the_structure_control_rebuilds_and_the_panel_names_it() {
+        let mut h = app_harness();
+        // The built-in scene is small: auto gives it the uniform grid.
+        let grid = |h: &Harness<'static, ViewerApp>| {
+            h.state().current.as_ref().unwrap().scene.grid().structure()
+        };
+        assert_eq!(grid(&h), Structure::Uniform);
+        assert!(
+            h.query_by_label_contains("uniform grid (auto: the default for")
+                .is_some()
+        );
+        h.get_by_label("nested").scroll_to_me();
+        for _ in 0..20 {
+            h.step();
+        }
+        h.get_by_label("nested").click();
+        h.step();
+        assert_eq!(h.state().controls.structure, StructureChoice::Nested);
+        wait_until(&mut h, "the nested grid", |a| {
+            a.pending.is_none()
+                && a.current
+                    .as_ref()
+                    .is_some_and(|c| c.scene.grid().structure() == Structure::Nested)
+        });
+        // The resolution asked stays (now the top level's).
+        let current = h.state().current.as_ref().unwrap();
+        assert_eq!(current.scene.grid().spec().resolution(), [8, 8, 8]);
+        h.step();
+        assert!(h.query_by_label("nested grid (asked nested)").is_some());
+        assert!(h.query_by_label_contains("top level 8 × 8 × 8").is_some());
+        // And the command the panel copies asks for it.
+        let command = h.state().view_args("v.png").unwrap();
+        let at = command.iter().position(|a| a == "--structure").unwrap();
+        assert_eq!(command[at + 1], "nested");
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::Parser;
 use grid_build::Resolution;
 use render::Aov;
+use scene::StructureChoice;
 
 /// Default window size in points: room for the side panel and a 640 × 480
 /// image.
@@ -17,9 +18,16 @@ const DEFAULT_WINDOW: [f32; 2] = [980.0, 540.0];
 pub(crate) struct Args {
     /// The scene (Wavefront OBJ with its MTL); the built-in Cornell box if omitted.
     pub(crate) scene: Option<PathBuf>,
-    /// Grid resolution: auto (the paper's cost model), n or nx,ny,nz.
+    /// Grid resolution: auto (the paper's cost model), n or nx,ny,nz (a
+    /// nested grid's top level).
     #[arg(long, default_value = "auto")]
     pub(crate) resolution: Resolution,
+    /// Grid structure, as `gridtrace --structure`: auto (nested for scenes
+    /// of 32768 primitives and more, where it measured faster; uniform
+    /// below), uniform (the paper's grid) or nested (a coarser top level
+    /// whose voxels the cost model cuts into sub-grids).
+    #[arg(long, default_value = "auto")]
+    pub(crate) structure: StructureChoice,
     /// The view to start with: shaded, normal, depth, steps or tests.
     #[arg(long, default_value = "shaded")]
     pub(crate) aov: Aov,
@@ -132,6 +140,8 @@ mod tests {
             "800x600",
             "--resolution",
             "16",
+            "--structure",
+            "nested",
         ])
         .unwrap();
         assert_eq!(args.scene, Some(PathBuf::from("m.obj")));
@@ -140,6 +150,10 @@ mod tests {
         assert_eq!(args.orbit, Some([-120.0, 30.0]));
         assert_eq!(args.window_size(), Some([800.0, 600.0]));
         assert_eq!(args.resolution, Resolution::Cubic(16));
+        assert_eq!(args.structure, StructureChoice::Nested);
+        let default = Args::try_parse_from(["viewer"]).unwrap();
+        assert_eq!(default.structure, StructureChoice::Auto);
+        assert!(Args::try_parse_from(["viewer", "--structure", "tree"]).is_err());
         assert!(Args::try_parse_from(["viewer", "--window", "0x5"]).is_err());
         assert!(Args::try_parse_from(["viewer", "--pick", "1"]).is_err());
     }

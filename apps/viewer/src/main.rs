@@ -105,6 +105,7 @@ fn main() -> Result<()> {
         benchmark: args.benchmark,
         scene: args.scene,
         resolution: args.resolution,
+        structure: args.structure,
         aov: args.aov,
         screenshot,
     };

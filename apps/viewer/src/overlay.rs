@@ -4,6 +4,12 @@
 //! as a wireframe. Drawn over the image with the current camera, so after
 //! picking a ray one orbits to see its path from the side.
 //!
+//! On a nested grid the path is the walk's own: the sub-voxels of each
+//! subdivided top voxel the ray crosses (each drawn as its box, counts per
+//! sub-voxel), and whole top voxels where there is no sub-grid; the bounds
+//! and the wireframe show the top level only (a wireframe of every
+//! sub-voxel would be a solid tangle).
+//!
 //! Cleary and Wyvill, §II (Figure 1: a ray's path through the voxels, the
 //! next-cell calculation stepping from one face-adjacent voxel to the
 //! next). Invariants: projection uses the pinhole model of `Camera::ray`,
@@ -142,7 +148,9 @@ impl PickedRay {
 /// the centre of every row of voxels (so each voxel's object count comes
 /// from the grid's own tables), or `None` if the grid is larger than
 /// [`MAX_WIREFRAME_RESOLUTION`] a side or has more than
-/// [`MAX_WIREFRAME_VOXELS`] non-empty voxels.
+/// [`MAX_WIREFRAME_VOXELS`] non-empty voxels. A nested grid's: its top
+/// voxels with a sub-grid, each once (the ray may cross only empty
+/// sub-voxels of one; its sub-resolution still tells).
 pub(crate) fn occupied_voxels(grid: &Grid) -> Option<Vec<[u32; 3]>> {
     let spec = grid.spec();
     let [nx, ny, nz] = spec.resolution();
@@ -163,7 +171,9 @@ pub(crate) fn occupied_voxels(grid: &Grid) -> Option<Vec<[u32; 3]>> {
                 continue;
             };
             grid.walk(&ray, |v| {
-                if v.objects > 0 && v.voxel[1] == j && v.voxel[2] == k {
+                let listed = v.objects > 0 || v.sub_resolution != [1; 3];
+                // A top voxel's sub-voxels come one after another.
+                if listed && v.voxel[1] == j && v.voxel[2] == k && out.last() != Some(&v.voxel) {
                     out.push(v.voxel);
                 }
                 ControlFlow::Continue(())
@@ -171,6 +181,16 @@ pub(crate) fn occupied_voxels(grid: &Grid) -> Option<Vec<[u32; 3]>> {
         }
     }
     Some(out)
+}
+
+/// How the panel names a visited voxel: (i, j, k), and in a nested grid's
+/// subdivided voxel the sub-voxel after a dot.
+pub(crate) fn visit_name(v: &VoxelVisit) -> String {
+    if v.sub_resolution == [1; 3] {
+        format!("{:?}", v.voxel)
+    } else {
+        format!("{:?}.{:?}", v.voxel, v.sub)
+    }
 }
 
 /// The corners of voxel `v` of `spec` (min, max), in world space.
@@ -510,7 +530,8 @@ pub(crate) fn draw(
     let hidden = |p: Vec3| depth.is_some_and(|d| d.hidden(p));
     let labels = picked.full_voxels() <= MAX_LABELS;
     for v in &picked.path {
-        let (a, b) = voxel_box(spec, v.voxel);
+        // The visit's own box: a voxel, or a nested grid's sub-voxel.
+        let (a, b) = (v.min, v.max);
         if v.objects == 0 {
             projector.draw_box(painter, a, b, depth, Stroke::new(1.0, EMPTY_COLOUR));
         } else {
@@ -575,7 +596,7 @@ pub(crate) const LEGEND: [(Color32, &str); 5] = [
 mod tests {
     use super::*;
     use grid_build::{BuildOptions, build_grid};
-    use grid_core::{Aabb, Layout};
+    use grid_core::{Aabb, Layout, Structure};
 
     fn camera() -> Camera {
         Camera::new(
@@ -677,6 +698,84 @@ mod tests {
         let (a, b) = voxel_box(g.spec(), [1, 2, 3]);
         assert!((a - Vec3::new(0.25, 0.5, 0.75)).length() < 1e-6);
         assert!((b - Vec3::new(0.5, 0.75, 1.0)).length() < 1e-6, "{b}");
+    }
+
+    /// A nested grid over the unit cube, 4 top voxels a side: a cluster of
+    /// 2000 small triangles about (0.6, 0.6, 0.6), which the cost model
+    /// cuts, and one large triangle at z = 0.1 (most top voxels it crosses
+    /// list only it).
+    fn nested_grid() -> Grid {
+        let mut state = 12345u32;
+        let mut next = move || {
+            // A small LCG: the test needs spread, not quality.
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let mut triangles: Vec<[Vec3; 3]> = (0..2000)
+            .map(|_| {
+                let c = Vec3::splat(0.6) + (Vec3::new(next(), next(), next()) - 0.5) * 0.2;
+                let d = |n: &mut dyn FnMut() -> f32| (Vec3::new(n(), n(), n()) - 0.5) * 0.01;
+                [c, c + d(&mut next), c + d(&mut next)]
+            })
+            .collect();
+        triangles.push([
+            Vec3::new(0.0, 0.0, 0.1),
+            Vec3::new(1.0, 0.0, 0.1),
+            Vec3::new(0.0, 1.0, 0.1),
+        ]);
+        let spec = GridSpec::uniform(Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap(), 4).unwrap();
+        let options = BuildOptions {
+            structure: Structure::Nested,
+            ..BuildOptions::default()
+        };
+        build_grid(triangles, vec![], spec, &options).unwrap()
+    }
+
+    #[test]
+    fn on_a_nested_grid_the_path_is_the_sub_voxels_and_the_wireframe_the_top_level() {
+        let g = nested_grid();
+        assert_eq!(g.structure(), Structure::Nested);
+        assert!(g.sub_voxels() > g.occupied_voxels(), "something is cut");
+        // The wireframe: each top voxel with a sub-grid, once.
+        let mut top = occupied_voxels(&g).unwrap();
+        top.sort();
+        let listed = top.len();
+        top.dedup();
+        assert_eq!(top.len(), listed, "no top voxel twice");
+        assert_eq!(top.len(), g.occupied_voxels());
+        // A ray into the cluster walks sub-voxels, each inside its top
+        // voxel, and stops in the one holding the hit.
+        let aim = g
+            .triangles()
+            .iter()
+            .map(|t| (t[0] + t[1] + t[2]) / 3.0)
+            .find(|c| c.z > 0.4)
+            .unwrap();
+        let ray = Ray::from_origin(Vec3::new(aim.x, aim.y, -1.0), Vec3::Z).unwrap();
+        let picked = PickedRay::trace(&g, ray, [0.0, 0.0]);
+        let (_, _, point) = picked.hit.unwrap();
+        let cut: Vec<&VoxelVisit> = picked
+            .path
+            .iter()
+            .filter(|v| v.sub_resolution != [1; 3])
+            .collect();
+        assert!(cut.len() > 1, "{:?}", picked.path);
+        assert!(visit_name(cut[0]).contains("]."), "{}", visit_name(cut[0]));
+        for v in &picked.path {
+            let (a, b) = voxel_box(g.spec(), v.voxel);
+            let eps = Vec3::splat(1e-5);
+            assert!(
+                v.min.cmpge(a - eps).all() && v.max.cmple(b + eps).all(),
+                "{v:?}"
+            );
+        }
+        let last = picked.path.last().unwrap();
+        let eps = Vec3::splat(1e-4);
+        assert!(
+            point.cmpge(last.min - eps).all() && point.cmple(last.max + eps).all(),
+            "{point} outside {last:?}"
+        );
+        assert!(last.objects > 0);
     }
 
     /// The depth of `grid` seen by `camera` at `w` × `h`, traced here

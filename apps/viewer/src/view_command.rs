@@ -1,6 +1,7 @@
 //! The `gridtrace render` command line that renders what the viewer shows:
-//! the same scene, camera, image size, view and ray toggles, exposure and
-//! grid resolution, so a view found interactively can be rendered
+//! the same scene, camera, image size, view and ray toggles, exposure, grid
+//! structure and resolution (a nested grid's top level, from which the
+//! build cuts the same sub-grids), so a view found interactively can be rendered
 //! headless (the panel's "Copy command" button).
 //!
 //! Not from the paper. Invariant: the command's image equals the viewer's
@@ -11,17 +12,19 @@
 
 use std::path::Path;
 
+use grid_core::Structure;
 use render::RenderSettings;
 use scene::{Camera, CameraArgs};
 
 /// The arguments after `gridtrace` (starting with `render`) for rendering
 /// `scene` (`None`: the built-in one) through `camera` with `settings`
-/// (its width and height the image's) on a grid of `resolution`, into
-/// `output`.
+/// (its width and height the image's) on a grid of `structure` and
+/// `resolution`, into `output`.
 pub(crate) fn render_args(
     scene: Option<&Path>,
     camera: &Camera,
     settings: &RenderSettings,
+    structure: Structure,
     resolution: [u32; 3],
     output: &str,
 ) -> Vec<String> {
@@ -43,6 +46,7 @@ pub(crate) fn render_args(
         ("--aov", s.aov.name().to_owned()),
         ("--max-depth", s.max_depth.to_string()),
         ("--exposure", s.exposure.to_string()),
+        ("--structure", structure.name().to_owned()),
         ("--resolution", format!("{nx},{ny},{nz}")),
         ("-o", output.to_owned()),
     ] {
@@ -99,6 +103,7 @@ mod tests {
             Some(Path::new("my scenes/room.obj")),
             &camera,
             &settings,
+            Structure::Nested,
             [8, 9, 10],
             "view.png",
         );
@@ -107,10 +112,17 @@ mod tests {
             line,
             "gridtrace render 'my scenes/room.obj' --width 570 --height 540 \
              --eye 0,1,3.9 --target 0,1,0 --up 0,1,0 --fov 39 --aov normal --max-depth 5 \
-             --exposure 1.5 --resolution 8,9,10 -o view.png --no-shadows"
+             --exposure 1.5 --structure nested --resolution 8,9,10 -o view.png --no-shadows"
         );
         assert_eq!(shell_line(&["it's".to_owned()]), r"gridtrace 'it'\''s'");
-        let built_in = render_args(None, &camera, &settings, [1, 1, 1], "v.png");
+        let built_in = render_args(
+            None,
+            &camera,
+            &settings,
+            Structure::Uniform,
+            [1, 1, 1],
+            "v.png",
+        );
         assert_eq!(built_in[1], "--width");
     }
 }

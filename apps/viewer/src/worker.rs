@@ -19,7 +19,9 @@ use std::sync::Arc;
 use anyhow::{Result, anyhow};
 use grid_build::{Resolution, ResolutionChoice};
 use render::Scene;
-use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, SceneStats, default_scene, load_obj};
+use scene::{
+    GridOptions, LoadOptions, Mesh, MeshGrid, SceneStats, StructureChoice, default_scene, load_obj,
+};
 use web_time::Instant;
 
 use crate::overlay::occupied_voxels;
@@ -139,14 +141,36 @@ impl Source {
     }
 }
 
+/// The grid asked for, as the command line or the panel give it: its
+/// resolution (a nested grid's top level) and its structure (`auto`: the
+/// default for the scene's primitive count, [`scene::default_structure`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct GridAsk {
+    /// `auto`, n or nx,ny,nz.
+    pub(crate) resolution: Resolution,
+    /// Uniform, nested or auto.
+    pub(crate) structure: StructureChoice,
+}
+
+#[cfg(test)]
+impl GridAsk {
+    /// At `resolution`, the structure by default (the tests' usual ask).
+    pub(crate) fn at(resolution: Resolution) -> GridAsk {
+        GridAsk {
+            resolution,
+            structure: StructureChoice::Auto,
+        }
+    }
+}
+
 /// What the build thread is asked to do.
 pub(crate) enum BuildRequest {
     /// Load a scene and build its grid.
     Load {
         /// Which scene.
         source: Source,
-        /// At what resolution.
-        resolution: Resolution,
+        /// Which grid.
+        grid: GridAsk,
     },
     /// Build another grid for the mesh already loaded.
     Rebuild {
@@ -154,15 +178,15 @@ pub(crate) enum BuildRequest {
         mesh: Arc<Mesh>,
         /// Its source (for messages and the result).
         source: Source,
-        /// The new resolution.
-        resolution: Resolution,
+        /// The new grid.
+        grid: GridAsk,
     },
 }
 
 /// A grid and what is known about it, for the side panel.
 pub(crate) struct GridInfo {
-    /// The resolution asked for.
-    pub(crate) asked: Resolution,
+    /// The grid asked for.
+    pub(crate) asked: GridAsk,
     /// What the cost model chose and predicted.
     pub(crate) choice: ResolutionChoice,
     /// Notes of the build (reduced resolutions and the like).
@@ -325,8 +349,8 @@ pub(crate) fn build(
     request: BuildRequest,
     observer: grid_build::BuildObserver<'_>,
 ) -> Result<Option<Built>> {
-    let (source, resolution, mesh, load_ms, rebuild) = match request {
-        BuildRequest::Load { source, resolution } => {
+    let (source, asked, mesh, load_ms, rebuild) = match request {
+        BuildRequest::Load { source, grid } => {
             let start = Instant::now();
             let mesh = match &source {
                 Source::BuiltIn => default_scene(&LoadOptions::TRIANGLES)?,
@@ -337,18 +361,15 @@ pub(crate) fn build(
                 }
             };
             let ms = start.elapsed().as_secs_f64() * 1e3;
-            (source, resolution, Arc::new(mesh), ms, false)
+            (source, grid, Arc::new(mesh), ms, false)
         }
-        BuildRequest::Rebuild {
-            mesh,
-            source,
-            resolution,
-        } => (source, resolution, mesh, 0.0, true),
+        BuildRequest::Rebuild { mesh, source, grid } => (source, grid, mesh, 0.0, true),
     };
     let name = source.name();
     let start = Instant::now();
     let options = GridOptions {
-        resolution,
+        resolution: asked.resolution,
+        structure: asked.structure.resolve(mesh.stats().count),
         ..GridOptions::default()
     };
     // The error names the scene and says the grid could not be built.
@@ -368,7 +389,7 @@ pub(crate) fn build(
         mesh,
         scene: Arc::new(scene),
         grid: GridInfo {
-            asked: resolution,
+            asked,
             choice,
             notes,
             build_ms,
@@ -382,6 +403,7 @@ pub(crate) fn build(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use grid_core::Structure;
     use render::RenderSettings;
     use scene::default_camera;
     use std::sync::mpsc;
@@ -400,7 +422,7 @@ mod tests {
         for path in [bad, dir.join("missing.obj")] {
             let request = BuildRequest::Load {
                 source: Source::File(path.clone()),
-                resolution: Resolution::Auto,
+                grid: GridAsk::at(Resolution::Auto),
             };
             let message = build(request, &|_| ControlFlow::Continue(()))
                 .err()
@@ -411,11 +433,39 @@ mod tests {
     }
 
     #[test]
+    fn the_structure_asked_for_is_built() {
+        let mesh = Arc::new(default_scene(&LoadOptions::TRIANGLES).unwrap());
+        // The built-in scene is small: auto gives it the uniform grid.
+        assert!(mesh.stats().count < scene::NESTED_FROM_PRIMITIVES);
+        for (structure, expected) in [
+            (StructureChoice::Auto, Structure::Uniform),
+            (StructureChoice::Uniform, Structure::Uniform),
+            (StructureChoice::Nested, Structure::Nested),
+        ] {
+            let grid = GridAsk {
+                resolution: Resolution::Cubic(4),
+                structure,
+            };
+            let request = BuildRequest::Rebuild {
+                mesh: mesh.clone(),
+                source: Source::BuiltIn,
+                grid,
+            };
+            let built = build(request, &|_| ControlFlow::Continue(()))
+                .unwrap()
+                .unwrap();
+            assert_eq!(built.scene.grid().structure(), expected, "{structure}");
+            assert_eq!(built.grid.asked, grid);
+            assert_eq!(built.scene.grid().spec().resolution(), [4, 4, 4]);
+        }
+    }
+
+    #[test]
     fn the_newest_job_is_rendered_to_the_end() {
         let built = build(
             BuildRequest::Load {
                 source: Source::BuiltIn,
-                resolution: Resolution::Cubic(8),
+                grid: GridAsk::at(Resolution::Cubic(8)),
             },
             &|_| ControlFlow::Continue(()),
         )
@@ -466,7 +516,7 @@ mod tests {
         let rebuild = |n| BuildRequest::Rebuild {
             mesh: mesh.clone(),
             source: Source::BuiltIn,
-            resolution: Resolution::Cubic(n),
+            grid: GridAsk::at(Resolution::Cubic(n)),
         };
         // An observer that says stop: no grid.
         assert!(

@@ -55,4 +55,6 @@ pub use light::{HEADLIGHT_EXPOSURE, PointLight, default_light, lights_from_emitt
 pub use material::{DEFAULT_DIFFUSE, DEFAULT_SHININESS, Material};
 pub use mesh::{Face, Mesh, MeshPrimitive, Primitives, SceneStats};
 pub use obj::{LoadOptions, load_obj, load_obj_bytes};
-pub use prepare::{GridOptions, MeshGrid, NESTED_FROM_PRIMITIVES, default_structure};
+pub use prepare::{
+    GridOptions, MeshGrid, NESTED_FROM_PRIMITIVES, StructureChoice, default_structure,
+};

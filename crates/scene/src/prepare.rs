@@ -19,7 +19,9 @@
 //!   with a retry's reports squeezed into what is left of the bar after the
 //!   refused attempt, so `done` still never decreases and ends at 1.
 
+use std::fmt;
 use std::ops::ControlFlow;
+use std::str::FromStr;
 use std::sync::Mutex;
 use std::sync::PoisonError;
 
@@ -114,6 +116,63 @@ pub fn default_structure(primitives: usize) -> Structure {
         Structure::Nested
     } else {
         Structure::Uniform
+    }
+}
+
+/// The structure asked for on a command line (`--structure`, the same in
+/// `gridtrace` and the viewer): `auto` is [`default_structure`] for the
+/// scene's primitive count, `uniform` the paper's grid, `nested` the
+/// nested grid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StructureChoice {
+    /// [`default_structure`] of the scene's primitive count.
+    #[default]
+    Auto,
+    /// Always [`Structure::Uniform`].
+    Uniform,
+    /// Always [`Structure::Nested`].
+    Nested,
+}
+
+impl StructureChoice {
+    /// The structure for a scene of `primitives` primitives.
+    pub fn resolve(self, primitives: usize) -> Structure {
+        match self {
+            StructureChoice::Auto => default_structure(primitives),
+            StructureChoice::Uniform => Structure::Uniform,
+            StructureChoice::Nested => Structure::Nested,
+        }
+    }
+
+    /// The word the command line takes for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            StructureChoice::Auto => "auto",
+            StructureChoice::Uniform => "uniform",
+            StructureChoice::Nested => "nested",
+        }
+    }
+}
+
+impl FromStr for StructureChoice {
+    type Err = String;
+
+    /// `auto`, `uniform` or `nested` (any case).
+    fn from_str(s: &str) -> Result<StructureChoice, String> {
+        [
+            StructureChoice::Auto,
+            StructureChoice::Uniform,
+            StructureChoice::Nested,
+        ]
+        .into_iter()
+        .find(|c| s.trim().eq_ignore_ascii_case(c.name()))
+        .ok_or_else(|| format!("bad structure {s:?}: expected auto, uniform or nested"))
+    }
+}
+
+impl fmt::Display for StructureChoice {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -288,6 +347,25 @@ mod tests {
     use crate::mesh::MeshPrimitive;
     use crate::obj::LoadOptions;
     use grid_build::BuildPhase;
+
+    #[test]
+    fn structure_choices_parse_print_and_resolve() {
+        for c in [
+            StructureChoice::Auto,
+            StructureChoice::Uniform,
+            StructureChoice::Nested,
+        ] {
+            assert_eq!(c.to_string().parse::<StructureChoice>(), Ok(c));
+        }
+        assert_eq!(" Nested".parse(), Ok(StructureChoice::Nested));
+        let bad = "grid".parse::<StructureChoice>().unwrap_err();
+        assert!(bad.contains("\"grid\"") && bad.contains("uniform"), "{bad}");
+        let big = NESTED_FROM_PRIMITIVES;
+        assert_eq!(StructureChoice::Auto.resolve(big), Structure::Nested);
+        assert_eq!(StructureChoice::Auto.resolve(big - 1), Structure::Uniform);
+        assert_eq!(StructureChoice::Uniform.resolve(big), Structure::Uniform);
+        assert_eq!(StructureChoice::Nested.resolve(1), Structure::Nested);
+    }
 
     /// Builds with an observer that records every report.
     fn observed(
