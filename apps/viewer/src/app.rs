@@ -732,10 +732,7 @@ impl ViewerApp {
     /// `output`.
     fn view_args(&self, output: &str) -> Option<Vec<String>> {
         let current = self.current.as_ref()?;
-        let scene = match &current.source {
-            Source::BuiltIn => None,
-            Source::File(p) => Some(p.as_path()),
-        };
+        let scene = current.source.command_path();
         let [width, height] = self.render_size;
         let settings = RenderSettings {
             width,
@@ -744,7 +741,7 @@ impl ViewerApp {
         };
         let grid = current.scene.grid();
         Some(render_args(
-            scene,
+            scene.as_deref(),
             &self.camera,
             &settings,
             grid.structure(),
@@ -759,9 +756,12 @@ impl ViewerApp {
             return;
         };
         let speed = self.fly.speed(current.scene.bounds());
-        let file = match &current.source {
-            Source::File(p) => Some(p.clone()),
-            Source::BuiltIn => None,
+        // Viewpoints are saved per file on disk (not for the built-in
+        // scene or a browser's upload).
+        let file = if let Source::File(p) = &current.source {
+            Some(p.clone())
+        } else {
+            None
         };
         let saved = file
             .as_ref()

@@ -130,6 +130,21 @@ pub(crate) enum Source {
 }
 
 impl Source {
+    /// The scene argument of a `gridtrace render` command for it: the
+    /// file's path; an upload's OBJ by its name (a browser gives no
+    /// folder, the user knows where the file is); none for the built-in
+    /// scene.
+    pub(crate) fn command_path(&self) -> Option<PathBuf> {
+        match self {
+            Source::BuiltIn => None,
+            Source::File(p) => Some(p.clone()),
+            #[cfg(target_arch = "wasm32")]
+            Source::Upload(upload) => {
+                scene::bundle_obj(&upload.files()).map(|(name, _)| PathBuf::from(name))
+            }
+        }
+    }
+
     /// The name shown for it.
     pub(crate) fn name(&self) -> String {
         match self {

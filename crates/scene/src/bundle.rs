@@ -35,12 +35,24 @@ const MTL_EXTENSION: &str = ".mtl";
 /// [`SceneError::NoFile`] if `files` is empty; otherwise as
 /// [`crate::load_obj_bytes`].
 pub fn load_obj_bundle(files: &[(&str, &[u8])], options: &LoadOptions) -> Result<Mesh, SceneError> {
+    let obj = bundle_obj(files).ok_or(SceneError::NoFile)?;
+    let mut read_mtl = |wanted: &str| {
+        find_mtl(files, wanted)
+            .map(|(name, bytes)| ((*name).to_owned(), bytes.to_vec()))
+            .ok_or_else(|| format!("{wanted}: not among the files given"))
+    };
+    load(obj.0, obj.1, &mut read_mtl, options)
+}
+
+/// The file of `files` that [`load_obj_bundle`] parses as the OBJ (see
+/// there); `None` if there are no files.
+pub fn bundle_obj<'f, 'a>(files: &'f [(&'a str, &'a [u8])]) -> Option<&'f (&'a str, &'a [u8])> {
     let has_extension = |name: &str, extension: &str| {
         name.len() >= extension.len()
             && name.as_bytes()[name.len() - extension.len()..]
                 .eq_ignore_ascii_case(extension.as_bytes())
     };
-    let obj = files
+    files
         .iter()
         .find(|(name, _)| has_extension(name, OBJ_EXTENSION))
         .or_else(|| {
@@ -49,13 +61,6 @@ pub fn load_obj_bundle(files: &[(&str, &[u8])], options: &LoadOptions) -> Result
                 .find(|(name, _)| !has_extension(name, MTL_EXTENSION))
         })
         .or_else(|| files.first())
-        .ok_or(SceneError::NoFile)?;
-    let mut read_mtl = |wanted: &str| {
-        find_mtl(files, wanted)
-            .map(|(name, bytes)| ((*name).to_owned(), bytes.to_vec()))
-            .ok_or_else(|| format!("{wanted}: not among the files given"))
-    };
-    load(obj.0, obj.1, &mut read_mtl, options)
 }
 
 /// The file an `mtllib` line's `wanted` means: by its whole name, then by
@@ -101,6 +106,10 @@ mod tests {
         // The MTL listed first, the OBJ's extension in capitals, the
         // library named with a Windows path and another case.
         let mesh = load_files(&[("red.mtl", MTL), ("Square.OBJ", &obj)]).unwrap();
+        let named = [("red.mtl", &b""[..]), ("Square.OBJ", &b""[..])];
+        assert_eq!(bundle_obj(&named).map(|f| f.0), Some("Square.OBJ"));
+        assert_eq!(bundle_obj(&named[..1]).map(|f| f.0), Some("red.mtl"));
+        assert!(bundle_obj(&[]).is_none());
         assert_eq!(mesh.triangle_count(), 2);
         assert!(red(&mesh), "{:?}", mesh.materials());
         assert!(mesh.warnings().is_empty(), "{:?}", mesh.warnings());

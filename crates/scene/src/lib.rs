@@ -46,7 +46,7 @@ mod mtl;
 mod obj;
 mod prepare;
 
-pub use bundle::load_obj_bundle;
+pub use bundle::{bundle_obj, load_obj_bundle};
 pub use camera::{Camera, CameraError, DEFAULT_VFOV_DEG};
 pub use camera_args::{CameraArgs, parse_fov, parse_vec3};
 pub use default_scene::{DEFAULT_SCENE_NAME, default_camera, default_scene};
