@@ -936,8 +936,10 @@ impl ViewerApp {
             match self.builder.progress(p.id) {
                 // The grid build reports its phase and fraction; the old
                 // grid keeps rendering meanwhile.
+                // Truncated (in full on hover): a long path would otherwise
+                // widen the panel for good (it keeps the widest content).
                 Some(progress) => {
-                    ui.label(format!("{} … {elapsed:.1} s", p.what));
+                    ui.add(egui::Label::new(format!("{} … {elapsed:.1} s", p.what)).truncate());
                     ui.add(progress_bar(&progress));
                 }
                 // Reading the file (or waiting for the build thread): no
@@ -945,7 +947,7 @@ impl ViewerApp {
                 None => {
                     ui.horizontal(|ui| {
                         ui.spinner();
-                        ui.label(format!("{} … {elapsed:.1} s", p.what));
+                        ui.add(egui::Label::new(format!("{} … {elapsed:.1} s", p.what)).truncate());
                     });
                 }
             }
@@ -1798,6 +1800,30 @@ mod tests {
         // And the error is in the window.
         h.step();
         assert!(h.query_by_label_contains(&error).is_some());
+    }
+
+    #[test]
+    fn a_long_path_does_not_widen_the_panel() {
+        // A path with no space to wrap at, longer than the panel is wide.
+        let dir = scratch_dir(&"deep".repeat(30));
+        let file = dir.join("tetrahedron.obj");
+        std::fs::write(&file, TETRAHEDRON).unwrap();
+        let mut h = app_harness();
+        h.input_mut()
+            .dropped_files
+            .push(Arc::new(DroppedPath(file.clone())));
+        wait_until(&mut h, "the file", |a| {
+            a.pending.is_none()
+                && a.current
+                    .as_ref()
+                    .is_some_and(|c| c.source == Source::File(file.clone()))
+        });
+        h.step();
+        // The status line "opened PATH" wraps at the panel's edge, so it
+        // shows the panel's width (before the fix, the loading line had
+        // widened the panel to 880 of the window's 900 points).
+        let edge = h.get_by_label_contains("opened").rect().max.x;
+        assert!(edge <= PANEL_WIDTH, "the panel grew to {edge} points");
     }
 
     #[test]
