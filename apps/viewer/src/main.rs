@@ -97,9 +97,16 @@ fn main() -> Result<()> {
         // screenshot runs leave the user's remembered state alone.
         options.persist_window = false;
     }
-    if screenshot.is_some() || args.benchmark.is_some() {
-        options.persistence_path = Some(std::env::temp_dir().join("gridtrace-viewer-screenshot"));
-    }
+    // Screenshot and benchmark runs start from nothing remembered and leave
+    // nothing behind: a state file of their own, removed at the end (a
+    // shared one passed state, such as a widened panel, from run to run).
+    let scratch_state = (screenshot.is_some() || args.benchmark.is_some()).then(|| {
+        std::env::temp_dir().join(format!(
+            "gridtrace-viewer-screenshot-{}",
+            std::process::id()
+        ))
+    });
+    options.persistence_path.clone_from(&scratch_state);
     let startup = Startup {
         camera: args.camera(),
         benchmark: args.benchmark,
@@ -111,7 +118,7 @@ fn main() -> Result<()> {
     };
     let outcome = Arc::new(Mutex::new(None));
     let shared = outcome.clone();
-    eframe::run_native(
+    let ran = eframe::run_native(
         APP_NAME,
         options,
         Box::new(move |cc| {
@@ -119,7 +126,12 @@ fn main() -> Result<()> {
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| anyhow!("the window failed: {e}"))?;
+    .map_err(|e| anyhow!("the window failed: {e}"));
+    if let Some(file) = scratch_state {
+        // Nothing else uses it; a failure to remove it changes no result.
+        let _ = std::fs::remove_file(file);
+    }
+    ran?;
     let result = outcome
         .lock()
         .unwrap_or_else(PoisonError::into_inner)
