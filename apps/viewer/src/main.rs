@@ -11,7 +11,11 @@
 //! |---|---|
 //! | `cli` | the command line |
 //! | `app` | the state and the egui UI |
-//! | `controls` | mouse and keys to camera moves |
+//! | `controls` | mouse and keys to camera moves (orbit) |
+//! | `fly` | fly mode: keys move, a drag looks around |
+//! | `viewpoint` | where a scene opens: saved, shared `meta.json`, framed |
+//! | `camera_panel` | the panel's camera section |
+//! | `view_command` | the `gridtrace render` command for the view |
 //! | `scheduler` | progressive passes: preview, then full resolution |
 //! | `worker` | the render thread and the load/build thread |
 //! | `slices` | the same two workers on a web page, without threads |
@@ -23,16 +27,20 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod app;
+mod camera_panel;
 #[cfg(not(target_arch = "wasm32"))]
 mod cli;
 mod controls;
 mod dialog;
+mod fly;
 mod overlay;
 mod scheduler;
 #[cfg(target_arch = "wasm32")]
 mod slices;
 #[cfg(target_arch = "wasm32")]
 mod upload;
+mod view_command;
+mod viewpoint;
 #[cfg(target_arch = "wasm32")]
 mod web;
 mod worker;
@@ -84,23 +92,33 @@ fn main() -> Result<()> {
         dithering: false,
         ..eframe::NativeOptions::default()
     };
-    if screenshot.is_some() || args.window.is_some() {
+    if screenshot.is_some() || args.window.is_some() || args.benchmark.is_some() {
         // A size given on the command line wins over the remembered one, and
         // screenshot runs leave the user's remembered state alone.
         options.persist_window = false;
     }
-    if screenshot.is_some() {
-        options.persistence_path = Some(std::env::temp_dir().join("gridtrace-viewer-screenshot"));
-    }
+    // Screenshot and benchmark runs start from nothing remembered and leave
+    // nothing behind: a state file of their own, removed at the end (a
+    // shared one passed state, such as a widened panel, from run to run).
+    let scratch_state = (screenshot.is_some() || args.benchmark.is_some()).then(|| {
+        std::env::temp_dir().join(format!(
+            "gridtrace-viewer-screenshot-{}",
+            std::process::id()
+        ))
+    });
+    options.persistence_path.clone_from(&scratch_state);
     let startup = Startup {
+        camera: args.camera(),
+        benchmark: args.benchmark,
         scene: args.scene,
         resolution: args.resolution,
+        structure: args.structure,
         aov: args.aov,
         screenshot,
     };
     let outcome = Arc::new(Mutex::new(None));
     let shared = outcome.clone();
-    eframe::run_native(
+    let ran = eframe::run_native(
         APP_NAME,
         options,
         Box::new(move |cc| {
@@ -108,7 +126,12 @@ fn main() -> Result<()> {
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| anyhow!("the window failed: {e}"))?;
+    .map_err(|e| anyhow!("the window failed: {e}"));
+    if let Some(file) = scratch_state {
+        // Nothing else uses it; a failure to remove it changes no result.
+        let _ = std::fs::remove_file(file);
+    }
+    ran?;
     let result = outcome
         .lock()
         .unwrap_or_else(PoisonError::into_inner)

@@ -103,7 +103,7 @@ pub fn render(
     cancel: &AtomicBool,
 ) -> Option<Frame> {
     let tiles = tiles(settings);
-    let options = options(settings);
+    let options = options(settings, camera);
     // One scratch per worker thread, reused tile after tile: a scratch's
     // mailboxes hold a record per primitive, too much to allocate per tile.
     let scratches: Vec<Mutex<Scratch>> = (0..rayon::current_num_threads().max(1))
@@ -180,7 +180,11 @@ impl IncrementalRender {
     /// returns whether tiles remain.
     pub fn trace_tile(&mut self, scene: &Scene) -> bool {
         if let Some(&tile) = self.tiles.get(self.outputs.len()) {
-            let mut tracer = Tracer::new(scene, options(&self.settings), &mut self.scratch);
+            let mut tracer = Tracer::new(
+                scene,
+                options(&self.settings, &self.camera),
+                &mut self.scratch,
+            );
             let never = AtomicBool::new(false);
             if let Some(output) =
                 render_tile(&mut tracer, &self.camera, &self.settings, tile, &never)
@@ -231,13 +235,15 @@ fn tiles(settings: &RenderSettings) -> Vec<Tile> {
         .collect()
 }
 
-/// The shader's options from the settings (the depth limit clamped).
-fn options(settings: &RenderSettings) -> Options {
+/// The shader's options from the settings (the depth limit clamped) and the
+/// camera's eye (where the headlight is).
+fn options(settings: &RenderSettings, camera: &Camera) -> Options {
     Options {
         shadows: settings.shadows,
         reflections: settings.reflections,
         refraction: settings.refraction,
         max_depth: settings.max_depth.min(MAX_DEPTH_LIMIT),
+        eye: camera.eye(),
     }
 }
 
