@@ -307,8 +307,8 @@ fn bench_scene(
     let mesh = load_obj(&src.obj, &LoadOptions::TRIANGLES)
         .with_context(|| format!("loading {}", src.obj.display()))?;
     let load_ms = start.elapsed().as_secs_f64() * 1e3;
-    let tris: Vec<Triangle> = mesh
-        .triangle_soup()
+    let soup = mesh.triangle_soup();
+    let tris: Vec<Triangle> = soup
         .iter()
         .map(|t| Triangle {
             v0: t[0].into(),
@@ -339,7 +339,7 @@ fn bench_scene(
     std::fs::create_dir_all(&scene_work)
         .with_context(|| format!("creating {}", scene_work.display()))?;
     let sets: [RaySet; 3] = {
-        let mut made = make_rays(&grid, &view, args.pixels).into_iter();
+        let mut made = make_rays(&grid, &soup, &view, args.pixels).into_iter();
         let mut next = |s: usize| -> Result<RaySet> {
             let rays = made.next().unwrap_or_default();
             if let Some(dir) = &args.write_rays {

@@ -117,10 +117,10 @@ pub fn is_occlusion(s: usize) -> bool {
 }
 
 /// The three ray sets of a scene, in [`SETS`] order, made with gridtrace's
-/// grid (which every tracer agrees with on the primary hits).
-pub fn make_rays(grid: &MeshGrid, view: &View, pixels: u32) -> [Vec<Ray>; 3] {
-    // The grid's own triangles: hits number them in the grid's order.
-    let tris = grid.grid.triangles();
+/// grid (which every tracer agrees with on the primary hits). `tris` are
+/// the scene's triangles in the file's order, the numbers hits report
+/// (the grid stores its own copy in another order).
+pub fn make_rays(grid: &MeshGrid, tris: &[[Vec3; 3]], view: &View, pixels: u32) -> [Vec<Ray>; 3] {
     let primary: Vec<Ray> = (0..pixels * pixels)
         .map(|i| {
             let (x, y) = (i % pixels, i / pixels);
@@ -138,7 +138,9 @@ pub fn make_rays(grid: &MeshGrid, view: &View, pixels: u32) -> [Vec<Ray>; 3] {
                 let Some(hit) = grid.grid.closest_hit(ray, &mut scratch) else {
                     continue;
                 };
-                let [a, b, c3] = tris[hit.primitive as usize];
+                let Some(&[a, b, c3]) = tris.get(hit.primitive as usize) else {
+                    continue;
+                };
                 let Some(mut n) = (b - a).cross(c3 - a).try_normalize() else {
                     continue;
                 };
