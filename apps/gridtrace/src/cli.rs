@@ -225,10 +225,14 @@ pub struct TraceArgs {
     /// Occlusion rays: any hit ends the ray (the hit file then gives t = 0 for occluded rays).
     #[arg(long)]
     pub any_hit: bool,
-    /// Trace every ray alone, in file order, instead of grouping coherent
-    /// rays into packets (the hits are the same either way).
+    /// Group coherent rays into packets of 16 walked through the grid
+    /// together (Wald et al. 2006), sorting the file's rays first unless
+    /// their order already is coherent; the hits are the same either way.
+    /// Off by default: on this machine's benchmark (docs/benchmarks.md)
+    /// packets, their sort included, traced 1024² camera images at about
+    /// half the single-ray rate.
     #[arg(long)]
-    pub no_packets: bool,
+    pub packets: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,

@@ -54,10 +54,10 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
     // clock starts: the records are never cleared between rays.
     let tracer = BatchTracer::new(grid);
     let start = Instant::now();
-    // Packets unless told otherwise: rays already in coherent runs (a
-    // camera's rows) are traced as they come, others sorted first (the
-    // sort is timed with the tracing it serves).
-    let packets = !args.no_packets;
+    // Packets if asked for: rays already in coherent runs (a camera's rows)
+    // are traced as they come, others sorted first (the sort is timed with
+    // the tracing it serves).
+    let packets = args.packets;
     let hits: Vec<(u32, f32)> = if args.any_hit {
         tracer
             .any_hits(&rays, packets)

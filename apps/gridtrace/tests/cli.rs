@@ -468,10 +468,10 @@ fn render_default_scene_like_the_readme() {
     assert!(err.contains("camera"), "{err}");
 }
 
-/// Packets are the default and change no hit: a coherent camera tile and
-/// the shared primary rays, in file order and shuffled, give the hits of
-/// `--no-packets` in file order, byte for byte (and so do shadow rays as
-/// any-hit queries).
+/// Packets (`--packets`) change no hit: a coherent camera tile and the
+/// shared primary rays, in file order and shuffled, give the hits of the
+/// single-ray default in file order, byte for byte (and so do shadow rays
+/// as any-hit queries).
 #[test]
 fn packets_give_the_same_hits_in_any_order() {
     let scene = shared().scene("bunny");
@@ -535,19 +535,19 @@ fn packets_give_the_same_hits_in_any_order() {
             );
             std::fs::read(&out).unwrap()
         };
-        let single = trace(
-            &ordered_path,
-            &format!("{name}.single.hits"),
-            &["--no-packets"],
-        );
+        let single = trace(&ordered_path, &format!("{name}.single.hits"), &[]);
         let hit = single.chunks(8).filter(|r| r[..4] != [0xff; 4]).count();
         assert!(hit > n / 10, "{name}: only {hit} of {n} rays hit");
-        let packets = trace(&ordered_path, &format!("{name}.packets.hits"), &[]);
+        let packets = trace(
+            &ordered_path,
+            &format!("{name}.packets.hits"),
+            &["--packets"],
+        );
         assert_eq!(packets, single, "{name}: packets in file order");
         let mixed = trace(
             &shuffled_path,
             &format!("{name}.shuffled.hits"),
-            &["--threads", "2"],
+            &["--packets", "--threads", "2"],
         );
         // Record k of the shuffled file is ray order[k] of the ordered one.
         let record = |bytes: &[u8], k: usize| bytes[8 * k..8 * k + 8].to_vec();

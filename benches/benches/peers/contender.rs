@@ -118,7 +118,7 @@ fn trace<T: Tracer>(tracer: &T, rays: &[Ray], any_hit: bool) -> (Vec<(u32, f32)>
     (hits, start.elapsed())
 }
 
-/// gridtrace one ray at a time, as `gridtrace trace --no-packets` runs it.
+/// gridtrace one ray at a time, as `gridtrace trace` runs it by default.
 pub struct GridTracer(pub Arc<MeshGrid>);
 
 impl Tracer for GridTracer {
@@ -137,7 +137,7 @@ impl Tracer for GridTracer {
     }
 }
 
-/// gridtrace's packet queries, as `gridtrace trace` runs them by default
+/// gridtrace's packet queries, as `gridtrace trace --packets` runs them
 /// ([`scene::BatchTracer`]: the rays put in coherent order first unless
 /// their own order already is, timed with the tracing).
 pub struct GridPackets(pub Arc<MeshGrid>);

@@ -384,7 +384,7 @@ fn bench_scene(
             let mut f = Figures::new(format!("gridtrace {name}, {how}"), Kind::Gridtrace, threads);
             f.build_ms = ms.to_vec();
             f.bytes = grid.grid.memory_bytes().total();
-            f.default = packets && structure == default;
+            f.default = !packets && structure == default;
             if f.default {
                 f.name.push_str(" (default)");
             }

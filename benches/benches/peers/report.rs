@@ -204,7 +204,7 @@ fn strongest_table(md: &mut String, reports: &[SceneReport]) {
         "Per set, the fastest obvhs configuration and the fastest Embree single-ray row \
          (embreex's loop or the C loop) of this run, named beside their figures; \
          gridtrace as `gridtrace trace` runs by default (its structure for the scene's size, \
-         packets), with its fastest row beside it. The ratios are the default's.\n"
+         one ray at a time), with its fastest row beside it. The ratios are the default's.\n"
     );
     header(
         md,
