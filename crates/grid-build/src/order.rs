@@ -19,16 +19,6 @@ use glam::Vec3;
 /// comparison sort of 64-bit keys, three times the time) traced no faster.
 const BITS: u32 = 5;
 
-/// Spreads the low 10 bits of `x` to every third bit (`BITS` ≤ 10).
-fn spread(x: u64) -> u64 {
-    let mut x = x & 0x3ff;
-    x = (x | x << 16) & 0x0300_00ff;
-    x = (x | x << 8) & 0x0300_f00f;
-    x = (x | x << 4) & 0x030c_30c3;
-    x = (x | x << 2) & 0x0924_9249;
-    x
-}
-
 /// The Morton code of `p` in the box `[lo, lo + cells/scale]`, per axis
 /// quantised to `BITS` bits. A NaN coordinate (which the grid build
 /// rejects anyway) counts as 0: no panic here.
@@ -37,8 +27,7 @@ fn morton(p: Vec3, lo: Vec3, scale: Vec3) -> u64 {
     let max = ((1u32 << BITS) - 1) as f32;
     // max/min, not `clamp`, which asserts; `as` saturates and maps NaN to 0.
     let q = ((p - lo) * scale).max(Vec3::ZERO).min(Vec3::splat(max));
-    let [x, y, z] = q.to_array().map(|c| u64::from(c as u32));
-    spread(x) | spread(y) << 1 | spread(z) << 2
+    grid_core::morton3(q.to_array().map(|c| c as u32))
 }
 
 /// The permutation that sorts `triangles` along the Morton curve of their
@@ -92,10 +81,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn spread_interleaves() {
-        assert_eq!(spread(0b1), 0b1);
-        assert_eq!(spread(0b11), 0b1001);
-        assert_eq!(spread(0x3ff), 0x0924_9249);
+    fn morton_interleaves_quantised_centroids() {
         let p = Vec3::ZERO;
         let scale = Vec3::ONE;
         // x is the lowest bit of each triple, then y, then z.

@@ -106,7 +106,7 @@ pub use lists::{Layout, NestedLists, VoxelLists};
 pub use mailbox::SignatureRecord;
 pub use overlap::triangle_box_overlap;
 pub use packet::PACKET_RAYS;
-pub use packet_order::packet_key;
+pub use packet_order::{morton3, packet_key};
 pub use polygon::Polygon;
 pub use query::Hit;
 pub use ray::Ray;

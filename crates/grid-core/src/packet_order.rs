@@ -19,6 +19,14 @@ const ORIGIN_BITS: u32 = 9;
 /// Bits per axis of the shear's Morton code.
 const SHEAR_BITS: u32 = 17;
 
+/// The Morton (Z-order) code of the cell `c`: its coordinates' low 21 bits
+/// interleaved, x in bit 0, y in bit 1, z in bit 2, and so on up. One home
+/// for the interleave: the packet keys here, and the order the builder
+/// stores triangles in (`grid-build`).
+pub fn morton3(c: [u32; 3]) -> u64 {
+    spread3(u64::from(c[0])) | spread3(u64::from(c[1])) << 1 | spread3(u64::from(c[2])) << 2
+}
+
 /// Spreads the low 21 bits of `x` to every third bit (bit b to bit 3b).
 fn spread3(x: u64) -> u64 {
     let mut x = x & 0x1f_ffff;
@@ -65,9 +73,7 @@ pub fn packet_key(origin: Vec3, direction: Vec3, bounds: Aabb) -> u64 {
         bounds.max().to_array(),
         origin.to_array(),
     );
-    let origin_code = (0..3).fold(0, |m, k| {
-        m | spread3(quantise(o[k], lo[k], hi[k], ORIGIN_BITS)) << k
-    });
+    let origin_code = morton3([0, 1, 2].map(|k| quantise(o[k], lo[k], hi[k], ORIGIN_BITS) as u32));
     let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
     let shear = |k: usize| quantise(d[k] / d[kz], -1.0, 1.0, SHEAR_BITS);
     let shear_code = spread2(shear(kx)) | spread2(shear(ky)) << 1;
@@ -87,6 +93,10 @@ mod tests {
             assert_eq!(spread2(x), slow(x, 32, 2));
         }
         assert_eq!(spread2(0xffff_ffff), 0x5555_5555_5555_5555);
+        assert_eq!(morton3([1, 0, 0]), 1);
+        assert_eq!(morton3([0, 1, 0]), 2);
+        assert_eq!(morton3([0, 0, 1]), 4);
+        assert_eq!(morton3([3, 5, 6]), 0b110_101_011);
     }
 
     #[test]
