@@ -236,6 +236,18 @@ pub struct TraceArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// After the timed pass, trace the rays again with the counted queries
+    /// and report what a ray costs on average: voxels stepped, sub-grids
+    /// entered, lists looked up, triangles tested, repeats the signatures
+    /// answered (single rays; not timed).
+    #[arg(long)]
+    pub counts: bool,
+    /// Set rays up in f32 instead of f64, as a device without f64 hardware
+    /// would with `GridView::with_f32_setup` (grids of at most 64 voxels
+    /// per axis; other grids and far-away origins keep f64): checks on the
+    /// host what such a device will report.
+    #[arg(long)]
+    pub f32_setup: bool,
     #[command(flatten)]
     pub grid: GridArgs,
 }

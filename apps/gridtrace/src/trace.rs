@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use grid_core::Hit;
+use grid_core::{Grid, Hit, Ray, Scratch, Stats};
 use protocol::HitRecord;
 use scene::BatchTracer;
 use serde::Serialize;
@@ -24,6 +24,48 @@ struct TraceSummary {
     threads: usize,
     trace_ms: f64,
     mrays_per_s: f64,
+    /// Operations per ray, with `--counts`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    counts: Option<PerRay>,
+}
+
+/// What a ray costs on average, by the counted queries (`--counts`).
+#[derive(Serialize)]
+struct PerRay {
+    /// Next-cell steps at the top level.
+    voxels_stepped: f64,
+    /// Sub-grids entered (a nested grid's subdivided voxels).
+    subgrids: f64,
+    /// Next-cell steps inside sub-grids.
+    sub_steps: f64,
+    /// Non-empty voxels or sub-voxels whose list was looked up.
+    lists: f64,
+    /// Initial intersection tests (the first check of an object by a ray).
+    tests: f64,
+    /// Repeated checks the ray signature answered.
+    repeats: f64,
+}
+
+/// Traces `rays` one at a time with the counted queries, on this thread.
+fn per_ray(grid: &Grid, rays: &[Ray], any_hit: bool) -> PerRay {
+    let mut scratch = Scratch::new();
+    for r in rays {
+        if any_hit {
+            grid.any_hit_counted(r, &mut scratch);
+        } else {
+            grid.closest_hit_counted(r, &mut scratch);
+        }
+    }
+    let s: Stats = scratch.stats();
+    let n = rays.len().max(1) as f64;
+    PerRay {
+        voxels_stepped: s.voxels_stepped as f64 / n,
+        subgrids: s.subgrids as f64 / n,
+        sub_steps: s.sub_steps as f64 / n,
+        lists: s.hash_lookups as f64 / n,
+        tests: s.initial_tests as f64 / n,
+        repeats: s.repeated_checks as f64 / n,
+    }
 }
 
 pub fn run(global: &Global, args: &TraceArgs) -> Result<()> {
@@ -48,7 +90,10 @@ fn nearest(hit: Option<Hit>) -> (u32, f32) {
 fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
     let loaded = load_traceable(&args.scene, false, &args.grid, global.quiet)?;
     let rays = protocol::read_rays(&args.rays)?;
-    let grid = &loaded.grid;
+    let f32_grid = args
+        .f32_setup
+        .then(|| loaded.grid.clone().with_f32_setup(true));
+    let grid = f32_grid.as_ref().unwrap_or(&loaded.grid);
 
     // One Scratch per worker thread, sized (its mailboxes zeroed) before the
     // clock starts: the records are never cleared between rays.
@@ -93,11 +138,18 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
         threads,
         trace_ms,
         mrays_per_s: rays.len() as f64 / trace_ms.max(1e-9) / 1e3,
+        counts: args.counts.then(|| per_ray(grid, &rays, args.any_hit)),
     };
     let mut lines = summary.grid.lines();
     lines.push(format!(
         "trace        {} rays, {} hits, {:.1} ms on {} thread(s): {:.2} Mrays/s",
         summary.rays, summary.hits, summary.trace_ms, threads, summary.mrays_per_s
     ));
+    if let Some(c) = &summary.counts {
+        lines.push(format!(
+            "per ray      {:.1} voxel steps, {:.2} sub-grids, {:.1} sub-steps, {:.1} lists, {:.1} tests, {:.1} repeats (counted queries, single rays)",
+            c.voxels_stepped, c.subgrids, c.sub_steps, c.lists, c.tests, c.repeats
+        ));
+    }
     emit(global, &summary, &lines)
 }

@@ -30,6 +30,20 @@ fn info_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&run.stdout).expect("JSON")
 }
 
+/// `gridtrace trace SCENE RAYS -o OUT EXTRA..`, which must succeed; its
+/// standard output.
+fn trace_ok(scene: &Path, rays: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
+    let paths = [scene, rays, out].map(|p| p.to_str().expect("UTF-8 path"));
+    let args = [&["trace", paths[0], paths[1], "-o", paths[2]][..], extra].concat();
+    let run = gridtrace(&args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    run.stdout
+}
+
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gridtrace-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -215,19 +229,7 @@ fn baked_grids_trace_with_the_models_triangle_numbers() {
             String::from_utf8_lossy(&run.stderr)
         );
         let out = tmp(&format!("baked-{structure}.hits"));
-        let run = gridtrace(&[
-            "-q",
-            "trace",
-            baked.to_str().unwrap(),
-            rays.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ]);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
+        trace_ok(&baked, &rays, &out, &["-q"]);
         let ours = hits(&out);
         assert!(Agreement::of(&ours, &embree).is_correct());
         let hit: Vec<_> = ours
@@ -243,17 +245,7 @@ fn baked_grids_trace_with_the_models_triangle_numbers() {
         );
         // The same hits as tracing the OBJ itself.
         let direct = tmp(&format!("direct-{structure}.hits"));
-        let run = gridtrace(&[
-            "-q",
-            "trace",
-            scene.to_str().unwrap(),
-            rays.to_str().unwrap(),
-            "-o",
-            direct.to_str().unwrap(),
-            "--structure",
-            structure,
-        ]);
-        assert!(run.status.success());
+        trace_ok(&scene, &rays, &direct, &["-q", "--structure", structure]);
         assert_eq!(hits(&direct), ours, "{structure}");
         let json = info_json(&[baked.to_str().unwrap()]);
         assert_eq!(json["baked"], true);
@@ -515,24 +507,12 @@ fn packets_give_the_same_hits_in_any_order() {
         protocol::write_rays(&shuffled_path, &shuffled).unwrap();
         let trace = |rays: &Path, out: &str, extra: &[&str]| {
             let out = tmp(out);
-            let mut args = vec![
-                "-q",
-                "trace",
-                scene.to_str().unwrap(),
-                rays.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-            ];
+            let mut args = vec!["-q"];
             if any_hit {
                 args.push("--any-hit");
             }
             args.extend_from_slice(extra);
-            let run = gridtrace(&args);
-            assert!(
-                run.status.success(),
-                "{}",
-                String::from_utf8_lossy(&run.stderr)
-            );
+            trace_ok(&scene, rays, &out, &args);
             std::fs::read(&out).unwrap()
         };
         let single = trace(&ordered_path, &format!("{name}.single.hits"), &[]);
@@ -559,4 +539,28 @@ fn packets_give_the_same_hits_in_any_order() {
             );
         }
     }
+}
+
+/// `--f32-setup` (the device's opt-in f32 set-up) and `--counts`: the same
+/// hit file as the default f64 set-up on a shared set (documented as
+/// byte-identical on all 24 of them), and per-ray counts in the JSON.
+#[test]
+fn trace_with_the_f32_setup_and_counts() {
+    let scene = shared().scene("teapot");
+    let rays = shared().rays("teapot", "bounce");
+    let (plain, small) = (tmp("bounce64.hits"), tmp("bounce32.hits"));
+    let trace = |out: &Path, extra: &[&str]| {
+        let stdout = trace_ok(&scene, &rays, out, &[&["--json"], extra].concat());
+        serde_json::from_slice::<serde_json::Value>(&stdout).expect("JSON")
+    };
+    let json = trace(&plain, &["--counts"]);
+    trace(&small, &["--f32-setup"]);
+    assert_eq!(
+        std::fs::read(&plain).unwrap(),
+        std::fs::read(&small).unwrap()
+    );
+    let counts = &json["counts"];
+    let tests = counts["tests"].as_f64().expect("tests per ray");
+    let steps = counts["voxels_stepped"].as_f64().expect("steps per ray");
+    assert!(tests > 0.1 && steps > 0.1, "{counts}");
 }

@@ -84,6 +84,24 @@ impl Fixed {
         Fixed(Fixed::from_spans(x).0.max(1))
     }
 
+    /// [`Fixed::from_spans`] from an f32 (the opt-in f32 set-up): the same
+    /// clamps, so the same overflow proof; 24 significant bits.
+    #[inline]
+    pub(crate) fn from_spans_f32(x: f32) -> Fixed {
+        const CLAMP: f32 = Fixed::CLAMP.0 as f32;
+        // 2^40 and 2^47 are exact in f32.
+        let units = x * Fixed::ONE.0 as f32;
+        let units = if units > 0.0 { units } else { 0.0 }; // NaN → 0
+        let units = if units < CLAMP { units } else { CLAMP };
+        Fixed(units as i64 as u64)
+    }
+
+    /// [`Fixed::increment_from_spans`] from an f32.
+    #[inline]
+    pub(crate) fn increment_from_spans_f32(x: f32) -> Fixed {
+        Fixed(Fixed::from_spans_f32(x).0.max(1))
+    }
+
     /// `self + k * step`, for the exit limit `s = d + k·∂` (see the module
     /// docs for why it cannot overflow; saturating anyway costs nothing at set-up).
     #[inline]
@@ -120,6 +138,13 @@ mod tests {
         assert_eq!(Fixed::from_spans(f64::INFINITY), Fixed::CLAMP);
         assert_eq!(Fixed::increment_from_spans(0.0), Fixed(1));
         assert!((Fixed::from_spans(0.25).to_spans() - 0.25).abs() < 1e-12);
+        // The f32 forms clamp alike.
+        assert_eq!(Fixed::from_spans_f32(-1.0), Fixed(0));
+        assert_eq!(Fixed::from_spans_f32(f32::NAN), Fixed(0));
+        assert_eq!(Fixed::from_spans_f32(1.0), Fixed::ONE);
+        assert_eq!(Fixed::from_spans_f32(f32::INFINITY), Fixed::CLAMP);
+        assert_eq!(Fixed::increment_from_spans_f32(0.0), Fixed(1));
+        assert_eq!(Fixed::from_spans_f32(0.25), Fixed::from_spans(0.25));
     }
 
     #[test]

@@ -199,6 +199,36 @@ impl<'a> GridView<'a> {
         Ok(self)
     }
 
+    /// The grid with the per-ray set-up done in f32 (`on`) or in f64 (the
+    /// default). For a device whose FPU has no f64, where the f64 set-up
+    /// is emulated in software (a Cortex-M4F: about half a ray's
+    /// instructions, `examples/cortex-m`). It applies to grids of at most
+    /// [`crate::F32_SETUP_LIMIT`] voxels per axis (a nested grid's top
+    /// level), and to rays whose origin lies within that many voxels of
+    /// the box's minimum corner; other rays are set up in f64. The hits
+    /// are the f64 set-up's (the same triangles are tested by the same
+    /// test), except that a ray passing within about 6e-5 of a voxel of a
+    /// voxel's edge or corner may meet the voxels around it in another
+    /// order, which can only change which of two triangles hit at the same
+    /// t is reported; see `NextCell::new_f32` in `traverse.rs` for the
+    /// bound. Off, every target computes the same bits.
+    pub fn with_f32_setup(mut self, on: bool) -> GridView<'a> {
+        match &mut self.voxels {
+            Voxels::Uniform(u) => u.set_f32_setup(on),
+            Voxels::Nested(n) => n.set_f32_setup(on),
+        }
+        self
+    }
+
+    /// Whether rays are set up in f32 where they can be
+    /// ([`GridView::with_f32_setup`]; false if the grid is too large for it).
+    pub fn f32_setup(&self) -> bool {
+        match &self.voxels {
+            Voxels::Uniform(u) => u.frame().f32_setup(),
+            Voxels::Nested(n) => n.frame().f32_setup(),
+        }
+    }
+
     /// The grid with every primitive number `id` replaced by `f(id)`: for
     /// a caller that built the grid from a list of its own and numbers
     /// that list's entries otherwise (a mesh whose faces are polygons).
@@ -760,6 +790,8 @@ mod tests {
             let bytes = grid.to_bytes();
             let loaded = Grid::from_bytes(&bytes).unwrap();
             prop_assert_eq!(loaded.to_bytes(), bytes);
+            let f32_grid = grid.clone().with_f32_setup(true);
+            prop_assert!(f32_grid.f32_setup() && !grid.f32_setup());
             let mut s = Scratch::new();
             for r in rays {
                 let Some(ray) = make_ray(r, &tris, &polys) else { continue };
@@ -777,6 +809,12 @@ mod tests {
                 prop_assert_eq!(grid.any_hit(&ray, &mut s), want.is_some());
                 prop_assert_eq!(dense.closest_hit(&ray, &mut s), got);
                 prop_assert_eq!(loaded.closest_hit(&ray, &mut s), got);
+                // The opt-in f32 set-up (these grids are small enough for
+                // it, and the rays start within its limit): the same t, and
+                // the same primitive unless two are hit at that t.
+                let small = f32_grid.closest_hit(&ray, &mut s);
+                prop_assert_eq!(small.map(|h| h.t), got.map(|h| h.t), "f32 set-up, ray {:?}", ray);
+                prop_assert_eq!(f32_grid.any_hit(&ray, &mut s), want.is_some());
             }
         }
 
@@ -798,6 +836,8 @@ mod tests {
             let lists = brute_nested(&spec, &tris, &polys, random_log2(seed));
             let grid = Grid::new_nested(spec, tris.clone(), polys.clone(), lists).unwrap();
             prop_assert_eq!(grid.structure(), Structure::Nested);
+            let f32_grid = grid.clone().with_f32_setup(true);
+            prop_assert!(f32_grid.f32_setup());
             grid.validate().unwrap();
             let bytes = grid.to_bytes();
             let loaded = Grid::from_bytes(&bytes).unwrap();
@@ -818,6 +858,8 @@ mod tests {
                 prop_assert_eq!(got.map(|h| h.t), uniform.closest_hit(&ray, &mut s).map(|h| h.t));
                 prop_assert_eq!(grid.any_hit(&ray, &mut s), want.is_some());
                 prop_assert_eq!(loaded.closest_hit(&ray, &mut s), got);
+                // The top level set up in f32: the same t.
+                prop_assert_eq!(f32_grid.closest_hit(&ray, &mut s).map(|h| h.t), got.map(|h| h.t));
                 // The walk: contiguous spans, each box holding the ray's
                 // middle point of its span (to rounding).
                 let mut last: Option<f32> = None;

@@ -116,4 +116,5 @@ pub use spec::{
 };
 #[cfg(feature = "stats")]
 pub use stats::Stats;
+pub use traverse::F32_SETUP_LIMIT;
 pub use triangle::{intersect_triangle, is_degenerate as triangle_is_degenerate};

@@ -264,6 +264,16 @@ impl<'a> Nested<'a> {
         self.offsets[s] as usize..self.offsets[s + 1] as usize
     }
 
+    /// The constants the walks are set up from.
+    pub(crate) fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// Sets rays up in f32 where they can be (`Frame::with_f32_setup`).
+    pub(crate) fn set_f32_setup(&mut self, on: bool) {
+        self.frame = self.frame.with_f32_setup(on);
+    }
+
     /// Sets up the walk of `ray`, or `None` if it misses the box.
     #[inline]
     pub(crate) fn walk(&self, ray: &Ray) -> Option<NextCell> {

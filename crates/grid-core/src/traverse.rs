@@ -43,17 +43,115 @@ const X: usize = 0;
 const Y: usize = 1;
 const Z: usize = 2;
 
-/// The larger of `a` and `b`; `a` when `b` is NaN. One instruction (maxsd),
-/// where `f64::max`'s NaN rules take several: the set-up runs once per ray.
+/// The larger of `a` and `b`; `a` when `b` is NaN. One instruction (maxsd
+/// in f64), where `f64::max`'s NaN rules take several: the set-up runs once
+/// per ray.
 #[inline(always)]
-fn max(a: f64, b: f64) -> f64 {
+fn max<R: PartialOrd>(a: R, b: R) -> R {
     if b > a { b } else { a }
 }
 
 /// The smaller of `a` and `b`; `a` when `b` is NaN (see [`max`]).
 #[inline(always)]
-fn min(a: f64, b: f64) -> f64 {
+fn min<R: PartialOrd>(a: R, b: R) -> R {
     if b < a { b } else { a }
+}
+
+/// The arithmetic the per-ray set-up is written in: f64, the default, or
+/// f32, the opt-in for devices without f64 hardware
+/// ([`NextCell::new_f32`]). One set-up, so the two cannot drift apart.
+trait Real:
+    Copy
+    + PartialOrd
+    + core::ops::Add<Output = Self>
+    + core::ops::Sub<Output = Self>
+    + core::ops::Mul<Output = Self>
+    + core::ops::Div<Output = Self>
+{
+    const ZERO: Self;
+    const ONE: Self;
+    const MAX: Self;
+    /// An f32 input (exact in either type).
+    fn of(x: f32) -> Self;
+    /// A cell index.
+    fn of_u32(x: u32) -> Self;
+    /// The truncating (saturating) cast: ⌊x⌋ for x ≥ 0.
+    fn trunc(self) -> u32;
+    fn abs(self) -> Self;
+    /// As f64, for the span the queries measure hits in.
+    fn wide(self) -> f64;
+    /// A distance in spans as fixed point ([`Fixed::from_spans`]).
+    fn fixed(self) -> Fixed;
+    /// An increment in spans as fixed point ([`Fixed::increment_from_spans`]).
+    fn increment(self) -> Fixed;
+}
+
+impl Real for f64 {
+    const ZERO: f64 = 0.0;
+    const ONE: f64 = 1.0;
+    const MAX: f64 = f64::MAX;
+    #[inline(always)]
+    fn of(x: f32) -> f64 {
+        f64::from(x)
+    }
+    #[inline(always)]
+    fn of_u32(x: u32) -> f64 {
+        f64::from(x)
+    }
+    #[inline(always)]
+    fn trunc(self) -> u32 {
+        self as u32
+    }
+    #[inline(always)]
+    fn abs(self) -> f64 {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn wide(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn fixed(self) -> Fixed {
+        Fixed::from_spans(self)
+    }
+    #[inline(always)]
+    fn increment(self) -> Fixed {
+        Fixed::increment_from_spans(self)
+    }
+}
+
+impl Real for f32 {
+    const ZERO: f32 = 0.0;
+    const ONE: f32 = 1.0;
+    const MAX: f32 = f32::MAX;
+    #[inline(always)]
+    fn of(x: f32) -> f32 {
+        x
+    }
+    #[inline(always)]
+    fn of_u32(x: u32) -> f32 {
+        x as f32
+    }
+    #[inline(always)]
+    fn trunc(self) -> u32 {
+        self as u32
+    }
+    #[inline(always)]
+    fn abs(self) -> f32 {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn wide(self) -> f64 {
+        f64::from(self)
+    }
+    #[inline(always)]
+    fn fixed(self) -> Fixed {
+        Fixed::from_spans_f32(self)
+    }
+    #[inline(always)]
+    fn increment(self) -> Fixed {
+        Fixed::increment_from_spans_f32(self)
+    }
 }
 
 /// What the walk calls for the voxels it visits, in ray order.
@@ -73,31 +171,74 @@ pub(crate) trait Visit {
 /// the per-ray set-up needs no division by the voxel size.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Frame {
-    /// The grid box's minimum corner.
-    min: DVec3,
-    /// The grid box's maximum corner.
-    max: DVec3,
-    /// Voxels per unit length on each axis.
-    inv_cell: DVec3,
-    /// The size of a voxel on each axis.
-    cell: DVec3,
-    /// The resolution (nx, ny, nz) as f64.
-    n: DVec3,
+    /// In f64, for the default set-up.
+    wide: Consts<f64>,
+    /// In f32, when the caller opted in to the f32 set-up
+    /// ([`Frame::with_f32_setup`]) and the grid is small enough for it
+    /// ([`F32_SETUP_LIMIT`]).
+    narrow: Option<Consts<f32>>,
     /// Linear index strides.
     strides: [usize; 3],
+}
+
+/// The largest coordinate, in voxels, that the opt-in f32 set-up works
+/// with: grids of at most this many voxels per axis, rays whose origin
+/// lies within this many voxels of the box's minimum corner (others are
+/// set up in f64). Why 64 is safe is the argument on `NextCell::new_f32`.
+pub const F32_SETUP_LIMIT: f32 = 64.0;
+
+/// A grid box's constants in the set-up's arithmetic `R`.
+#[derive(Clone, Copy, Debug)]
+struct Consts<R> {
+    /// The box's minimum corner.
+    min: [R; 3],
+    /// The box's maximum corner.
+    max: [R; 3],
+    /// Voxels per unit length on each axis.
+    inv_cell: [R; 3],
+    /// The size of a voxel on each axis.
+    cell: [R; 3],
+    /// The resolution (nx, ny, nz).
+    n: [R; 3],
 }
 
 impl Frame {
     /// The constants of `spec`.
     pub(crate) fn new(spec: &GridSpec) -> Frame {
+        let cell = spec.cell_size();
         Frame {
-            min: spec.bounds().min().as_dvec3(),
-            max: spec.bounds().max().as_dvec3(),
-            inv_cell: DVec3::ONE / spec.cell_size(),
-            cell: spec.cell_size(),
-            n: DVec3::from_array(spec.resolution().map(f64::from)),
+            wide: Consts {
+                min: spec.bounds().min().as_dvec3().to_array(),
+                max: spec.bounds().max().as_dvec3().to_array(),
+                inv_cell: (DVec3::ONE / cell).to_array(),
+                cell: cell.to_array(),
+                n: spec.resolution().map(f64::from),
+            },
+            narrow: None,
             strides: spec.strides(),
         }
+    }
+
+    /// The frame with the f32 set-up on (`on`) or off. It is on only if
+    /// every axis has at most [`F32_SETUP_LIMIT`] voxels; otherwise every
+    /// ray is set up in f64 as before.
+    pub(crate) fn with_f32_setup(mut self, on: bool) -> Frame {
+        let w = &self.wide;
+        let n = w.n.map(|n| n as f32);
+        let small = n.iter().all(|&n| n <= F32_SETUP_LIMIT);
+        self.narrow = (on && small).then(|| Consts {
+            min: w.min.map(|v| v as f32),
+            max: w.max.map(|v| v as f32),
+            inv_cell: w.inv_cell.map(|v| v as f32),
+            cell: w.cell.map(|v| v as f32),
+            n,
+        });
+        self
+    }
+
+    /// Whether rays are set up in f32 where they can be.
+    pub(crate) fn f32_setup(&self) -> bool {
+        self.narrow.is_some()
     }
 }
 
@@ -202,14 +343,17 @@ impl Frame {
     /// the box's minimum corner is the origin), as [`NextCell::new`]
     /// computes them.
     pub(crate) fn grid_ray(&self, ray: &Ray) -> ([f64; 3], [f64; 3]) {
-        let o = (ray.origin().as_dvec3() - self.min) * self.inv_cell;
-        let c = ray.direction().as_dvec3() * self.inv_cell;
-        (o.to_array(), c.to_array())
+        let w = &self.wide;
+        let (org, dir) = (ray.origin().to_array(), ray.direction().to_array());
+        (
+            core::array::from_fn(|a| (f64::from(org[a]) - w.min[a]) * w.inv_cell[a]),
+            core::array::from_fn(|a| f64::from(dir[a]) * w.inv_cell[a]),
+        )
     }
 
     /// The resolution per axis.
     pub(crate) fn resolution(&self) -> [u32; 3] {
-        self.n.to_array().map(|n| n as u32)
+        self.wide.n.map(|n| n as u32)
     }
 
     /// The linear index strides.
@@ -239,42 +383,104 @@ pub(crate) struct NextCell {
 
 impl NextCell {
     /// The paper's per-ray "Initialization", or `None` if the ray misses the
-    /// grid box within `[tmin, tmax]`.
+    /// grid box within `[tmin, tmax]`: in f32 if the frame asks for it and
+    /// the ray allows it ([`NextCell::new_f32`]), else in f64.
     #[inline(always)]
     pub(crate) fn new(frame: &Frame, ray: &Ray) -> Option<NextCell> {
+        if let Some(walk) = frame
+            .narrow
+            .as_ref()
+            .and_then(|k| NextCell::new_f32(k, frame.strides, ray))
+        {
+            return walk;
+        }
+        NextCell::new_f64(frame, ray)
+    }
+
+    /// The set-up in f64, the default: exact to f64 precision at every
+    /// scale (see [`NextCell::set_up`]), and the same bits on every target.
+    #[inline(always)]
+    fn new_f64(frame: &Frame, ray: &Ray) -> Option<NextCell> {
         // Grid space: voxels are unit cubes, as the paper assumes. f64 keeps
         // far-from-origin scenes exact: (origin - min) of two f32 is exact.
+        let k = &frame.wide;
+        let org = ray.origin().to_array();
+        let o = core::array::from_fn(|a| (f64::from(org[a]) - k.min[a]) * k.inv_cell[a]);
+        NextCell::set_up(k, frame.strides, ray, o)
+    }
+
+    /// The same set-up in f32, for a device whose FPU has no f64 (a
+    /// Cortex-M4F emulates f64 in software: most of a ray's instructions
+    /// there, issue 16). `None` when the ray's origin lies farther than
+    /// [`F32_SETUP_LIMIT`] voxels from the box's minimum corner on some
+    /// axis (or is not finite in grid space): the caller then sets it up
+    /// in f64. `Some(None)` when it misses the box.
+    ///
+    /// Why the walk stays right: every value the set-up computes is a
+    /// grid-space coordinate of magnitude at most 2·64 = 2^7 voxels (the
+    /// origin, by the check; the entry and exit points, inside the box of
+    /// at most 64 voxels per axis), or a distance derived from them by a
+    /// few roundings of relative error 2^-24 each; no more than eight of
+    /// them lie between the ray's f32 input and any wall crossing, so the
+    /// walk follows the ray to within 8·2^7·2^-24 = 2^-14 ≈ 6.1e-5 of a
+    /// voxel. Voxels list every primitive that touches their box grown by
+    /// [`crate::OVERLAP_MARGIN`] = 1e-4 of a voxel, so wherever the f32
+    /// walk is at a ray parameter, its voxel lists whatever the ray meets
+    /// there: the same primitives are tested, by the same triangle test,
+    /// and the hits are the f64 path's, except that a ray passing within
+    /// about 6e-5 of a voxel of an edge or corner may visit the voxels
+    /// around it in another order (either order is safe, `fixed`). The
+    /// fixed-point distances keep 24 significant bits: a crossing is
+    /// placed within 2^-24 of a voxel per step, 2^-18 after 64 steps.
+    /// Tested against the exact walk and against brute force (`tests`).
+    #[inline(always)]
+    fn new_f32(k: &Consts<f32>, strides: [usize; 3], ray: &Ray) -> Option<Option<NextCell>> {
+        let org = ray.origin().to_array();
+        let o: [f32; 3] = core::array::from_fn(|a| (org[a] - k.min[a]) * k.inv_cell[a]);
+        // NaN fails the comparison too.
+        if !o.iter().all(|&v| v.abs() <= F32_SETUP_LIMIT) {
+            return None;
+        }
+        Some(NextCell::set_up(k, strides, ray, o))
+    }
+
+    /// The set-up itself, in the arithmetic `R` (f64, or the opt-in f32),
+    /// from the ray's origin `o` in grid space.
+    #[inline(always)]
+    fn set_up<R: Real>(
+        k: &Consts<R>,
+        strides: [usize; 3],
+        ray: &Ray,
+        o: [R; 3],
+    ) -> Option<NextCell> {
         // Plain arrays, not `DVec3`, whose `Index` is a `match` per access.
-        let n = frame.n.to_array();
-        let (org, dir) = (ray.origin().as_dvec3(), ray.direction().as_dvec3());
-        let o = ((org - frame.min) * frame.inv_cell).to_array();
-        let c = (dir * frame.inv_cell).to_array();
-        let (lo, hi) = (frame.min.to_array(), frame.max.to_array());
-        let (org, dir, cell) = (org.to_array(), dir.to_array(), frame.cell.to_array());
+        let dir = ray.direction().to_array().map(R::of);
+        let org = ray.origin().to_array().map(R::of);
+        let c: [R; 3] = core::array::from_fn(|a| dir[a] * k.inv_cell[a]);
         // 1/d once per axis: every later per-axis quotient is a product
         // (1/c, in grid space, is cell/d).
-        let inv_d = dir.map(|d| 1.0 / d);
-        let inv_c: [f64; 3] = core::array::from_fn(|a| inv_d[a] * cell[a]);
+        let inv_d = dir.map(|d| R::ONE / d);
+        let inv_c: [R; 3] = core::array::from_fn(|a| inv_d[a] * k.cell[a]);
 
         // The ray is clipped to the box in world space, not in grid space:
         // `o` is rounded to the grid's scale, so a ray starting a hair
         // inside a face that is tiny next to the box (a box from −3.9e8 to
         // 6.1e-10 on z) would sit on that face in grid space and leave the
         // box at once, missing a triangle strictly inside it (issue 19,
-        // found by fuzzing `Grid::from_bytes`). `face − origin` of two f32
-        // values is exact or within an ulp of the larger in f64, so the
+        // found by fuzzing `Grid::from_bytes`). In f64 `face − origin` of
+        // two f32 values is exact or within an ulp of the larger, so the
         // span is right to f64 precision at every scale.
-        let mut t0 = f64::from(ray.tmin());
-        let mut t1 = f64::from(ray.tmax());
+        let mut t0 = R::of(ray.tmin());
+        let mut t1 = R::of(ray.tmax());
         for a in 0..3 {
             // A zero component is rare and well predicted: a branch.
-            if dir[a] == 0.0 {
-                if !(org[a] >= lo[a] && org[a] <= hi[a]) {
+            if dir[a] == R::ZERO {
+                if !(org[a] >= k.min[a] && org[a] <= k.max[a]) {
                     return None;
                 }
             } else {
-                let ta = (lo[a] - org[a]) * inv_d[a];
-                let tb = (hi[a] - org[a]) * inv_d[a];
+                let ta = (k.min[a] - org[a]) * inv_d[a];
+                let tb = (k.max[a] - org[a]) * inv_d[a];
                 t0 = max(t0, min(ta, tb));
                 t1 = min(t1, max(ta, tb));
             }
@@ -284,10 +490,10 @@ impl NextCell {
             return None;
         }
         let span = t1 - t0;
-        let inv_span = if span > 0.0 {
-            min(1.0 / span, f64::MAX)
+        let inv_span = if span > R::ZERO {
+            min(R::ONE / span, R::MAX)
         } else {
-            f64::MAX
+            R::MAX
         };
 
         let mut walk = NextCell {
@@ -298,9 +504,9 @@ impl NextCell {
             step: [0; 3],
             exit_axis: X,
             span: Span {
-                t0,
-                length: span,
-                inv_length: inv_span,
+                t0: t0.wide(),
+                length: span.wide(),
+                inv_length: inv_span.wide(),
             },
         };
         for a in 0..3 {
@@ -310,26 +516,26 @@ impl NextCell {
             // x ≥ 0, and a slightly negative x (rounding at the box's face)
             // belongs to cell 0 anyway. `max(0, x)` turns NaN into 0. No
             // libm call in the set-up.
-            let last = n[a] - 1.0;
-            let i0 = min(max(0.0, entry) as u32 as f64, last);
-            let i1 = min(max(0.0, exit) as u32 as f64, last);
-            walk.p += i0 as u32 as usize * frame.strides[a];
-            if dir[a] == 0.0 {
+            let last = k.n[a] - R::ONE;
+            let i0 = min(R::of_u32(max(R::ZERO, entry).trunc()), last);
+            let i1 = min(R::of_u32(max(R::ZERO, exit).trunc()), last);
+            walk.p += i0.trunc() as usize * strides[a];
+            if dir[a] == R::ZERO {
                 continue;
             }
             // The paper's dx = (⌊x⌋ + 1 − x)·∂x heading right, (x − ⌊x⌋)·∂x
             // heading left, with ∂x = 1/|cx| in units of the span. The sign
             // of a random direction is a coin toss, so the two cases are
             // selects rather than a mispredicting branch.
-            let right = c[a] > 0.0;
+            let right = c[a] > R::ZERO;
             let frac = entry - i0;
-            let first = if right { 1.0 - frac } else { frac } * inv_c[a].abs();
+            let first = if right { R::ONE - frac } else { frac } * inv_c[a].abs();
             let walls = if right { i1 - i0 } else { i0 - i1 };
-            let stride = frame.strides[a];
+            let stride = strides[a];
             walk.step[a] = if right { stride } else { stride.wrapping_neg() };
-            walk.d[a] = Fixed::from_spans(first * inv_span);
-            walk.delta[a] = Fixed::increment_from_spans(inv_span * inv_c[a].abs());
-            walk.s[a] = walk.d[a].plus_steps(max(0.0, walls) as u32, walk.delta[a]);
+            walk.d[a] = (first * inv_span).fixed();
+            walk.delta[a] = (inv_span * inv_c[a].abs()).increment();
+            walk.s[a] = walk.d[a].plus_steps(max(R::ZERO, walls).trunc(), walk.delta[a]);
         }
         // First axis (x, y, z order) with the smallest limit: see `walk`.
         walk.exit_axis = (0..3).fold(X, |e, a| if walk.s[a] < walk.s[e] { a } else { e });
@@ -470,7 +676,15 @@ mod tests {
     }
 
     fn walk_cells(spec: &GridSpec, ray: &Ray) -> Option<Vec<(usize, Fixed, Fixed)>> {
-        let walk = NextCell::new(&Frame::new(spec), ray)?;
+        walk_cells_in(&Frame::new(spec), spec, ray)
+    }
+
+    fn walk_cells_in(
+        frame: &Frame,
+        spec: &GridSpec,
+        ray: &Ray,
+    ) -> Option<Vec<(usize, Fixed, Fixed)>> {
+        let walk = NextCell::new(frame, ray)?;
         let mut r = Record {
             delta: walk.delta(),
             cells: Vec::new(),
@@ -540,6 +754,31 @@ mod tests {
         Some(out)
     }
 
+    type Triple = (f32, f32, f32);
+
+    /// The grid of `res` voxels over the box at `lo` of `size`, and the ray
+    /// from `o` (a point in box units) towards the box point `target`, with
+    /// the components where `keep` is zero zeroed for axis-parallel rays;
+    /// `None` when that leaves no direction.
+    fn grid_and_ray(
+        res: (u32, u32, u32),
+        lo: Triple,
+        size: Triple,
+        o: Triple,
+        target: Triple,
+        keep: Triple,
+        (tmin, tmax): (f32, f32),
+    ) -> (GridSpec, Option<Ray>) {
+        let lo = Vec3::from(lo);
+        let size = Vec3::from(size);
+        let spec = GridSpec::new(Aabb::new(lo, lo + size).unwrap(), [res.0, res.1, res.2]).unwrap();
+        let origin = lo + Vec3::from(o) * size;
+        let mask = Vec3::from(keep).cmpne(Vec3::ZERO);
+        let aim = lo + Vec3::from(target) * size - origin;
+        let dir = Vec3::select(mask, aim, Vec3::ZERO);
+        (spec, Ray::new(origin, dir, tmin, tmax).ok())
+    }
+
     fn component() -> impl Strategy<Value = f32> {
         prop_oneof![1 => Just(0.0f32), 6 => -1.0f32..1.0]
     }
@@ -559,16 +798,8 @@ mod tests {
             tmin in prop_oneof![Just(0.0f32), -1.0f32..1.0],
             tmax in prop_oneof![Just(f32::INFINITY), 0.0f32..3.0],
         ) {
-            let lo = Vec3::new(lo.0, lo.1, lo.2);
-            let size = Vec3::new(size.0, size.1, size.2);
-            let spec = GridSpec::new(Aabb::new(lo, lo + size).unwrap(), [res.0, res.1, res.2]).unwrap();
-            let origin = lo + Vec3::new(o.0, o.1, o.2) * size;
-            // Aim at a point of the box, then zero some components (keep = 0)
-            // for axis-parallel rays.
-            let mask = Vec3::new(keep.0, keep.1, keep.2).cmpne(Vec3::ZERO);
-            let aim = lo + Vec3::new(target.0, target.1, target.2) * size - origin;
-            let dir = Vec3::select(mask, aim, Vec3::ZERO);
-            let Ok(ray) = Ray::new(origin, dir, tmin, tmax) else { return Ok(()) };
+            let (spec, ray) = grid_and_ray(res, lo, size, o, target, keep, (tmin, tmax));
+            let Some(ray) = ray else { return Ok(()) };
             let Some(want) = exact_cells(&spec, &ray, 1e-6) else { return Ok(()) };
             let got = walk_cells(&spec, &ray).unwrap_or_default();
             let got_cells: Vec<usize> = got.iter().map(|c| c.0).collect();
@@ -578,6 +809,50 @@ mod tests {
                 prop_assert_eq!(w[0].2, w[1].1);
                 prop_assert!(w[0].1 <= w[0].2);
             }
+        }
+
+        /// The opt-in f32 set-up visits the exact walk's cells too, away
+        /// from edges and corners (crossings more than 2^-14 of a voxel
+        /// apart: the bound of `NextCell::new_f32`), on grids and origins
+        /// within its limit; and it is the set-up those rays get.
+        #[test]
+        fn f32_walk_matches_exact(
+            res in (1u32..65, 1u32..65, 1u32..65),
+            lo in (-50.0f32..50.0, -50.0f32..50.0, -50.0f32..50.0),
+            size in (0.1f32..100.0, 0.1f32..100.0, 0.1f32..100.0),
+            o in (-0.4f32..1.4, -0.4f32..1.4, -0.4f32..1.4),
+            target in (0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0),
+            keep in (component(), component(), component()),
+            tmin in prop_oneof![Just(0.0f32), -1.0f32..1.0],
+            tmax in prop_oneof![Just(f32::INFINITY), 0.0f32..3.0],
+        ) {
+            let (spec, ray) = grid_and_ray(res, lo, size, o, target, keep, (tmin, tmax));
+            let frame = Frame::new(&spec).with_f32_setup(true);
+            prop_assert!(frame.f32_setup());
+            let Some(ray) = ray else { return Ok(()) };
+            let origin = ray.origin();
+            if let Some(f) = &frame.narrow {
+                // |o| <= 1.4 * 64 voxels would exceed the limit: such rays
+                // fall back to f64, the others take the f32 path.
+                let far = (0..3).any(|a| {
+                    ((origin[a] - f.min[a]) * f.inv_cell[a]).abs() > F32_SETUP_LIMIT
+                });
+                prop_assert_eq!(NextCell::new_f32(f, frame.strides, &ray).is_none(), far);
+            }
+            // The walk's span in voxels, to turn the bound into spans.
+            let c = (ray.direction() / spec.cell_size().as_vec3()).length();
+            if walk_cells(&spec, &ray).is_none() {
+                // Missing the box in f64: in f32 at most a graze.
+                prop_assert!(walk_cells_in(&frame, &spec, &ray).is_none_or(|w| w.len() <= 1));
+                return Ok(());
+            }
+            let span_voxels = NextCell::new(&Frame::new(&spec), &ray)
+                .map_or(0.0, |w| w.span().length * f64::from(c));
+            let gap = (1.0 / 16384.0) / span_voxels.max(1e-9);
+            let Some(want) = exact_cells(&spec, &ray, gap.min(0.5)) else { return Ok(()) };
+            let got = walk_cells_in(&frame, &spec, &ray).unwrap_or_default();
+            let got_cells: Vec<usize> = got.iter().map(|c| c.0).collect();
+            prop_assert_eq!(&got_cells, &want);
         }
 
         /// Near edges and corners the order may differ, but the walk is
@@ -661,6 +936,30 @@ mod tests {
         assert_eq!(cells.len(), 10);
         assert_eq!(cells[0].0, 0);
         assert_eq!(cells[9].0, spec.linear_index([3, 3, 3]));
+    }
+
+    #[test]
+    fn f32_setup_limits() {
+        // Over 64 voxels on an axis: the f32 set-up does not apply.
+        let b = Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap();
+        let big = GridSpec::new(b, [65, 2, 2]).unwrap();
+        assert!(!Frame::new(&big).with_f32_setup(true).f32_setup());
+        let small = GridSpec::new(b, [64, 2, 2]).unwrap();
+        let frame = Frame::new(&small).with_f32_setup(true);
+        let f = frame.narrow.unwrap();
+        // An origin 2 box widths away on x (128 voxels): set up in f64;
+        // one 0.5 widths away (32 voxels): in f32; both walks alike.
+        for (x, far) in [(-2.0, true), (-0.5, false)] {
+            let ray = Ray::from_origin(Vec3::new(x, 0.3, 0.6), Vec3::new(1.0, 0.01, 0.02)).unwrap();
+            assert_eq!(NextCell::new_f32(&f, frame.strides, &ray).is_none(), far);
+            let cells = |fr: &Frame| walk_cells_in(fr, &small, &ray).unwrap();
+            let a: Vec<usize> = cells(&frame).iter().map(|c| c.0).collect();
+            let b: Vec<usize> = cells(&Frame::new(&small)).iter().map(|c| c.0).collect();
+            assert_eq!(a, b);
+            assert_eq!(a.len(), 64);
+        }
+        // Turned off again: f64.
+        assert!(!frame.with_f32_setup(false).f32_setup());
     }
 
     #[test]

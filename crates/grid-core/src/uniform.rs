@@ -240,6 +240,16 @@ impl<'a> Uniform<'a> {
         }
     }
 
+    /// The constants the walks are set up from.
+    pub(crate) fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// Sets rays up in f32 where they can be (`Frame::with_f32_setup`).
+    pub(crate) fn set_f32_setup(&mut self, on: bool) {
+        self.frame = self.frame.with_f32_setup(on);
+    }
+
     /// Sets up the walk of `ray`, or `None` if it misses the box.
     #[inline]
     pub(crate) fn walk(&self, ray: &Ray) -> Option<NextCell> {

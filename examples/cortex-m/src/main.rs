@@ -158,7 +158,13 @@ fn main() -> ! {
     core.SYST.enable_interrupt();
     core.SYST.enable_counter();
 
-    let grid = GridView::in_place(&GRID.0).unwrap_or_else(|e| fail("the embedded grid", e));
+    // `--features f32-setup`: rays set up in the FPU's f32 instead of
+    // software f64 (`GridView::with_f32_setup`; opt-in, because the hits
+    // may then differ from the host's where two triangles are hit at the
+    // same t).
+    let grid = GridView::in_place(&GRID.0)
+        .unwrap_or_else(|e| fail("the embedded grid", e))
+        .with_f32_setup(cfg!(feature = "f32-setup"));
     let records = cortex_m::singleton!(
         : [SignatureRecord; TRIANGLES] = [SignatureRecord::EMPTY; TRIANGLES]
     )
@@ -167,11 +173,12 @@ fn main() -> ! {
 
     let rays = RAYS.len() / 32;
     hprintln!(
-        "grid {} ({} triangles, {} bytes in flash, read in place), {} rays",
+        "grid {} ({} triangles, {} bytes in flash, read in place), {} rays, set-up in {}",
         grid.structure().name(),
         grid.triangles().len(),
         GRID.0.len(),
-        rays
+        rays,
+        if grid.f32_setup() { "f32" } else { "f64" }
     );
 
     // Ticks per instruction, from a loop of 2 * 2^20 instructions.
