@@ -15,15 +15,16 @@ use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{
     Aabb, Grid, GridSpec, Layout, Polygon, Ray, Scratch, VoxelLists, intersect_triangle,
 };
-use gridtrace_benches::{Lcg, random_squares};
+use gridtrace_benches::random_squares;
+use protocol::SplitMix64;
 
 /// Rays from outside the unit cube towards random points inside it.
 fn rays(n: usize, seed: u64) -> Vec<Ray> {
-    let mut rng = Lcg(seed);
+    let mut rng = SplitMix64::new(seed);
     (0..n)
         .filter_map(|_| {
-            let target = rng.vec3();
-            let origin = target - rng.direction() * 3.0;
+            let target = rng.point_in(Vec3::ZERO, Vec3::ONE);
+            let origin = target - rng.unit_vector() * 3.0;
             Ray::from_origin(origin, target - origin).ok()
         })
         .collect()

@@ -8,39 +8,9 @@ use glam::Vec3;
 use grid_build::{BuildOptions, build_grid, empty_bounds, grid_bounds};
 use grid_core::{Grid, GridSpec, Layout, Ray, Scratch, intersect_triangle};
 use gridtrace_tests::shared;
+use protocol::SplitMix64;
 use rayon::prelude::*;
 use scene::{GridOptions, LoadOptions, Mesh, MeshGrid, SceneError, load_obj, load_obj_bytes};
-
-/// `protocol::SplitMix64` with the helpers these tests draw from: the tests
-/// need no `rand`.
-struct Rng(protocol::SplitMix64);
-
-impl Rng {
-    fn new(seed: u64) -> Rng {
-        Rng(protocol::SplitMix64::new(seed))
-    }
-
-    fn next(&mut self) -> u64 {
-        self.0.next_u64()
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    fn point_in(&mut self, lo: Vec3, hi: Vec3) -> Vec3 {
-        Vec3::new(
-            self.range(lo.x, hi.x),
-            self.range(lo.y, hi.y),
-            self.range(lo.z, hi.z),
-        )
-    }
-}
 
 /// The nearest t over all triangles, by brute force.
 fn brute(tris: &[[Vec3; 3]], ray: &Ray) -> Option<f32> {
@@ -54,29 +24,29 @@ fn brute(tris: &[[Vec3; 3]], ray: &Ray) -> Option<f32> {
 /// target in it), the rest aimed at a random point of a random triangle,
 /// half of those exactly at a vertex or an edge midpoint.
 fn rays_for(tris: &[[Vec3; 3]], lo: Vec3, hi: Vec3, count: usize, seed: u64) -> Vec<Ray> {
-    let mut rng = Rng::new(seed);
+    let mut rng = SplitMix64::new(seed);
     let centre = (lo + hi) * 0.5;
     let size = (hi - lo).max_element().max(f32::MIN_POSITIVE);
     (0..count)
         .filter_map(|i| {
             let dir = Vec3::new(
-                rng.range(-1.0, 1.0),
-                rng.range(-1.0, 1.0),
-                rng.range(-1.0, 1.0),
+                rng.range_f32(-1.0, 1.0),
+                rng.range_f32(-1.0, 1.0),
+                rng.range_f32(-1.0, 1.0),
             );
             let o = centre + dir * size * 1.5;
             let target = if tris.is_empty() || i % 3 == 0 {
                 rng.point_in(lo, hi)
             } else {
-                let t = tris[rng.next() as usize % tris.len()];
+                let t = tris[rng.next_u64() as usize % tris.len()];
                 match i % 6 {
-                    1 => t[rng.next() as usize % 3],
+                    1 => t[rng.next_u64() as usize % 3],
                     2 => {
-                        let k = rng.next() as usize % 3;
+                        let k = rng.next_u64() as usize % 3;
                         (t[k] + t[(k + 1) % 3]) * 0.5
                     }
                     _ => {
-                        let (a, b) = (rng.unit(), rng.unit());
+                        let (a, b) = (rng.next_f32(), rng.next_f32());
                         let (a, b) = if a + b > 1.0 {
                             (1.0 - a, 1.0 - b)
                         } else {
@@ -155,14 +125,15 @@ fn load(file: &str) -> Vec<[Vec3; 3]> {
 fn all_triangles_span_the_whole_box() {
     // 2000 large triangles, each with a vertex near three different corners
     // of the unit cube: every one overlaps most voxels of any grid.
-    let mut rng = Rng::new(1);
+    let mut rng = SplitMix64::new(1);
     let corners: Vec<Vec3> = (0..8)
         .map(|c| Vec3::new((c & 1) as f32, ((c >> 1) & 1) as f32, ((c >> 2) & 1) as f32))
         .collect();
     let tris: Vec<[Vec3; 3]> = (0..2000)
         .map(|_| {
-            let mut pick =
-                || corners[rng.next() as usize % 8] + rng.point_in(Vec3::ZERO, Vec3::splat(0.01));
+            let mut pick = || {
+                corners[rng.next_u64() as usize % 8] + rng.point_in(Vec3::ZERO, Vec3::splat(0.01))
+            };
             [pick(), pick(), pick()]
         })
         .collect();
@@ -176,47 +147,11 @@ fn all_triangles_span_the_whole_box() {
 #[test]
 fn teapot_in_a_stadium() {
     // The teapot (about 32 units wide) inside a stadium 10^5 units across:
-    // a floor and four walls of two triangles each.
+    // a floor and four walls of two triangles each, the scene the peers
+    // bench times (`--stadium`).
     let mut tris = load("teapot.obj");
     let teapot = tris.len();
-    let r = 5e4f32;
-    let quad = |a: Vec3, b: Vec3, c: Vec3, d: Vec3| [[a, b, c], [a, c, d]];
-    let (lo, hi) = (Vec3::new(-r, -r, -100.0), Vec3::new(r, r, 1e4));
-    let q = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
-    for t in [
-        quad(
-            q(lo.x, lo.y, lo.z),
-            q(hi.x, lo.y, lo.z),
-            q(hi.x, hi.y, lo.z),
-            q(lo.x, hi.y, lo.z),
-        ),
-        quad(
-            q(lo.x, lo.y, lo.z),
-            q(hi.x, lo.y, lo.z),
-            q(hi.x, lo.y, hi.z),
-            q(lo.x, lo.y, hi.z),
-        ),
-        quad(
-            q(lo.x, hi.y, lo.z),
-            q(hi.x, hi.y, lo.z),
-            q(hi.x, hi.y, hi.z),
-            q(lo.x, hi.y, hi.z),
-        ),
-        quad(
-            q(lo.x, lo.y, lo.z),
-            q(lo.x, hi.y, lo.z),
-            q(lo.x, hi.y, hi.z),
-            q(lo.x, lo.y, hi.z),
-        ),
-        quad(
-            q(hi.x, lo.y, lo.z),
-            q(hi.x, hi.y, lo.z),
-            q(hi.x, hi.y, hi.z),
-            q(hi.x, lo.y, hi.z),
-        ),
-    ] {
-        tris.extend(t);
-    }
+    tris.extend(protocol::stadium_soup());
     let budget = 256 << 20;
     let (built, _) = check_auto(tris.clone(), budget, 3000, "stadium");
     // Rays from around the teapot at its triangles: the dense part.
@@ -243,9 +178,9 @@ fn a_million_coincident_triangles() {
     let grid = &built.grid;
     assert!(grid.memory_bytes().total() as u64 <= budget);
     let mut scratch = Scratch::new();
-    let mut rng = Rng::new(5);
+    let mut rng = SplitMix64::new(5);
     for _ in 0..32 {
-        let (a, b) = (rng.unit(), rng.unit());
+        let (a, b) = (rng.next_f32(), rng.next_f32());
         let inside = a + b < 0.99;
         let target = t[0] + (t[1] - t[0]) * a + (t[2] - t[0]) * b;
         let o = target + Vec3::new(0.3, -0.2, 2.0);
@@ -282,11 +217,11 @@ fn a_scene_flat_in_one_axis() {
         "{:?}",
         built.grid.spec()
     );
-    let mut rng = Rng::new(9);
+    let mut rng = SplitMix64::new(9);
     let in_plane: Vec<Ray> = (0..500)
         .filter_map(|_| {
-            let o = Vec3::new(rng.range(-1.0, 2.0), rng.range(-1.0, 2.0), 0.0);
-            let d = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0);
+            let o = Vec3::new(rng.range_f32(-1.0, 2.0), rng.range_f32(-1.0, 2.0), 0.0);
+            let d = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0), 0.0);
             Ray::from_origin(o, d).ok()
         })
         .collect();
@@ -518,7 +453,7 @@ fn check_watertight(name: &str, tris: Vec<[Vec3; 3]>, every: usize, closed: bool
     );
     let mut rays = targets.len();
     if closed {
-        let mut rng = Rng::new(3);
+        let mut rng = SplitMix64::new(3);
         let mut origins = Vec::new();
         while origins.len() < 3 {
             let p = rng.point_in(bounds.min(), bounds.max());

@@ -11,6 +11,7 @@ use glam::Vec3;
 use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{Grid, GridSpec, Hit, Ray, Scratch};
 use gridtrace_tests::shared;
+use protocol::SplitMix64;
 use rayon::prelude::*;
 use render::offset_ray_origin;
 use scene::{LoadOptions, load_obj};
@@ -22,39 +23,17 @@ const SECONDARY_TMIN: f32 = f32::MIN_POSITIVE;
 /// Secondary rays per scale.
 const SECONDARY_PER_SCALE: usize = 1_000_000;
 
-/// `protocol::SplitMix64` with the helpers these tests draw from: the tests
-/// need no `rand`.
-struct Rng(protocol::SplitMix64);
-
-impl Rng {
-    fn new(seed: u64) -> Rng {
-        Rng(protocol::SplitMix64::new(seed))
-    }
-
-    fn next(&mut self) -> u64 {
-        self.0.next_u64()
-    }
-
-    fn unit(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn signed(&mut self) -> Vec3 {
-        Vec3::new(self.unit(), self.unit(), self.unit()) * 2.0 - Vec3::ONE
-    }
-
-    /// A point of triangle `t`, away from its edges by `margin` (barycentric).
-    fn on(&mut self, t: &[Vec3; 3], margin: f32) -> Vec3 {
-        let (a, b) = (self.unit(), self.unit());
-        let (a, b) = if a + b > 1.0 {
-            (1.0 - a, 1.0 - b)
-        } else {
-            (a, b)
-        };
-        let k = 1.0 - 3.0 * margin;
-        let (a, b) = (margin + a * k, margin + b * k);
-        t[0] + (t[1] - t[0]) * a + (t[2] - t[0]) * b
-    }
+/// A point of triangle `t`, away from its edges by `margin` (barycentric).
+fn on(rng: &mut SplitMix64, t: &[Vec3; 3], margin: f32) -> Vec3 {
+    let (a, b) = (rng.next_f32(), rng.next_f32());
+    let (a, b) = if a + b > 1.0 {
+        (1.0 - a, 1.0 - b)
+    } else {
+        (a, b)
+    };
+    let k = 1.0 - 3.0 * margin;
+    let (a, b) = (margin + a * k, margin + b * k);
+    t[0] + (t[1] - t[0]) * a + (t[2] - t[0]) * b
 }
 
 /// What the renderer knows at a hit (render's `Scene::surface`): the point,
@@ -127,10 +106,11 @@ fn self_hits(
         .map_init(Scratch::new, |s, chunk| {
             let (mut rays, mut hits) = (0usize, 0usize);
             for i in chunk {
-                let mut rng = Rng::new(i as u64 * 7919 + 1);
-                let k = rng.next() as usize % tris.len();
-                let target = rng.on(&tris[k], 0.0);
-                let o = target + rng.signed().normalize_or(Vec3::Y) * (3.0 * scale);
+                let mut rng = SplitMix64::new(i as u64 * 7919 + 1);
+                let k = rng.next_u64() as usize % tris.len();
+                let target = on(&mut rng, &tris[k], 0.0);
+                let o = target
+                    + rng.point_in(-Vec3::ONE, Vec3::ONE).normalize_or(Vec3::Y) * (3.0 * scale);
                 let Ok(ray) = Ray::from_origin(o, target - o) else {
                     continue;
                 };
@@ -223,13 +203,13 @@ fn skipped(c: Vec3, n: Vec3, size: f32, rays: usize) -> (usize, usize) {
     let a_only = grid_of(planes[..2].to_vec());
     let both = grid_of(planes.to_vec());
     let mut s = Scratch::new();
-    let mut rng = Rng::new(17);
+    let mut rng = SplitMix64::new(17);
     let (mut traced, mut missed) = (0usize, 0usize);
     for i in 0..rays {
         // Aim at the middle 80% of A, from either side at a moderate angle.
-        let target = rng.on(&planes[i % 2], 0.1);
+        let target = on(&mut rng, &planes[i % 2], 0.1);
         let side = if i % 3 == 2 { -1.0 } else { 1.0 };
-        let lateral = rng.signed() * 0.5;
+        let lateral = rng.point_in(-Vec3::ONE, Vec3::ONE) * 0.5;
         let o = target + (n * side + lateral - n * n.dot(lateral)) * size;
         let Ok(ray) = Ray::from_origin(o, target - o) else {
             continue;

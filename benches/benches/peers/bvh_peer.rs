@@ -13,7 +13,7 @@ use obvhs::triangle::Triangle;
 
 use crate::contender::Tracer;
 use crate::obvhs_peer::obvhs_ray;
-use crate::protocol_files::MISS;
+use protocol::HitRecord;
 
 /// A triangle as the `bvh` crate wants its shapes.
 struct BvhTri {
@@ -75,12 +75,12 @@ fn bvh_ray(ray: &Ray) -> bvh::ray::Ray<f32, 3> {
 impl Tracer for SahBvh {
     type State = ();
     fn state(&self) {}
-    fn closest(&self, ray: &Ray, _: &mut ()) -> (u32, f32) {
+    fn closest(&self, ray: &Ray, _: &mut ()) -> HitRecord {
         let query = bvh_ray(ray);
         // `bvh` normalises the direction: its distances are ours times |d|.
         let length = ray.direction().length();
         let mut r = obvhs_ray(ray);
-        let mut best = MISS;
+        let mut best = HitRecord::MISS;
         for shape in self.bvh.nearest_traverse_iterator(&query, &self.shapes) {
             // Shapes come nearest box first: once a box starts beyond the
             // best hit, nothing later can beat it.
@@ -90,8 +90,8 @@ impl Tracer for SahBvh {
                 break;
             }
             let t = shape.tri.intersect(&r);
-            if t < r.tmax || (t == r.tmax && best.0 == u32::MAX && t.is_finite()) {
-                best = (shape.id, t);
+            if t < r.tmax || (t == r.tmax && best.is_miss() && t.is_finite()) {
+                best = HitRecord::hit(shape.id, t);
                 r.tmax = t;
             }
         }

@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use grid_core::{Ray, Scratch};
+use protocol::HitRecord;
 use rayon::prelude::*;
 use scene::MeshGrid;
 
-use crate::protocol_files::MISS;
 use crate::rays::CHUNK;
 
 /// Builds are repeated (for the fastest time) only while the repeats so far
@@ -33,9 +33,9 @@ pub struct RaySet {
 /// One timed pass over a ray set.
 pub struct Pass {
     pub time: Duration,
-    /// The hits, in ray order, when they were asked for: (triangle, t), an
-    /// occluded ray as (0, 0), a miss as [`MISS`].
-    pub hits: Option<Vec<(u32, f32)>>,
+    /// The hits, in ray order, when they were asked for: an occluded ray
+    /// as [`HitRecord::OCCLUDED`], a miss as [`HitRecord::MISS`].
+    pub hits: Option<Vec<HitRecord>>,
 }
 
 /// A row of the bench, as its loop drives it.
@@ -55,8 +55,8 @@ pub trait Tracer: Sync {
     /// What each worker thread keeps between rays.
     type State: Send;
     fn state(&self) -> Self::State;
-    /// The closest hit: (triangle, t), or [`MISS`].
-    fn closest(&self, ray: &Ray, state: &mut Self::State) -> (u32, f32);
+    /// The closest hit, or [`HitRecord::MISS`].
+    fn closest(&self, ray: &Ray, state: &mut Self::State) -> HitRecord;
     /// Whether anything lies on the ray within its interval.
     fn occluded(&self, ray: &Ray, state: &mut Self::State) -> bool;
 }
@@ -81,11 +81,11 @@ impl<T: Tracer> Contender for InProcess<T> {
 
 /// Traces `rays` on the current rayon pool; returns the hits and the wall
 /// time. Every thread's state is made (and warmed) before the clock starts.
-fn trace<T: Tracer>(tracer: &T, rays: &[Ray], any_hit: bool) -> (Vec<(u32, f32)>, Duration) {
+fn trace<T: Tracer>(tracer: &T, rays: &[Ray], any_hit: bool) -> (Vec<HitRecord>, Duration) {
     let states: Vec<Mutex<T::State>> = (0..rayon::current_num_threads())
         .map(|_| Mutex::new(tracer.state()))
         .collect();
-    let mut hits = vec![MISS; rays.len()];
+    let mut hits = vec![HitRecord::MISS; rays.len()];
     // Warm every state (gridtrace's mailboxes size themselves on first use).
     if let Some(first) = rays.first() {
         for s in &states {
@@ -106,9 +106,9 @@ fn trace<T: Tracer>(tracer: &T, rays: &[Ray], any_hit: bool) -> (Vec<(u32, f32)>
             for (o, ray) in out.iter_mut().zip(rays) {
                 *o = if any_hit {
                     if tracer.occluded(ray, &mut state) {
-                        (0, 0.0)
+                        HitRecord::OCCLUDED
                     } else {
-                        MISS
+                        HitRecord::MISS
                     }
                 } else {
                     tracer.closest(ray, &mut state)
@@ -126,11 +126,11 @@ impl Tracer for GridTracer {
     fn state(&self) -> Scratch {
         Scratch::new()
     }
-    fn closest(&self, ray: &Ray, s: &mut Scratch) -> (u32, f32) {
+    fn closest(&self, ray: &Ray, s: &mut Scratch) -> HitRecord {
         self.0
             .grid
             .closest_hit(ray, s)
-            .map_or(MISS, |h| (h.primitive, h.t))
+            .map_or(HitRecord::MISS, |h| HitRecord::hit(h.primitive, h.t))
     }
     fn occluded(&self, ray: &Ray, s: &mut Scratch) -> bool {
         self.0.grid.any_hit(ray, s)
@@ -153,15 +153,21 @@ impl Contender for GridPackets {
         let (hits, time) = pool.install(|| {
             let tracer = scene::BatchTracer::new(grid);
             let start = Instant::now();
-            let hits: Vec<(u32, f32)> = if set.occlusion {
+            let hits: Vec<HitRecord> = if set.occlusion {
                 let hit = tracer.any_hits(&set.rays, true);
                 hit.into_iter()
-                    .map(|h| if h { (0, 0.0) } else { MISS })
+                    .map(|h| {
+                        if h {
+                            HitRecord::OCCLUDED
+                        } else {
+                            HitRecord::MISS
+                        }
+                    })
                     .collect()
             } else {
                 let hit = tracer.closest_hits(&set.rays, true);
                 hit.into_iter()
-                    .map(|h| h.map_or(MISS, |h| (h.primitive, h.t)))
+                    .map(|h| h.map_or(HitRecord::MISS, |h| HitRecord::hit(h.primitive, h.t)))
                     .collect()
             };
             (hits, start.elapsed())

@@ -14,10 +14,10 @@ use std::rc::Rc;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
+use protocol::read_hits_for;
 use serde_json::{Value, json};
 
 use crate::contender::{Contender, Pass, RaySet};
-use crate::protocol_files::read_hits;
 
 /// What the script reports once it has loaded and built the scene.
 pub struct Ready {
@@ -249,7 +249,7 @@ impl Contender for EmbreeRow {
         let time = embree.pass(&self.api, rays, set.occlusion, hits_path.as_deref())?;
         let hits = match &hits_path {
             Some(p) => {
-                let h = read_hits(p, set.rays.len())?;
+                let h = read_hits_for(p, set.rays.len())?;
                 let _ = std::fs::remove_file(p);
                 Some(h)
             }

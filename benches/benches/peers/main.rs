@@ -38,7 +38,6 @@ mod bvh_peer;
 mod contender;
 mod embree;
 mod obvhs_peer;
-mod protocol_files;
 mod rays;
 mod report;
 mod scenes;
@@ -53,13 +52,13 @@ use anyhow::{Context, Result, bail};
 use grid_core::Structure;
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
+use protocol::{Agreement, HitRecord, SharedDir, write_rays};
 use scene::{GridOptions, LoadOptions, MeshGrid, default_structure, load_obj};
 
 use crate::bvh_peer::SahBvh;
 use crate::contender::{Contender, GridPackets, GridTracer, InProcess, RaySet, timed_build};
 use crate::embree::{Embree, EmbreeRow, row_name};
 use crate::obvhs_peer::{Config, Obvhs, ObvhsTree, Test, Tree, build_tree};
-use crate::protocol_files::{agreement, write_rays};
 use crate::rays::{SETS, framing_view, is_occlusion, make_rays, shared_view};
 use crate::report::{Figures, Kind, SceneReport, Setup, report, splice};
 use crate::scenes::Source;
@@ -139,8 +138,8 @@ fn parse_args() -> Result<Args> {
 
 /// `../shared` from the workspace root (cargo runs benches in the package
 /// directory, `benches/`).
-fn shared_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared")
+fn shared_dir() -> SharedDir {
+    SharedDir::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
 }
 
 /// `peers-work/` in the target directory the bench was built in (beside
@@ -159,17 +158,16 @@ fn work_dir() -> Result<PathBuf> {
 /// The scenes to run: the OBJ files given (else the shared scenes), then
 /// the generated scenes asked for; `--only` keeps those it names (before a
 /// generated scene is written).
-fn sources(args: &Args, shared: &Path, work: &Path) -> Result<Vec<Source>> {
+fn sources(args: &Args, shared: &SharedDir, work: &Path) -> Result<Vec<Source>> {
     let wanted = |name: &str| {
         args.only
             .as_ref()
             .is_none_or(|o| o.iter().any(|n| n == name))
     };
     let mut out: Vec<Source> = if args.objs.is_empty() {
-        let dir = shared.join("scenes");
         scenes::SHARED_SCENES
             .iter()
-            .map(|s| scenes::obj_file(&dir.join(format!("{s}.obj"))))
+            .map(|s| scenes::obj_file(&shared.scene(s)))
             .collect()
     } else {
         args.objs.iter().map(|p| scenes::obj_file(p)).collect()
@@ -261,7 +259,7 @@ fn run_rounds(
     sets: &[RaySet; 3],
     pools: &[rayon::ThreadPool],
     repeats: usize,
-    reference: &mut [Option<Vec<(u32, f32)>>; 3],
+    reference: &mut [Option<Vec<HitRecord>>; 3],
 ) {
     for (s, set) in sets.iter().enumerate() {
         for _ in 0..repeats {
@@ -283,9 +281,12 @@ fn run_rounds(
                     f.record(s, p, set.rays.len() as f64 / secs / 1e6);
                     if let Some(hits) = pass.hits {
                         match &reference[s] {
-                            Some(r) => f.agree[s] = Some(agreement(r, &hits)),
+                            Some(r) => f.agree[s] = Some(Agreement::of(r, &hits)),
                             None => {
-                                f.agree[s] = Some((hits.len(), hits.len()));
+                                f.agree[s] = Some(Agreement {
+                                    agreeing: hits.len(),
+                                    rays: hits.len(),
+                                });
                                 reference[s] = Some(hits);
                             }
                         }

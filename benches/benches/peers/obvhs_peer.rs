@@ -27,7 +27,7 @@ use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
 
 use crate::contender::{Tracer, timed_build};
-use crate::protocol_files::MISS;
+use protocol::HitRecord;
 
 /// obvhs's two CPU tree layouts.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -308,18 +308,18 @@ pub fn obvhs_ray(ray: &Ray) -> obvhs::ray::Ray {
 impl<B: ObvhsTree, T: ObvhsTriangle> Tracer for Obvhs<B, T> {
     type State = ();
     fn state(&self) {}
-    fn closest(&self, ray: &Ray, _: &mut ()) -> (u32, f32) {
+    fn closest(&self, ray: &Ray, _: &mut ()) -> HitRecord {
         let mut hit = RayHit::none();
         if self
             .tree
             .closest(obvhs_ray(ray), &mut hit, |r, id| self.tris[id].hit(r))
         {
-            (
+            HitRecord::hit(
                 self.tree.primitive_indices()[hit.primitive_id as usize],
                 hit.t,
             )
         } else {
-            MISS
+            HitRecord::MISS
         }
     }
     fn occluded(&self, ray: &Ray, _: &mut ()) -> bool {

@@ -3,12 +3,10 @@
 //! Deterministic: a bounce direction depends on its pixel only, never on
 //! thread scheduling.
 
-use std::path::Path;
-
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use glam::Vec3;
 use grid_core::{Ray, Scratch};
-use protocol::SplitMix64;
+use protocol::{SharedDir, SplitMix64};
 use rayon::prelude::*;
 use scene::{Camera, MeshGrid, default_light};
 
@@ -35,36 +33,27 @@ pub struct View {
     pub from: &'static str,
 }
 
-/// The view of the shared ray sets of `stem` (`../shared/bench/rays/<stem>/
-/// meta.json`), if it has one.
-pub fn shared_view(shared: &Path, stem: &str, bounds: grid_core::Aabb) -> Result<Option<View>> {
-    let meta = shared.join("bench/rays").join(stem).join("meta.json");
-    let Ok(text) = std::fs::read_to_string(&meta) else {
+/// The view of the shared ray sets of `stem` (their `meta.json`), if it
+/// has one.
+pub fn shared_view(
+    shared: &SharedDir,
+    stem: &str,
+    bounds: grid_core::Aabb,
+) -> Result<Option<View>> {
+    let Some(v) = shared.view(stem)? else {
         return Ok(None);
     };
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}", meta.display()))?;
-    let vec3 = |x: &serde_json::Value| -> Result<Vec3> {
-        let a = x
-            .as_array()
-            .filter(|a| a.len() == 3)
-            .with_context(|| format!("{}: not a 3-vector: {x}", meta.display()))?;
-        let c = |i: usize| a[i].as_f64().map(|f| f as f32);
-        match (c(0), c(1), c(2)) {
-            (Some(x), Some(y), Some(z)) => Ok(Vec3::new(x, y, z)),
-            _ => bail!("{}: not a 3-vector: {x}", meta.display()),
-        }
-    };
-    let cam = &v["camera"];
-    let eye = vec3(&cam["eye"])?;
-    let forward = vec3(&cam["forward"])?;
-    let up = vec3(&cam["up"])?;
-    let vfov = cam["vfov_deg"].as_f64().unwrap_or(40.0) as f32;
-    let camera = Camera::new(eye, eye + forward, up, vfov)
-        .with_context(|| format!("{}: camera", meta.display()))?;
+    let eye = Vec3::from_array(v.eye);
+    let camera = Camera::new(
+        eye,
+        eye + Vec3::from_array(v.forward),
+        Vec3::from_array(v.up),
+        v.vfov_deg,
+    )
+    .with_context(|| format!("{}: camera", shared.meta(stem).display()))?;
     Ok(Some(View {
         camera,
-        light: vec3(&v["light"])?,
+        light: Vec3::from_array(v.light),
         scale: diagonal(bounds),
         from: "shared meta.json",
     }))
@@ -87,19 +76,16 @@ pub fn diagonal(bounds: grid_core::Aabb) -> f32 {
         .max(f32::MIN_POSITIVE)
 }
 
-/// A random 64-bit value keyed by `key` alone (SplitMix64's first output
-/// for that seed).
-fn mix(key: u64) -> u64 {
-    SplitMix64::new(key).next_u64()
-}
-
-fn unit_f32(bits: u64) -> f32 {
-    (bits >> 40) as f32 / (1u64 << 24) as f32
+/// A random f32 in [0, 1) keyed by `key` alone (SplitMix64's first
+/// output for that seed), so that a ray's bounce never depends on which
+/// thread made it.
+fn keyed_unit(key: u64) -> f32 {
+    SplitMix64::new(key).next_f32()
 }
 
 /// A cosine-distributed direction about the unit normal `n`.
 fn cosine_direction(n: Vec3, key: u64) -> Vec3 {
-    let (u1, u2) = (unit_f32(mix(key)), unit_f32(mix(key ^ 0x5555_5555)));
+    let (u1, u2) = (keyed_unit(key), keyed_unit(key ^ 0x5555_5555));
     let r = u1.sqrt();
     let phi = std::f32::consts::TAU * u2;
     let (a, b) = n.any_orthonormal_pair();

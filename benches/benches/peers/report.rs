@@ -6,6 +6,8 @@
 
 use std::fmt::Write as _;
 
+use protocol::Agreement;
+
 use crate::embree::row_name;
 use crate::rays::SETS;
 
@@ -32,7 +34,7 @@ pub struct Figures {
     /// Mrays/s per set, per thread count (NaN where not measured).
     pub mrays: [Vec<f64>; 3],
     /// Rays agreeing with gridtrace by the protocol's rule, and the set's size.
-    pub agree: [Option<(usize, usize)>; 3],
+    pub agree: [Option<Agreement>; 3],
     /// Why the row stopped, if it did.
     pub failed: Option<String>,
     /// gridtrace as `gridtrace trace` runs by default (structure and
@@ -98,9 +100,9 @@ fn num(x: f64, digits: usize) -> String {
     }
 }
 
-fn pct(a: Option<(usize, usize)>) -> String {
+fn pct(a: Option<Agreement>) -> String {
     match a {
-        Some((a, n)) => format!("{:.3}%", 100.0 * a as f64 / n.max(1) as f64),
+        Some(a) => format!("{:.3}%", 100.0 * a.share()),
         None => "—".into(),
     }
 }

@@ -2,9 +2,10 @@
 //! generates as OBJ files (so that Embree's script reads exactly what
 //! gridtrace loads) for issue 14's scale targets:
 //! - the teapot in a stadium: the shared teapot (about 32 units wide)
-//!   inside a floor and four walls 10^5 units across, the scene of
-//!   `docs/robustness.md` and `tests/tests/adversarial.rs`
-//!   (`teapot_in_a_stadium`), seen through the teapot's own camera;
+//!   inside a floor and four walls 10^5 units across (`protocol`'s
+//!   stadium, which `adversarial::teapot_in_a_stadium` of
+//!   `docs/robustness.md` checks too), seen through the teapot's own
+//!   camera;
 //! - N copies of the dragon side by side (`--dragons 8`: 7M triangles), in
 //!   a wall of ⌈√N⌉ columns facing a camera that frames them all.
 
@@ -13,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use glam::Vec3;
+use protocol::SharedDir;
 use scene::{LoadOptions, load_obj};
 
 use crate::rays::diagonal;
@@ -37,12 +39,6 @@ pub fn dragons_name(n: usize) -> String {
     format!("dragons_{n}")
 }
 
-/// Half the stadium's width, and its floor and top: the numbers of
-/// `adversarial::teapot_in_a_stadium`, so the bench measures the scene the
-/// robustness test checks.
-const STADIUM_HALF_WIDTH: f32 = 5e4;
-const STADIUM_FLOOR: f32 = -100.0;
-const STADIUM_TOP: f32 = 1e4;
 /// The gap between neighbouring dragons, as a fraction of a dragon's size.
 const DRAGON_GAP: f32 = 0.1;
 
@@ -80,53 +76,16 @@ fn stem(p: &Path) -> String {
 }
 
 /// The teapot in a stadium, written to `work/teapot_stadium.obj`.
-pub fn teapot_stadium(shared: &Path, work: &Path) -> Result<Source> {
-    let teapot = shared.join("scenes/teapot.obj");
+pub fn teapot_stadium(shared: &SharedDir, work: &Path) -> Result<Source> {
+    let teapot = shared.scene("teapot");
     let mesh = load_obj(&teapot, &LoadOptions::TRIANGLES)
         .with_context(|| format!("loading {}", teapot.display()))?;
     let mut positions = mesh.positions().to_vec();
     let mut tris = mesh.triangles().to_vec();
-    let (r, lo, hi) = (STADIUM_HALF_WIDTH, STADIUM_FLOOR, STADIUM_TOP);
-    // The floor, then the walls at y = -r, y = +r, x = -r, x = +r; open
-    // at the top, two triangles each.
-    let quads: [[Vec3; 4]; 5] = [
-        [
-            Vec3::new(-r, -r, lo),
-            Vec3::new(r, -r, lo),
-            Vec3::new(r, r, lo),
-            Vec3::new(-r, r, lo),
-        ],
-        [
-            Vec3::new(-r, -r, lo),
-            Vec3::new(r, -r, lo),
-            Vec3::new(r, -r, hi),
-            Vec3::new(-r, -r, hi),
-        ],
-        [
-            Vec3::new(-r, r, lo),
-            Vec3::new(r, r, lo),
-            Vec3::new(r, r, hi),
-            Vec3::new(-r, r, hi),
-        ],
-        [
-            Vec3::new(-r, -r, lo),
-            Vec3::new(-r, r, lo),
-            Vec3::new(-r, r, hi),
-            Vec3::new(-r, -r, hi),
-        ],
-        [
-            Vec3::new(r, -r, lo),
-            Vec3::new(r, r, lo),
-            Vec3::new(r, r, hi),
-            Vec3::new(r, -r, hi),
-        ],
-    ];
-    for q in quads {
-        let base = positions.len() as u32;
-        positions.extend(q);
-        tris.push([base, base + 1, base + 2]);
-        tris.push([base, base + 2, base + 3]);
-    }
+    // The walls after the teapot's own vertices and triangles.
+    let base = positions.len() as u32;
+    positions.extend(protocol::stadium_positions());
+    tris.extend(protocol::stadium_triangles().map(|t| t.map(|i| i + base)));
     let obj = work.join(format!("{STADIUM}.obj"));
     write_obj(
         &obj,
@@ -146,14 +105,15 @@ pub fn teapot_stadium(shared: &Path, work: &Path) -> Result<Source> {
         about: format!(
             "the teapot ({} triangles) in a box {:.0}× its width; the teapot's camera and light",
             mesh.triangle_count(),
-            2.0 * r / (teapot_box.max() - teapot_box.min()).max_element()
+            2.0 * protocol::STADIUM_HALF_WIDTH
+                / (teapot_box.max() - teapot_box.min()).max_element()
         ),
     })
 }
 
 /// `n` dragons side by side, written to `work/dragons_<n>.obj`.
-pub fn dragons(shared: &Path, work: &Path, n: usize) -> Result<Source> {
-    let dragon = shared.join("scenes/dragon.obj");
+pub fn dragons(shared: &SharedDir, work: &Path, n: usize) -> Result<Source> {
+    let dragon = shared.scene("dragon");
     let mesh = load_obj(&dragon, &LoadOptions::TRIANGLES)
         .with_context(|| format!("loading {}", dragon.display()))?;
     let bounds = mesh

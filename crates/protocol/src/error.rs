@@ -1,4 +1,5 @@
-//! Why a ray file or a hit file could not be read or written.
+//! Why a ray file, a hit file or a scene's `meta.json` could not be read
+//! or written.
 //!
 //! Invariant: every error names the file, and a bad record its 0-based
 //! index in the file, so that a user can find it with `xxd -s`. `Display`
@@ -50,5 +51,36 @@ pub enum ProtocolError {
         index: usize,
         /// What grid-core found wrong with it.
         source: grid_core::GridError,
+    },
+    /// A hit file holds another number of records than the rays it
+    /// answers.
+    #[error("{}: {records} {what}, expected {expected} (one per ray)", file.display())]
+    Count {
+        /// The file.
+        file: PathBuf,
+        /// The records it holds.
+        records: usize,
+        /// The records expected.
+        expected: usize,
+        /// What the records are ("hits").
+        what: &'static str,
+    },
+    /// A `meta.json` is not JSON.
+    #[error("{}: not JSON", file.display())]
+    Json {
+        /// The file.
+        file: PathBuf,
+        /// Where and why the JSON parser stopped.
+        source: serde_json::Error,
+    },
+    /// A field of a `meta.json` is missing or not what the layout says.
+    #[error("{}: {field}: {reason}", file.display())]
+    Field {
+        /// The file.
+        file: PathBuf,
+        /// The field, as a dotted path (`camera.eye`).
+        field: &'static str,
+        /// What is wrong with it.
+        reason: &'static str,
     },
 }

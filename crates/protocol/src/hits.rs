@@ -77,6 +77,23 @@ pub fn read_hits(path: &Path) -> Result<Vec<HitRecord>, ProtocolError> {
     hits_from_bytes(&bytes, path)
 }
 
+/// Reads a hit file that answers `rays` rays: one with another number of
+/// records is an error naming the file and both counts (a tracer that
+/// stopped early, or was given another ray file).
+pub fn read_hits_for(path: &Path, rays: usize) -> Result<Vec<HitRecord>, ProtocolError> {
+    let hits = read_hits(path)?;
+    if hits.len() == rays {
+        Ok(hits)
+    } else {
+        Err(ProtocolError::Count {
+            file: path.to_path_buf(),
+            records: hits.len(),
+            expected: rays,
+            what: "hits",
+        })
+    }
+}
+
 /// Writes `hits` as a hit file.
 pub fn write_hits(path: &Path, hits: &[HitRecord]) -> Result<(), ProtocolError> {
     io::write(path, &hits_to_bytes(hits))
@@ -162,6 +179,20 @@ mod tests {
         let path = dir.join("h.hits");
         write_hits(&path, &hits).unwrap();
         assert_eq!(read_hits(&path).unwrap(), hits);
+        assert_eq!(read_hits_for(&path, 4).unwrap(), hits);
+        let e = read_hits_for(&path, 5).unwrap_err();
+        assert!(matches!(
+            e,
+            ProtocolError::Count {
+                records: 4,
+                expected: 5,
+                ..
+            }
+        ));
+        assert_eq!(
+            e.to_string(),
+            format!("{}: 4 hits, expected 5 (one per ray)", path.display())
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

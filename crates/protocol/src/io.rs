@@ -7,10 +7,15 @@ use crate::ProtocolError;
 
 /// The bytes of `path`.
 pub(crate) fn read(path: &Path) -> Result<Vec<u8>, ProtocolError> {
-    std::fs::read(path).map_err(|source| ProtocolError::Read {
+    std::fs::read(path).map_err(|source| read_error(path, source))
+}
+
+/// The error for `path` that could not be read.
+pub(crate) fn read_error(path: &Path, source: std::io::Error) -> ProtocolError {
+    ProtocolError::Read {
         file: path.to_path_buf(),
         source,
-    })
+    }
 }
 
 /// Writes `bytes` to `path`.

@@ -4,8 +4,11 @@
 //! the command line, the tests, the benches and the analysis: the one
 //! reader and writer of ray files (`rays`) and hit files (`hits`), the
 //! agreement rule two tracers' hits are compared by, the shared scenes and
-//! their ray sets (`shared`), and SplitMix64, the deterministic generator
-//! the benchmark's rays and the tests' scenes are drawn from (`rng`).
+//! their ray sets (`shared`) with the camera and light those were made from
+//! (`view`, their `meta.json`), the teapot-in-a-stadium scale scene built
+//! around the shared teapot (`stadium`), and SplitMix64, the deterministic
+//! generator the benchmark's rays and the tests' scenes are drawn from
+//! (`rng`).
 //!
 //! ```
 //! use std::path::Path;
@@ -31,12 +34,19 @@ mod io;
 mod rays;
 mod rng;
 mod shared;
+mod stadium;
+mod view;
 
 pub use error::ProtocolError;
 pub use hits::{
     Agreement, HIT_BYTES, HitRecord, REQUIRED_AGREEMENT, T_TOLERANCE, agree, hits_from_bytes,
-    hits_to_bytes, read_hits, t_agrees, write_hits,
+    hits_to_bytes, read_hits, read_hits_for, t_agrees, write_hits,
 };
 pub use rays::{RAY_BYTES, rays_from_bytes, rays_to_bytes, read_rays, write_rays};
 pub use rng::SplitMix64;
 pub use shared::{SCENES, SETS, SharedDir};
+pub use stadium::{
+    STADIUM_FLOOR, STADIUM_HALF_WIDTH, STADIUM_TOP, stadium_positions, stadium_soup,
+    stadium_triangles,
+};
+pub use view::SharedView;

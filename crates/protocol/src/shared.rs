@@ -11,6 +11,8 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::{ProtocolError, SharedView};
+
 /// The scenes with reference ray sets, by file stem, smallest first
 /// within each family.
 pub const SCENES: [&str; 8] = [
@@ -70,6 +72,12 @@ impl SharedDir {
     /// `bench/rays/<scene>/meta.json`.
     pub fn meta(&self, scene: &str) -> PathBuf {
         self.ray_sets(scene).join("meta.json")
+    }
+
+    /// The camera and light `scene`'s ray sets were made from (its
+    /// [`meta`](SharedDir::meta) file), or `None` if it has no such file.
+    pub fn view(&self, scene: &str) -> Result<Option<SharedView>, ProtocolError> {
+        SharedView::read(&self.meta(scene))
     }
 }
 
