@@ -8,6 +8,9 @@
 //! | module | what |
 //! |---|---|
 //! | `build` | [`build_grid`]: the paper's "each voxel has a list of the objects which intersect with it", by exact overlap tests in two parallel passes, within a memory budget, with progress and cancellation |
+//! | `nested` | the nested grid: the uniform builder's lists for the top level, then each non-empty top voxel's sub-voxels listed by the same exact tests |
+//! | `subdivision` | how finely the nested grid cuts each top voxel: the cost model's (10) applied to the voxel alone ([`SubdivisionRule`], [`NestedOptions`]) |
+//! | `cells` | which cells a primitive is listed in: a uniform grid's voxels, or one top voxel's sub-voxels |
 //! | `calibration` | [`Calibration`]: the unit costs measured on a machine, read from (and written as) `calibration.csv` |
 //! | `order` | [`morton_order`]: the order triangles are stored in (locality) |
 //! | `cost` | the paper's cost model, the one implementation of its equations (5a), (6)–(8), (10), (13), (15) and (16) that `auto` and the analysis share, and its forms in a sheet or on a line from the augmented areas (1)–(3) ([`Geometry::fitted`]); [`choose_resolution`] by (10) and (13) |
