@@ -5,13 +5,14 @@
 //! framing view shows only a closed hull), else the framing view.
 //!
 //! Not from the paper. The shared layout is `DIR/scenes/NAME.obj` with its
-//! rays in `DIR/bench/rays/NAME/meta.json`, whose `camera` gives `eye`,
-//! `forward`, `up` and `vfov_deg` (../shared/bench/PROTOCOL.md).
+//! rays in `DIR/bench/rays/NAME/` (`protocol::SharedDir`), whose
+//! `meta.json` `protocol::SharedView` reads.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec3;
 use grid_core::Aabb;
+use protocol::SharedDir;
 use scene::Camera;
 use serde::{Deserialize, Serialize};
 
@@ -57,36 +58,16 @@ impl Viewpoint {
     }
 }
 
-/// `meta.json`'s camera.
-#[derive(Deserialize)]
-struct MetaCamera {
-    eye: [f64; 3],
-    forward: [f64; 3],
-    up: [f64; 3],
-    vfov_deg: f64,
-}
-
-#[derive(Deserialize)]
-struct Meta {
-    camera: MetaCamera,
-}
-
-/// Where the shared ray sets of the scene file `scene` keep their
-/// `meta.json`, if `scene` is in a `scenes` folder.
-pub(crate) fn meta_path(scene: &Path) -> Option<PathBuf> {
+/// The shared data directory holding the scene file `scene` (`DIR` of
+/// `DIR/scenes/NAME.obj`) and the scene's name there, if `scene` is in a
+/// `scenes` folder.
+fn shared_scene(scene: &Path) -> Option<(SharedDir, String)> {
     let folder = scene.parent()?;
     if folder.file_name()? != "scenes" {
         return None;
     }
-    let name = scene.file_stem()?;
-    Some(
-        folder
-            .parent()?
-            .join("bench")
-            .join("rays")
-            .join(name)
-            .join("meta.json"),
-    )
+    let name = scene.file_stem()?.to_str()?.to_string();
+    Some((SharedDir::new(folder.parent()?), name))
 }
 
 /// The camera of the shared ray sets of `scene` (a file path), if they have
@@ -94,18 +75,17 @@ pub(crate) fn meta_path(scene: &Path) -> Option<PathBuf> {
 /// shared one or whose `meta.json` is missing or unreadable: then the
 /// scene opens framed, as any other.
 pub(crate) fn shared_viewpoint(scene: &Path, bounds: Aabb) -> Option<Camera> {
-    let text = std::fs::read_to_string(meta_path(scene)?).ok()?;
-    let meta: Meta = serde_json::from_str(&text).ok()?;
-    let c = meta.camera;
-    let vec = |v: [f64; 3]| Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
-    let eye = vec(c.eye);
+    let (shared, name) = shared_scene(scene)?;
+    let view = shared.view(&name).ok()??;
+    let eye = Vec3::from_array(view.eye);
     let inside = eye.cmpge(bounds.min()).all() && eye.cmple(bounds.max()).all();
     if !inside {
         return None;
     }
-    let forward = vec(c.forward).try_normalize()?;
+    let forward = Vec3::from_array(view.forward).try_normalize()?;
     let reach = (bounds.extent().length() * TARGET_DIAGONALS).max(f32::MIN_POSITIVE);
-    Camera::new(eye, eye + forward * reach, vec(c.up), c.vfov_deg as f32).ok()
+    let up = Vec3::from_array(view.up);
+    Camera::new(eye, eye + forward * reach, up, view.vfov_deg).ok()
 }
 
 #[cfg(test)]
@@ -114,13 +94,13 @@ mod tests {
 
     #[test]
     fn the_shared_layout() {
+        let (shared, name) =
+            shared_scene(Path::new("../shared/scenes/sponza_dabrovic.obj")).unwrap();
         assert_eq!(
-            meta_path(Path::new("../shared/scenes/sponza_dabrovic.obj")),
-            Some(PathBuf::from(
-                "../shared/bench/rays/sponza_dabrovic/meta.json"
-            ))
+            shared.meta(&name),
+            Path::new("../shared/bench/rays/sponza_dabrovic/meta.json")
         );
-        assert_eq!(meta_path(Path::new("elsewhere/sponza_dabrovic.obj")), None);
+        assert!(shared_scene(Path::new("elsewhere/sponza_dabrovic.obj")).is_none());
     }
 
     #[test]
@@ -133,7 +113,8 @@ mod tests {
         let meta = |eye: [f64; 3]| {
             format!(
                 r#"{{"scene": "x", "camera": {{"eye": [{}, {}, {}], "forward": [1.0, 0.0, 0.0],
-                "up": [0.0, 1.0, 0.0], "vfov_deg": 70.0, "width": 8, "height": 8}}}}"#,
+                "up": [0.0, 1.0, 0.0], "vfov_deg": 70.0, "width": 8, "height": 8}},
+                "light": [0.0, 5.0, 0.0]}}"#,
                 eye[0], eye[1], eye[2]
             )
         };
