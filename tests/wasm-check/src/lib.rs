@@ -1,8 +1,8 @@
 //! A fixed scene built and traced the same way natively and in WebAssembly.
 //!
 //! [`fixture_hits`] builds a subdivided icosahedron plus a few polygons with
-//! the `scene` builder, traces a fixed set of rays (a small deterministic
-//! generator, no platform randomness) and encodes every answer. Compiled to
+//! the `scene` builder, traces a fixed set of rays (`protocol::SplitMix64`, no
+//! platform randomness) and encodes every answer. Compiled to
 //! `wasm32-unknown-unknown`, the exports [`run`] and [`result_ptr`] hand the
 //! same bytes to a JavaScript host; `tests/tests/wasm.rs` runs that build
 //! under Node and compares the bytes with the native ones.
@@ -12,26 +12,10 @@ use std::sync::OnceLock;
 use glam::Vec3;
 use grid_build::{BuildOptions, build_grid, grid_bounds};
 use grid_core::{GridSpec, Layout, Polygon, Ray, Scratch};
+use protocol::SplitMix64;
 
 /// Rays traced per layout.
 pub const RAYS: u32 = 4096;
-
-/// A tiny linear congruential generator: identical on every target.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next_f32(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
-    }
-
-    fn vec3(&mut self) -> Vec3 {
-        Vec3::new(self.next_f32(), self.next_f32(), self.next_f32())
-    }
-}
 
 /// An icosahedron subdivided `levels` times, vertices on the unit sphere
 /// (shared vertices are bit-identical, so the mesh is closed).
@@ -103,11 +87,12 @@ pub fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
 /// serialised hashed grid.
 pub fn fixture_hits() -> Vec<u8> {
     let mut triangles = icosphere(3);
-    let mut rng = Lcg(0x5eed);
+    let mut rng = SplitMix64::new(0x5eed);
     // A few loose triangles around the sphere.
     for _ in 0..64 {
-        let c = rng.vec3() * 4.0 - Vec3::splat(2.0);
-        triangles.push([c, c + rng.vec3() * 0.5, c + rng.vec3() * 0.5]);
+        let c = rng.point_in(Vec3::splat(-2.0), Vec3::splat(2.0));
+        let mut corner = || c + rng.point_in(Vec3::ZERO, Vec3::splat(0.5));
+        triangles.push([c, corner(), corner()]);
     }
     // A concave planar L-shape and a square, for the polygon path.
     let polygons = vec![
@@ -153,10 +138,10 @@ pub fn fixture_hits() -> Vec<u8> {
             return out;
         };
         let mut scratch = Scratch::new();
-        let mut rng = Lcg(0xfeed);
+        let mut rng = SplitMix64::new(0xfeed);
         for _ in 0..RAYS {
-            let origin = rng.vec3() * 6.0 - Vec3::splat(3.0);
-            let target = rng.vec3() * 2.0 - Vec3::ONE;
+            let origin = rng.point_in(Vec3::splat(-3.0), Vec3::splat(3.0));
+            let target = rng.point_in(-Vec3::ONE, Vec3::ONE);
             let Ok(ray) = Ray::from_origin(origin, target - origin) else {
                 continue;
             };
