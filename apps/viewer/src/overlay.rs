@@ -705,17 +705,12 @@ mod tests {
     /// cuts, and one large triangle at z = 0.1 (most top voxels it crosses
     /// list only it).
     fn nested_grid() -> Grid {
-        let mut state = 12345u32;
-        let mut next = move || {
-            // A small LCG: the test needs spread, not quality.
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (state >> 8) as f32 / (1u32 << 24) as f32
-        };
+        let mut rng = protocol::SplitMix64::new(12345);
         let mut triangles: Vec<[Vec3; 3]> = (0..2000)
             .map(|_| {
-                let c = Vec3::splat(0.6) + (Vec3::new(next(), next(), next()) - 0.5) * 0.2;
-                let d = |n: &mut dyn FnMut() -> f32| (Vec3::new(n(), n(), n()) - 0.5) * 0.01;
-                [c, c + d(&mut next), c + d(&mut next)]
+                let c = rng.point_in(Vec3::splat(0.5), Vec3::splat(0.7));
+                let mut corner = || c + rng.point_in(Vec3::splat(-0.005), Vec3::splat(0.005));
+                [c, corner(), corner()]
             })
             .collect();
         triangles.push([
