@@ -3,7 +3,7 @@
 //! cannot go stale again (issue 17: `counts.csv` predated the polygon fix
 //! of a531db7). Each is regenerated here with the rays the report's
 //! commands use and compared byte for byte:
-//! - `sheet.csv`, `fig10_terms.csv` and `slopes.csv` in full;
+//! - `sheet.csv`, `fig10_terms.csv`, `slopes.csv` and `rules.csv` in full;
 //! - `optimum.csv`'s synthetic rows (its shared-scene rows load the eight
 //!   shared meshes, the dragon's 871k triangles among them: too slow for
 //!   `cargo test`);
@@ -20,7 +20,7 @@
 
 use std::path::{Path, PathBuf};
 
-use analysis::{COUNTS_HEADER, Experiment, Options, counts_rows, sheet_csv};
+use analysis::{COUNTS_HEADER, Experiment, Options, RULES_HEADER, counts_rows, sheet_csv};
 
 /// Rays per set of the committed files: `gridtrace analyze`'s default.
 const RAYS: usize = 16_384;
@@ -84,6 +84,19 @@ fn model_csvs_are_current() {
     assert_eq!(ours, synthetic(&committed("optimum.csv")));
     let _ = std::fs::remove_dir_all(terms);
     let _ = std::fs::remove_dir_all(optimum);
+}
+
+/// `rules.csv` follows from the committed sweep of `auto` and the scenes'
+/// boxes (`bounds.csv`): regenerated without the meshes, all 24 rows.
+#[test]
+fn rules_csv_is_current() {
+    let inputs = ["auto.csv", "auto_sweep.csv", "bounds.csv"];
+    let rules = run(Experiment::Rules, &inputs, "rules");
+    let ours = read(&rules, "rules.csv");
+    assert!(ours.starts_with(RULES_HEADER));
+    assert_eq!(ours.lines().count(), 1 + 3 * 8);
+    assert_eq!(ours, committed("rules.csv"));
+    let _ = std::fs::remove_dir_all(rules);
 }
 
 #[test]

@@ -58,6 +58,20 @@ impl<'a> Ctx<'a> {
         std::fs::write(&file, text).map_err(|source| AnalysisError::Write { file, source })
     }
 
+    /// An output CSV read back as rows of fields (header dropped); empty
+    /// when the file is missing (an experiment that reads another's results
+    /// then has nothing to compare).
+    pub(crate) fn read_rows(&self, name: &str) -> Vec<Vec<String>> {
+        std::fs::read_to_string(self.path(name))
+            .map(|t| {
+                t.lines()
+                    .skip(1)
+                    .map(|l| l.split(',').map(str::to_owned).collect())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
     /// The parallel beam every synthetic experiment traces.
     pub(crate) fn beam(&self) -> Vec<Ray> {
         parallel_rays(self.rays, Vec3::from_array(BEAM_DIRECTION), RAY_SEED)

@@ -59,6 +59,7 @@ mod optimum;
 #[cfg(feature = "plots")]
 mod plot;
 mod polygons;
+mod rules;
 mod run;
 mod scaling;
 mod sheet;
@@ -68,6 +69,7 @@ mod terms;
 pub use counts::{COUNTS_HEADER, COUNTS_NS, counts_rows};
 pub use error::AnalysisError;
 pub use optimum::{OPTIMUM_HEADER, SLOPES_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
+pub use rules::{BOUNDS_HEADER, RULES_HEADER, pbrt_v2_resolution};
 pub use run::{Experiment, Options, PLOTS, run};
 pub use sheet::{
     SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,

@@ -62,18 +62,6 @@ pub fn n_12a(g: &Geometry, m: &CostModel) -> f64 {
     (2.0 * g.objects * m.t_i / m.t_x).cbrt()
 }
 
-/// A CSV of `dir` as rows of fields (header dropped); empty when missing.
-fn read_rows(ctx: &Ctx<'_>, name: &str) -> Vec<Vec<String>> {
-    std::fs::read_to_string(ctx.path(name))
-        .map(|t| {
-            t.lines()
-                .skip(1)
-                .map(|l| l.split(',').map(str::to_owned).collect())
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 /// The n of the least value of `value` over rows (n in column `n_col`).
 fn argmin(rows: &[&Vec<String>], n_col: usize, value: impl Fn(&[String]) -> Option<f64>) -> String {
     rows.iter()
@@ -122,7 +110,7 @@ pub(crate) fn optimum(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisEr
     let inside = random_rays(ctx.rays, RAY_SEED);
     // Figure 10's scene: 10,000 squares; its sweep (fig10.csv) measured
     // the beam.
-    let fig10 = read_rows(ctx, "fig10.csv");
+    let fig10 = ctx.read_rows("fig10.csv");
     let fig10: Vec<&Vec<String>> = fig10.iter().collect();
     let s = SynthScene::unscaled_squares(SQUARES_MATCH_N, SEED);
     for (rname, rays, starts) in [
@@ -157,7 +145,7 @@ pub(crate) fn optimum(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisEr
     }
     // Figure 11's scenes, N = 10…10⁶, beam: fig11.csv holds the timed and
     // the counted best n of each sweep.
-    let fig11 = read_rows(ctx, "fig11.csv");
+    let fig11 = ctx.read_rows("fig11.csv");
     let rho0 = measure_rho0(&beam);
     for family in ["scaled", "unscaled"] {
         let mut big_n = 10usize;
@@ -194,8 +182,8 @@ pub(crate) fn optimum(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisEr
     // inside, t₀ left out); auto.csv and auto_sweep.csv hold the timed and
     // the counted best n of primary and bounce rays.
     let tm = cal.triangle_model();
-    let auto_rows = read_rows(ctx, "auto.csv");
-    let sweep_rows = read_rows(ctx, "auto_sweep.csv");
+    let auto_rows = ctx.read_rows("auto.csv");
+    let sweep_rows = ctx.read_rows("auto_sweep.csv");
     let shared = SharedDir::new(&ctx.shared);
     for name in SCENES {
         let Ok(mesh) = load_obj(&shared.scene(name), &LoadOptions::TRIANGLES) else {

@@ -7,7 +7,7 @@ use std::str::FromStr;
 use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
-use crate::{auto, counts, examples, fig10, optimum, polygons, scaling, sheet, terms};
+use crate::{auto, counts, examples, fig10, optimum, polygons, rules, scaling, sheet, terms};
 
 /// Whether this build can draw figures (the crate's `plots` feature).
 pub const PLOTS: bool = cfg!(feature = "plots");
@@ -38,13 +38,16 @@ pub enum Experiment {
     Optimum,
     /// Figure 10's statements about (10)'s n⁻² and n⁻³ terms.
     Terms,
+    /// `auto`'s choice against simple rules (voxels = N, pbrt-v2's) on
+    /// `auto`'s sweep.
+    Rules,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 12] = [
+    pub const ALL: [Experiment; 13] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -56,6 +59,7 @@ impl Experiment {
         Experiment::Auto,
         Experiment::Optimum,
         Experiment::Terms,
+        Experiment::Rules,
         Experiment::All,
     ];
 
@@ -73,12 +77,13 @@ impl Experiment {
             Experiment::Auto => "auto",
             Experiment::Optimum => "optimum",
             Experiment::Terms => "terms",
+            Experiment::Rules => "rules",
             Experiment::All => "all",
         }
     }
 
     /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
-    /// `optimum` and `terms` write only CSV).
+    /// `optimum`, `terms` and `rules` write only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
             self,
@@ -87,6 +92,7 @@ impl Experiment {
                 | Experiment::Sheet
                 | Experiment::Optimum
                 | Experiment::Terms
+                | Experiment::Rules
         )
     }
 
@@ -115,6 +121,9 @@ impl Experiment {
             }
             Experiment::Terms => {
                 "Figure 10's n^-2 and n^-3 terms at the model's and the measured optimum"
+            }
+            Experiment::Rules => {
+                "auto's resolution against voxels = N and pbrt-v2's 3*N^(1/3) rule on auto's sweep"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -202,6 +211,7 @@ pub fn run(
         Experiment::Auto => auto::auto(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Optimum => optimum::optimum(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Terms => terms::terms(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Rules => rules::rules(&ctx)?,
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -217,6 +227,7 @@ pub fn run(
             // Last: it reads the best n that fig10, fig11 and auto measured.
             optimum::optimum(&ctx, &cal)?;
             terms::terms(&ctx, &cal)?;
+            rules::rules(&ctx)?;
         }
     }
     Ok(())
