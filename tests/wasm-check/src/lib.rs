@@ -166,6 +166,33 @@ pub fn fixture_hits() -> Vec<u8> {
     out
 }
 
+/// Builds the grid the viewer builds for a loaded mesh (`MeshGrid::build`
+/// with the default options: `auto` structure and resolution) over an
+/// icosphere of `levels` subdivisions (20·4^levels triangles) and returns
+/// its number of references (0 if the build failed). Timed by
+/// `time_build.mjs` in WebAssembly and by `cargo run --release -p
+/// wasm-check --example time_build` natively: how long the web page's
+/// main thread is blocked by the build of an upload of that size.
+pub fn build_sphere(levels: u32) -> u32 {
+    let triangles = icosphere(levels);
+    let positions: Vec<Vec3> = triangles.iter().flatten().copied().collect();
+    let indices: Vec<[u32; 3]> = (0..triangles.len() as u32)
+        .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+        .collect();
+    let Ok(mesh) = scene::Mesh::from_triangles(positions, indices) else {
+        return 0;
+    };
+    scene::MeshGrid::build(&mesh, "icosphere", &scene::GridOptions::default())
+        .map_or(0, |g| g.grid.references() as u32)
+}
+
+/// WebAssembly export of [`build_sphere`].
+// SAFETY: as for `run`.
+#[unsafe(no_mangle)]
+pub extern "C" fn build(levels: u32) -> u32 {
+    build_sphere(levels)
+}
+
 static RESULT: OnceLock<Vec<u8>> = OnceLock::new();
 
 /// WebAssembly export: computes the fixture and returns its length in bytes.
