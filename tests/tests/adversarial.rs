@@ -489,7 +489,7 @@ fn watertight_on_the_shared_models() {
 }
 
 #[test]
-#[ignore = "loads the 871k-triangle dragon (about 30 s in a debug build); run with --ignored"]
+#[ignore = "loads the 871k-triangle dragon (about 30 s in a debug build); .ci/run runs it with --ignored"]
 fn watertight_on_the_dragon() {
     let rays = check_watertight("dragon", load("dragon.obj"), 20, false);
     assert!(rays > 50_000, "{rays}");

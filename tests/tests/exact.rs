@@ -144,7 +144,7 @@ fn rays_at_the_vertices_and_edges_of_the_shared_models_are_decided_exactly() {
 }
 
 #[test]
-#[ignore = "loads the 871k-triangle dragon; run with --ignored"]
+#[ignore = "loads the 871k-triangle dragon; .ci/run runs it with --ignored"]
 fn rays_at_the_vertices_and_edges_of_the_dragon_are_decided_exactly() {
     let counts = model_counts("dragon.obj", 20);
     println!("dragon.obj: {counts:?}");
