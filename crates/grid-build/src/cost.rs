@@ -144,9 +144,16 @@ impl CostModel {
     }
 
     /// The integer n minimising (10) (or its model in fewer dimensions) for
-    /// `g`, with its predicted ns per ray (without t₀). (10) is smooth with
-    /// one minimum; a scan over integers is cheap (the paper's optimum lies
-    /// in 50..1000) and needs no derivative.
+    /// `g`, with its predicted ns per ray (without t₀): a scan over the
+    /// integers that needs no derivative, and stops where the time starts
+    /// to rise. That is the minimum over all n because the time is convex
+    /// in n: (10), and the sheet's and the line's models, are sums of
+    /// terms in n, 1, n⁻¹, n⁻² and n⁻³ whose coefficients are products of
+    /// N, α, χ, ρ and the unit costs, none negative (costs are positive:
+    /// the calibration parser refuses others). Stopping there matters to a
+    /// nested grid's build, which asks for an optimum per top voxel
+    /// (`Geometry::fitted`): a scan to the largest n cost the bunny's build
+    /// a third of its instructions.
     pub fn optimum(&self, g: &Geometry) -> (f64, f64) {
         let mut best = (1.0, f64::INFINITY);
         let max_n = g.dimensions.max_n();
@@ -155,6 +162,8 @@ impl CostModel {
             let t = self.time_per_ray(g, n);
             if t < best.1 {
                 best = (n, t);
+            } else if t > best.1 {
+                break;
             }
             n += 1.0;
         }
@@ -748,6 +757,49 @@ pub fn choose_resolution(
 mod tests {
     use super::*;
     use glam::Vec3;
+    use proptest::prelude::*;
+
+    /// The scan over every n that [`CostModel::optimum`] stops early.
+    fn full_scan(model: &CostModel, g: &Geometry) -> (f64, f64) {
+        let mut best = (1.0, f64::INFINITY);
+        let mut n = 1.0;
+        while n <= g.dimensions.max_n() {
+            let t = model.time_per_ray(g, n);
+            if t < best.1 {
+                best = (n, t);
+            }
+            n += 1.0;
+        }
+        best
+    }
+
+    proptest! {
+        /// Stopping where the time rises finds the full scan's minimum, in
+        /// every dimension, for any positive costs and any scene measures.
+        #[test]
+        fn the_early_stop_finds_the_full_scans_optimum(
+            dims in prop_oneof![
+                Just(Dimensions::One),
+                Just(Dimensions::Two),
+                Just(Dimensions::Three)
+            ],
+            objects in 0usize..2_000_000,
+            area in prop_oneof![Just(0.0), 1e-12f64..10.0],
+            circumference in prop_oneof![Just(0.0), 1e-6f64..10.0],
+            extent in (1e-3f64..1e3, 1e-3f64..1e3, 1e-3f64..1e3),
+            costs in (0.01f64..100.0, 0.01f64..100.0, 0.01f64..100.0),
+        ) {
+            let g = Geometry::in_dimensions(
+                dims,
+                objects,
+                area,
+                circumference,
+                DVec3::new(extent.0, extent.1, extent.2),
+            );
+            let model = CostModel { t_x: costs.0, t_i: costs.1, t_r: costs.2, ..CostModel::MEASURED };
+            prop_assert_eq!(model.optimum(&g), full_scan(&model, &g));
+        }
+    }
 
     fn unit() -> Aabb {
         Aabb::new(Vec3::ZERO, Vec3::ONE).unwrap()
