@@ -103,12 +103,13 @@ pub fn nested_top(
 
 /// A primitive's area and circumference (a triangle's or a polygon's).
 pub(crate) fn measures(triangles: &[[Vec3; 3]], polygons: &[Polygon], id: usize) -> (f64, f64) {
+    // Asked once per primitive a top voxel lists (the nested build's
+    // inner loop), so no allocation: each edge from the vertices in place.
     let loop_measures = |v: &[Vec3]| {
-        let p: Vec<DVec3> = v.iter().map(|v| v.as_dvec3()).collect();
         let mut cross = DVec3::ZERO;
         let mut perimeter = 0.0;
-        for i in 0..p.len() {
-            let (a, b) = (p[i], p[(i + 1) % p.len()]);
+        for (i, a) in v.iter().enumerate() {
+            let (a, b) = (a.as_dvec3(), v[(i + 1) % v.len()].as_dvec3());
             cross += a.cross(b);
             perimeter += (b - a).length();
         }
