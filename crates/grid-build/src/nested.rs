@@ -79,9 +79,10 @@ pub(crate) fn subdivide<S: Send>(
             let (lo, hi) = spec.overlap_box(voxel);
             let extent = hi - lo;
             let mut sums = [(0.0, 0.0); 2];
+            let clip = subdivision::Clip::new(extent);
             for &id in items {
                 let (a, c) = subdivision::measures(triangles, polygons, id as usize);
-                for (sum, (a, c)) in sums.iter_mut().zip(subdivision::clipped(a, c, extent)) {
+                for (sum, (a, c)) in sums.iter_mut().zip(clip.clipped(a, c)) {
                     sum.0 += a;
                     sum.1 += c;
                 }

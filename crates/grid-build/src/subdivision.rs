@@ -123,7 +123,7 @@ pub(crate) fn measures(triangles: &[[Vec3; 3]], polygons: &[Polygon], id: usize)
 
 /// log2 of the sub-resolution per axis for a top voxel of `extent` whose
 /// list holds `count` primitives with these summed areas and
-/// circumferences, clipped as [`clipped`] does: `in_cube` to a cube of the
+/// circumferences, clipped as [`Clip::clipped`] does: `in_cube` to a cube of the
 /// voxel's volume (the volume's model), `in_face` to the voxel's largest
 /// face (the model of a flat voxel).
 pub(crate) fn choose(
@@ -203,22 +203,40 @@ fn cheapest(model: &CostModel, options: &NestedOptions, g: &Geometry, cap: f64) 
     best.1
 }
 
-/// A primitive's area and circumference clipped to what can lie inside a
-/// voxel of `extent`, twice: in a cube of the voxel's volume, of side s, a
-/// plane cuts at most about s² (up to √3·s² on the diagonal) along at most
-/// about 4·s of boundary; in a flat voxel whose two longest extents are
-/// a ≥ b, its largest face, at most a·b along 2·(a + b).
-pub(crate) fn clipped(area: f64, circumference: f64, extent: DVec3) -> [(f64, f64); 2] {
-    let side = (extent.x * extent.y * extent.z).cbrt();
-    let mut e = extent.to_array();
-    e.sort_by(|a, b| b.total_cmp(a));
-    [
-        (area.min(side * side), circumference.min(4.0 * side)),
-        (
-            area.min(e[0] * e[1]),
-            circumference.min(2.0 * (e[0] + e[1])),
-        ),
-    ]
+/// What can lie inside a voxel of some extent, twice: in a cube of the
+/// voxel's volume, of side s, a plane cuts at most about s² (up to √3·s²
+/// on the diagonal) along at most about 4·s of boundary; in a flat voxel
+/// whose two longest extents are a ≥ b, its largest face, at most a·b
+/// along 2·(a + b). Made once per top voxel and applied to each primitive
+/// it lists ([`Clip::clipped`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Clip {
+    /// s², 4·s.
+    cube: (f64, f64),
+    /// a·b, 2·(a + b).
+    face: (f64, f64),
+}
+
+impl Clip {
+    /// The limits of a voxel of `extent`.
+    pub(crate) fn new(extent: DVec3) -> Clip {
+        let side = (extent.x * extent.y * extent.z).cbrt();
+        let mut e = extent.to_array();
+        e.sort_by(|a, b| b.total_cmp(a));
+        Clip {
+            cube: (side * side, 4.0 * side),
+            face: (e[0] * e[1], 2.0 * (e[0] + e[1])),
+        }
+    }
+
+    /// A primitive's area and circumference clipped to the cube's limits,
+    /// then to the face's.
+    pub(crate) fn clipped(&self, area: f64, circumference: f64) -> [(f64, f64); 2] {
+        [
+            (area.min(self.cube.0), circumference.min(self.cube.1)),
+            (area.min(self.face.0), circumference.min(self.face.1)),
+        ]
+    }
 }
 
 #[cfg(test)]
@@ -264,7 +282,7 @@ mod tests {
         let model = CostModel::MEASURED;
         let o = NestedOptions::default();
         let e = DVec3::new(4.0, 4.0, 1e-5);
-        let [cube, face] = clipped(0.02, 0.7, e);
+        let [cube, face] = Clip::new(e).clipped(0.02, 0.7);
         let l = choose(
             &model,
             &o,
