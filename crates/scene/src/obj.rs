@@ -392,7 +392,23 @@ impl<'f> ObjParser<'f> {
                 },
             )
         };
-        let mut parts = token.split('/');
+        // Split at '/' by bytes ('/' is ASCII, so every cut is a char
+        // boundary): `str::split` sets up a char searcher per corner, and
+        // corners are most of an OBJ file.
+        let mut rest = Some(token);
+        let mut parts = std::iter::from_fn(|| {
+            let field = rest?;
+            match field.bytes().position(|b| b == b'/') {
+                Some(i) => {
+                    rest = Some(&field[i + 1..]);
+                    Some(&field[..i])
+                }
+                None => {
+                    rest = None;
+                    Some(field)
+                }
+            }
+        });
         let v = parts.next().and_then(parse_index).ok_or_else(bad)?;
         let vt = parts.next();
         let vn = parts.next();
