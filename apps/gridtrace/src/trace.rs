@@ -88,12 +88,13 @@ fn nearest(hit: Option<Hit>) -> (u32, f32) {
 }
 
 fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
-    let loaded = load_traceable(&args.scene, false, &args.grid, global.quiet)?;
+    let mut loaded = load_traceable(&args.scene, false, &args.grid, global.quiet)?;
     let rays = protocol::read_rays(&args.rays)?;
-    let f32_grid = args
-        .f32_setup
-        .then(|| loaded.grid.clone().with_f32_setup(true));
-    let grid = f32_grid.as_ref().unwrap_or(&loaded.grid);
+    if args.f32_setup {
+        // The flag changes only the per-ray set-up's constants: no copy.
+        loaded.grid = loaded.grid.with_f32_setup(true);
+    }
+    let grid = &loaded.grid;
 
     // One Scratch per worker thread, sized (its mailboxes zeroed) before the
     // clock starts: the records are never cleared between rays.
