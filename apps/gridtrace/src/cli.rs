@@ -202,6 +202,14 @@ pub struct RenderArgs {
     /// Factor on the radiance before display.
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f32,
+    /// Trace the camera rays of each 4 x 4 pixels as a packet and the
+    /// shadow rays from their hits as a packet per light (Wald et al.
+    /// 2006); the same image either way. Off by default: slower on this
+    /// machine's benchmark (docs/benchmarks.md). With packets the summary
+    /// has no voxels stepped and checks per ray (the heatmap AOVs always
+    /// trace alone, counted).
+    #[arg(long)]
+    pub packets: bool,
     /// Worker threads (default: all cores); the image is the same for any number.
     #[arg(long)]
     pub threads: Option<usize>,

@@ -27,8 +27,9 @@ struct RenderSummary {
     rays: u64,
     primary_rays: u64,
     mrays_per_s: f64,
-    voxels_stepped_per_ray: f64,
-    tests_per_ray: f64,
+    /// Per counted primary ray (`null` when packets traced them uncounted).
+    voxels_stepped_per_ray: Option<f64>,
+    tests_per_ray: Option<f64>,
     heat_max: u32,
 }
 
@@ -76,6 +77,7 @@ fn run_in_pool(global: &Global, args: &RenderArgs, threads: usize) -> Result<()>
         reflections: !args.no_reflections,
         refraction: !args.no_refraction,
         exposure: args.exposure,
+        packets: args.packets,
         ..RenderSettings::default()
     };
 
@@ -119,7 +121,7 @@ fn run_in_pool(global: &Global, args: &RenderArgs, threads: usize) -> Result<()>
     .with_context(|| format!("writing {}", args.output.display()))?;
 
     let t = frame.totals;
-    let per_primary = |x: u64| x as f64 / t.primary_rays.max(1) as f64;
+    let per_primary = |x: u64| (t.counted_rays > 0).then(|| x as f64 / t.counted_rays as f64);
     let summary = RenderSummary {
         grid: grid_summary,
         output: args.output.display().to_string(),
@@ -147,10 +149,12 @@ fn run_in_pool(global: &Global, args: &RenderArgs, threads: usize) -> Result<()>
         summary.primary_rays,
         summary.mrays_per_s
     ));
-    lines.push(format!(
-        "per ray      {:.1} voxels stepped, {:.1} intersection checks (primary rays)",
-        summary.voxels_stepped_per_ray, summary.tests_per_ray
-    ));
+    lines.push(match (summary.voxels_stepped_per_ray, summary.tests_per_ray) {
+        (Some(steps), Some(tests)) => format!(
+            "per ray      {steps:.1} voxels stepped, {tests:.1} intersection checks (primary rays)"
+        ),
+        _ => "per ray      not counted (packets; without --packets they are)".to_owned(),
+    });
     if args.aov.is_heatmap() {
         lines.push(format!(
             "heatmap      black = 0 .. bright = {} per pixel",

@@ -30,6 +30,18 @@ fn info_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&run.stdout).expect("JSON")
 }
 
+/// `gridtrace ARGS` (with `--json` among them), which must succeed, and
+/// the JSON object it prints.
+fn json_ok(args: &[&str]) -> serde_json::Value {
+    let run = gridtrace(args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_slice(&run.stdout).expect("JSON")
+}
+
 /// `gridtrace trace SCENE RAYS -o OUT EXTRA..`, which must succeed; its
 /// standard output.
 fn trace_ok(scene: &Path, rays: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
@@ -322,13 +334,7 @@ fn calibration_file_steers_auto() {
     let resolution = |extra: &[&str]| -> Vec<u64> {
         let mut args = vec!["info", "--json"];
         args.extend_from_slice(extra);
-        let run = gridtrace(&args);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let json: serde_json::Value = serde_json::from_slice(&run.stdout).expect("JSON");
+        let json = json_ok(&args);
         json["resolution"]
             .as_array()
             .expect("resolution")
@@ -458,6 +464,43 @@ fn render_default_scene_like_the_readme() {
         out.to_str().unwrap(),
     ]));
     assert!(err.contains("camera"), "{err}");
+}
+
+/// `render --packets` writes the single-ray default's picture byte for
+/// byte, and its summary says the counts per ray were not taken.
+#[test]
+fn render_with_packets_draws_the_same_picture() {
+    let scene = shared().scene("bunny_lowres");
+    let render = |packets: bool, out: &str| {
+        let out = tmp(out);
+        let mut args = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--width",
+            "61",
+            "--height",
+            "43",
+        ];
+        args.extend(["--json", "-o", out.to_str().unwrap()]);
+        if packets {
+            args.push("--packets");
+        }
+        let json = json_ok(&args);
+        (std::fs::read(out).expect("png written"), json)
+    };
+    let (single, single_json) = render(false, "single.png");
+    let (packets, packets_json) = render(true, "packets.png");
+    assert!(single == packets, "the pictures differ");
+    assert_eq!(single_json["rays"], packets_json["rays"]);
+    assert!(
+        single_json["voxels_stepped_per_ray"]
+            .as_f64()
+            .is_some_and(|s| s > 0.0)
+    );
+    assert!(
+        packets_json["voxels_stepped_per_ray"].is_null(),
+        "{packets_json}"
+    );
 }
 
 /// Packets (`--packets`) change no hit: a coherent camera tile and the

@@ -1032,7 +1032,7 @@ impl ViewerApp {
                 match &self.last_final {
                     Some(f) => {
                         let t = f.totals;
-                        let per = |x: u64| x as f64 / t.primary_rays.max(1) as f64;
+                        let per = |x: u64| x as f64 / t.counted_rays.max(1) as f64;
                         let current = f.generation == self.generation;
                         ui.label(format!(
                             "frame time {:.1} ms ({:.1} fps){}",
@@ -1046,11 +1046,15 @@ impl ViewerApp {
                             t.rays,
                             t.primary_rays
                         ));
-                        ui.label(format!(
-                            "per primary ray: {:.2} voxels stepped, {:.2} intersection tests",
-                            per(t.voxels_stepped),
-                            per(t.intersection_tests)
-                        ));
+                        if t.counted_rays > 0 {
+                            ui.label(format!(
+                                "per primary ray: {:.2} voxels stepped, {:.2} intersection tests",
+                                per(t.voxels_stepped),
+                                per(t.intersection_tests)
+                            ));
+                        } else {
+                            ui.weak("steps and tests per ray: counted in the heatmap views");
+                        }
                     }
                     None => {
                         ui.weak("rendering…");

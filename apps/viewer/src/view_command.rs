@@ -62,6 +62,9 @@ pub(crate) fn render_args(
             args.push(flag.to_owned());
         }
     }
+    if s.packets {
+        args.push("--packets".to_owned());
+    }
     args
 }
 

@@ -100,6 +100,11 @@ pub struct Totals {
     /// Intersection tests of the primary rays: initial tests plus repeated
     /// checks answered by the ray signature.
     pub intersection_tests: u64,
+    /// The primary rays whose steps and tests were counted (traced alone):
+    /// all of them without packets or in a heatmap AOV, none with packets
+    /// ([`crate::RenderSettings::packets`]). Per-ray figures are
+    /// `voxels_stepped / counted_rays`.
+    pub counted_rays: u64,
 }
 
 /// A rendered frame.

@@ -13,7 +13,7 @@
 //! carried between rays other than the mailbox, which only saves work).
 
 use glam::Vec3;
-use grid_core::{Hit, Ray, Scratch};
+use grid_core::{Hit, PACKET_RAYS, Ray, Scratch};
 
 use crate::frame::{Aov, srgb_to_linear};
 use crate::offset::offset_ray_origin;
@@ -78,6 +78,20 @@ pub(crate) struct Tracer<'a> {
     scratch: &'a mut Scratch,
     /// Rays traced so far, of every kind.
     pub(crate) rays: u64,
+    /// One surface's light terms ([`Tracer::shade`]), kept to reuse the
+    /// memory.
+    terms: Vec<LightTerm>,
+    /// A packet's light terms and where each of its surfaces' start
+    /// ([`Tracer::primaries`]).
+    packet_terms: Vec<LightTerm>,
+    packet_starts: Vec<usize>,
+    /// A packet's shadow rays, light by light: the term each is for, the
+    /// rays, and the answers.
+    shadow_terms: Vec<usize>,
+    shadow_rays: Vec<Ray>,
+    shadow_hits: Vec<bool>,
+    /// Per packet term, whether its shadow ray is blocked.
+    blocked: Vec<bool>,
 }
 
 impl<'a> Tracer<'a> {
@@ -88,6 +102,13 @@ impl<'a> Tracer<'a> {
             options,
             scratch,
             rays: 0,
+            terms: Vec::new(),
+            packet_terms: Vec::new(),
+            packet_starts: Vec::new(),
+            shadow_terms: Vec::new(),
+            shadow_rays: Vec::new(),
+            shadow_hits: Vec::new(),
+            blocked: Vec::new(),
         }
     }
 
@@ -98,35 +119,129 @@ impl<'a> Tracer<'a> {
         let hit = self.scene.grid().closest_hit_counted(ray, self.scratch);
         let counts = self.scratch.stats() - before;
         self.rays += 1;
-        let steps = saturate(counts.voxels_stepped);
-        let tests = saturate(counts.initial_tests + counts.repeated_checks);
-        let d = ray.direction();
-        let (colour, depth) = match hit {
-            None => {
-                let colour = if aov == Aov::Shaded {
-                    self.scene.background()
-                } else {
-                    Vec3::ZERO
-                };
-                (colour, f32::INFINITY)
+        let colour = match hit {
+            Some(hit) if aov == Aov::Shaded => {
+                self.shade(ray.origin(), ray.direction(), &hit, 0, 1.0)
             }
-            Some(hit) => {
-                let colour = match aov {
-                    Aov::Shaded => self.shade(ray.origin(), d, &hit, 0, 1.0),
-                    Aov::Normal => {
-                        let n = self.scene.surface(d, ray.origin(), &hit).shading;
-                        (n * 0.5 + 0.5).map(srgb_to_linear)
-                    }
-                    Aov::Depth | Aov::Steps | Aov::Tests => Vec3::ZERO,
-                };
-                (colour, hit.t)
-            }
+            _ => self.unshaded(ray, hit.as_ref(), aov),
         };
         Sample {
             colour,
-            depth,
-            steps,
-            tests,
+            depth: hit.map_or(f32::INFINITY, |h| h.t),
+            steps: saturate(counts.voxels_stepped),
+            tests: saturate(counts.initial_tests + counts.repeated_checks),
+        }
+    }
+
+    /// [`Tracer::primary`] for up to [`PACKET_RAYS`] camera rays from
+    /// neighbouring pixels, written to `samples`: the same colours and
+    /// depths bit for bit, found with the camera rays walked as a packet
+    /// ([`grid_core::Grid::closest_hits`]) and the shadow rays from their
+    /// hits as a packet per light (`any_hits`; reflected and refracted rays
+    /// are traced alone). Steps and tests are not counted (0).
+    ///
+    /// # Panics
+    /// If `samples` and `rays` differ in length or hold more than
+    /// [`PACKET_RAYS`].
+    pub(crate) fn primaries(&mut self, rays: &[Ray], aov: Aov, samples: &mut [Sample]) {
+        assert!(rays.len() == samples.len() && rays.len() <= PACKET_RAYS);
+        let mut hits = [None; PACKET_RAYS];
+        let hits = &mut hits[..rays.len()];
+        self.scene.grid().closest_hits(rays, hits, self.scratch);
+        self.rays += rays.len() as u64;
+        if aov != Aov::Shaded {
+            for ((ray, hit), sample) in rays.iter().zip(&*hits).zip(samples) {
+                *sample = Sample {
+                    colour: self.unshaded(ray, hit.as_ref(), aov),
+                    depth: hit.map_or(f32::INFINITY, |h| h.t),
+                    steps: 0,
+                    tests: 0,
+                };
+            }
+            return;
+        }
+        // Every lit surface's light terms (Tracer::shade's), then their
+        // shadow rays light by light, so that each light's rays from
+        // neighbouring hit points go through the grid as one packet.
+        let mut terms = std::mem::take(&mut self.packet_terms);
+        terms.clear();
+        self.packet_starts.clear();
+        let mut ats = [None; PACKET_RAYS];
+        for ((ray, hit), slot) in rays.iter().zip(&*hits).zip(&mut ats) {
+            self.packet_starts.push(terms.len());
+            if let Some(hit) = hit {
+                let at = self.at(ray.origin(), ray.direction(), hit);
+                if at.m.lit {
+                    self.light_terms(&at, ray.direction(), 0, &mut terms);
+                }
+                *slot = Some(at);
+            }
+        }
+        self.packet_starts.push(terms.len());
+        self.shadow_terms.clear();
+        self.shadow_terms
+            .extend((0..terms.len()).filter(|&k| terms[k].shadow.is_some()));
+        // (light, term) keys are unique: the unstable sort is deterministic.
+        self.shadow_terms
+            .sort_unstable_by_key(|&k| (terms[k].light, k));
+        self.shadow_rays.clear();
+        self.shadow_rays
+            .extend(self.shadow_terms.iter().filter_map(|&k| terms[k].shadow));
+        self.shadow_hits.clear();
+        self.shadow_hits.resize(self.shadow_rays.len(), false);
+        self.scene
+            .grid()
+            .any_hits(&self.shadow_rays, &mut self.shadow_hits, self.scratch);
+        self.rays += self.shadow_rays.len() as u64;
+        self.blocked.clear();
+        self.blocked.resize(terms.len(), false);
+        for (&k, &hit) in self.shadow_terms.iter().zip(&self.shadow_hits) {
+            self.blocked[k] = hit;
+        }
+        for (i, ((ray, hit), sample)) in rays.iter().zip(&*hits).zip(samples).enumerate() {
+            let colour = match &ats[i] {
+                None => self.scene.background(),
+                Some(at) => {
+                    let d = ray.direction();
+                    if at.m.lit {
+                        // Tracer::visible's sum, with the answers above.
+                        let mut direct = Vec3::ZERO;
+                        let own = self.packet_starts[i]..self.packet_starts[i + 1];
+                        for (term, &blocked) in terms[own.clone()].iter().zip(&self.blocked[own]) {
+                            if !blocked {
+                                direct += term.contribution;
+                            }
+                        }
+                        self.finish(at, d, direct, 0, 1.0)
+                    } else {
+                        at.m.emission + at.m.diffuse
+                    }
+                }
+            };
+            *sample = Sample {
+                colour,
+                depth: hit.map_or(f32::INFINITY, |h| h.t),
+                steps: 0,
+                tests: 0,
+            };
+        }
+        self.packet_terms = terms;
+    }
+
+    /// A camera ray's colour in the AOVs that shade nothing: the
+    /// background or black for a miss, the normal's colour, or black (the
+    /// depth and heatmap AOVs are coloured from the whole frame).
+    fn unshaded(&self, ray: &Ray, hit: Option<&Hit>, aov: Aov) -> Vec3 {
+        match (hit, aov) {
+            (None, Aov::Shaded) => self.scene.background(),
+            (Some(hit), Aov::Normal) => {
+                let n = self
+                    .scene
+                    .surface(ray.direction(), ray.origin(), hit)
+                    .shading;
+                (n * 0.5 + 0.5).map(srgb_to_linear)
+            }
+            _ => Vec3::ZERO,
         }
     }
 
@@ -144,34 +259,68 @@ impl<'a> Tracer<'a> {
         }
     }
 
-    /// Whether anything lies between `from` and just short of `to`.
-    fn occluded(&mut self, from: Vec3, to: Vec3) -> bool {
-        let Ok(ray) = Ray::new(from, to - from, SECONDARY_TMIN, SHADOW_RAY_END) else {
-            return false;
-        };
+    /// Whether anything blocks the shadow ray `ray`.
+    fn occluded(&mut self, ray: &Ray) -> bool {
         self.rays += 1;
-        self.scene.grid().any_hit(&ray, self.scratch)
+        self.scene.grid().any_hit(ray, self.scratch)
     }
 
     /// The radiance leaving `hit` of the ray from `origin` along unit `d`
     /// back towards its origin.
     fn shade(&mut self, origin: Vec3, d: Vec3, hit: &Hit, depth: u32, weight: f32) -> Vec3 {
-        let scene = self.scene;
-        let s = scene.surface(d, origin, hit);
-        let m = *scene.shading(s.material);
-        let mut colour = m.emission;
-        if !m.lit {
-            return colour + m.diffuse;
+        let at = self.at(origin, d, hit);
+        if !at.m.lit {
+            return at.m.emission + at.m.diffuse;
         }
+        let mut terms = std::mem::take(&mut self.terms);
+        terms.clear();
+        self.light_terms(&at, d, depth, &mut terms);
+        let direct = self.visible(&terms);
+        self.terms = terms;
+        self.finish(&at, d, direct, depth, weight)
+    }
+
+    /// The surface and material at `hit` (the first half of
+    /// [`Tracer::shade`]).
+    fn at(&self, origin: Vec3, d: Vec3, hit: &Hit) -> At {
+        let s = self.scene.surface(d, origin, hit);
+        let m = *self.scene.shading(s.material);
         let transparency = if self.options.refraction {
             m.transparency
         } else {
             0.0
         };
         let opacity = 1.0 - transparency;
-        let diffuse = m.diffuse * opacity;
-        colour += scene.ambient() * diffuse;
-        colour += self.direct(&s, d, diffuse * std::f32::consts::FRAC_1_PI, &m, depth);
+        At {
+            s,
+            m,
+            transparency,
+            opacity,
+            diffuse: m.diffuse * opacity,
+        }
+    }
+
+    /// The sum of the contributions of `terms` whose light is not
+    /// shadowed, in their order (so the sum is the same bit for bit
+    /// whether the shadow rays are traced here or in a packet before).
+    fn visible(&mut self, terms: &[LightTerm]) -> Vec3 {
+        let mut sum = Vec3::ZERO;
+        for term in terms {
+            if !term.shadow.is_some_and(|ray| self.occluded(&ray)) {
+                sum += term.contribution;
+            }
+        }
+        sum
+    }
+
+    /// The rest of [`Tracer::shade`] once the direct light is known:
+    /// emission, ambient, `direct`, and the reflected and refracted rays.
+    fn finish(&mut self, at: &At, d: Vec3, direct: Vec3, depth: u32, weight: f32) -> Vec3 {
+        let (s, m) = (&at.s, &at.m);
+        let (transparency, opacity) = (at.transparency, at.opacity);
+        let mut colour = m.emission;
+        colour += self.scene.ambient() * at.diffuse;
+        colour += direct;
 
         if depth >= self.options.max_depth {
             return colour;
@@ -218,19 +367,26 @@ impl<'a> Tracer<'a> {
         colour
     }
 
-    /// Light from the point lights and the headlight: `diffuse` (Kd / π,
-    /// already weighted by opacity) plus the highlight, times irradiance,
-    /// for every light in front of the surface and not shadowed, at a hit
-    /// `depth` bounces after the primary one.
-    fn direct(&mut self, s: &Surface, d: Vec3, diffuse: Vec3, m: &Shading, depth: u32) -> Vec3 {
+    /// What the point lights and the headlight could give the lit surface
+    /// `at`, `depth` bounces after the primary hit, appended to `terms`:
+    /// the diffuse term (Kd / π, weighted by opacity) plus the highlight,
+    /// times irradiance, for every light in front of the surface, each
+    /// with the shadow ray that decides whether it arrives.
+    fn light_terms(&self, at: &At, d: Vec3, depth: u32, terms: &mut Vec<LightTerm>) {
+        let (s, m) = (&at.s, &at.m);
+        let diffuse = at.diffuse * std::f32::consts::FRAC_1_PI;
         let highlight = m.highlight && m.specular.max_element() > 0.0;
         if !highlight && diffuse.max_element() <= 0.0 {
-            return Vec3::ZERO;
+            return;
         }
         let scene = self.scene;
         let mut from = None;
-        let mut sum = Vec3::ZERO;
-        for light in scene.lights() {
+        let mut shadow_ray = |to: Vec3| {
+            let origin =
+                *from.get_or_insert_with(|| offset_ray_origin(s.point, s.geometric, s.magnitude));
+            Ray::new(origin, to - origin, SECONDARY_TMIN, SHADOW_RAY_END).ok()
+        };
+        for (light, l) in scene.lights().iter().zip(0u32..) {
             let to_light = light.position - s.point;
             let distance_squared = to_light.dot(to_light);
             let Some((brdf, cos)) = reflected(s, d, diffuse, m, highlight, to_light) else {
@@ -240,14 +396,15 @@ impl<'a> Tracer<'a> {
             if !contribution.is_finite() || contribution.max_element() <= 0.0 {
                 continue;
             }
-            if self.options.shadows {
-                let origin = *from
-                    .get_or_insert_with(|| offset_ray_origin(s.point, s.geometric, s.magnitude));
-                if self.occluded(origin, light.position) {
-                    continue;
-                }
-            }
-            sum += contribution;
+            terms.push(LightTerm {
+                light: l,
+                contribution,
+                shadow: if self.options.shadows {
+                    shadow_ray(light.position)
+                } else {
+                    None
+                },
+            });
         }
         let headlight = scene.headlight();
         if headlight.max_element() > 0.0 {
@@ -261,19 +418,38 @@ impl<'a> Tracer<'a> {
                 // A primary hit is the closest thing on the segment from the
                 // eye, so nothing blocks the headlight there; only the hits
                 // of reflected and refracted rays need a shadow ray.
-                let visible = depth == 0 || !self.options.shadows || {
-                    let origin = *from.get_or_insert_with(|| {
-                        offset_ray_origin(s.point, s.geometric, s.magnitude)
-                    });
-                    !self.occluded(origin, eye)
-                };
-                if visible {
-                    sum += contribution;
-                }
+                let shadowed = depth > 0 && self.options.shadows;
+                terms.push(LightTerm {
+                    light: u32::try_from(scene.lights().len()).unwrap_or(u32::MAX),
+                    contribution,
+                    shadow: if shadowed { shadow_ray(eye) } else { None },
+                });
             }
         }
-        sum
     }
+}
+
+/// A hit's surface and material, with the weights [`Tracer::shade`] needs.
+#[derive(Clone, Copy)]
+struct At {
+    s: Surface,
+    m: Shading,
+    /// The material's transparency, 0 when refraction is off.
+    transparency: f32,
+    opacity: f32,
+    /// Kd weighted by opacity.
+    diffuse: Vec3,
+}
+
+/// One light's share of a surface's direct light: what it adds if nothing
+/// blocks `shadow` (no ray: nothing can).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LightTerm {
+    /// The light's index in [`Scene::lights`] (the headlight after them):
+    /// the shadow rays of a packet are traced light by light.
+    light: u32,
+    contribution: Vec3,
+    shadow: Option<Ray>,
 }
 
 /// The BRDF and cos θ at surface `s` seen along unit `d`, for light

@@ -70,6 +70,16 @@ fn run(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Frame {
     render(scene, camera, settings, &|_, _| {}, &AtomicBool::new(false)).unwrap()
 }
 
+/// A frame's colours and depths as bits, to compare frames exactly.
+fn frame_bits(f: &Frame) -> Vec<u32> {
+    f.rgb
+        .iter()
+        .flatten()
+        .chain(&f.depth)
+        .map(|c| c.to_bits())
+        .collect()
+}
+
 fn pixel(frame: &Frame, x: u32, y: u32) -> Vec3 {
     Vec3::from_array(frame.rgb[(y * frame.width + x) as usize])
 }
@@ -432,14 +442,6 @@ fn the_same_image_on_one_or_two_threads_and_any_tile_size() {
 fn a_frame_traced_tile_by_tile_is_the_parallel_render() {
     let scene = cornell_water();
     let camera = Camera::framing(scene.bounds(), 1.25);
-    let bits = |f: &Frame| {
-        f.rgb
-            .iter()
-            .flatten()
-            .chain(&f.depth)
-            .map(|c| c.to_bits())
-            .collect::<Vec<u32>>()
-    };
     for (aov, tile, downscale) in [(Aov::Shaded, 16, 1), (Aov::Steps, 7, 1), (Aov::Depth, 5, 4)] {
         let s = RenderSettings {
             aov,
@@ -461,7 +463,7 @@ fn a_frame_traced_tile_by_tile_is_the_parallel_render() {
         assert_eq!(calls, 50u32.div_ceil(side) * 40u32.div_ceil(side));
         assert!(fractions.windows(2).all(|w| w[0] < w[1]), "{fractions:?}");
         let frame = incremental.finish().unwrap();
-        assert_eq!(bits(&frame), bits(&whole));
+        assert_eq!(frame_bits(&frame), frame_bits(&whole));
         assert_eq!(
             (&frame.steps, &frame.tests, frame.totals, frame.heat_max),
             (&whole.steps, &whole.tests, whole.totals, whole.heat_max)
@@ -798,4 +800,76 @@ fn the_headlight_is_shadowed_for_reflected_hits() {
     // and the mirror passes all of it.
     let unshadowed = pixel(&run(&scene, &camera, &no_shadows), 1, 1);
     assert!(close(unshadowed, headlight * 0.5, 1e-4), "{unshadowed}");
+}
+
+/// The packet path (camera rays in 4 × 4 packets, their hits' shadow rays
+/// in a packet per light) gives the single-ray frame bit for bit: every
+/// AOV it serves, tiles and images cut at edges that are no multiple of
+/// 4, preview blocks, uniform and nested grids, point lights from emitters
+/// (the Cornell box with its mirror and water) and the default lighting
+/// with its headlight (the bunny).
+#[test]
+fn packets_give_the_single_ray_frame() {
+    let shared = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes/");
+    let bunny = load_obj(
+        std::path::Path::new(&format!("{shared}bunny_lowres.obj")),
+        &LoadOptions::TRIANGLES,
+    )
+    .unwrap();
+    let nested = scene::GridOptions {
+        structure: grid_core::Structure::Nested,
+        ..scene::GridOptions::default()
+    };
+    let scenes = [
+        cornell_water(),
+        Scene::new(grid_of(&bunny, false), bunny.clone()).unwrap(),
+        Scene::from_mesh_grid(
+            scene::MeshGrid::build(&bunny, "bunny", &nested).unwrap(),
+            bunny,
+        )
+        .unwrap(),
+    ];
+    let mut packet_rays = 0;
+    for scene in &scenes {
+        let camera = Camera::framing(scene.bounds(), 1.0);
+        for (aov, tile, downscale) in [
+            (Aov::Shaded, 16, 1),
+            (Aov::Shaded, 7, 1),
+            (Aov::Normal, 16, 1),
+            (Aov::Depth, 6, 2),
+        ] {
+            let single = RenderSettings {
+                aov,
+                tile,
+                downscale,
+                packets: false,
+                ..settings(53, 38)
+            };
+            let packets = RenderSettings {
+                packets: true,
+                ..single
+            };
+            let (a, b) = (run(scene, &camera, &single), run(scene, &camera, &packets));
+            assert_eq!(
+                frame_bits(&a),
+                frame_bits(&b),
+                "{aov:?}, tile {tile}, downscale {downscale}"
+            );
+            assert_eq!(a.totals.rays, b.totals.rays);
+            assert_eq!(a.totals.primary_rays, b.totals.primary_rays);
+            assert_eq!(a.totals.counted_rays, a.totals.primary_rays);
+            assert_eq!(b.totals.counted_rays, 0, "packets count nothing");
+            packet_rays += b.totals.rays;
+        }
+    }
+    assert!(packet_rays > 0);
+    // The heatmaps need counts, so they trace alone whatever the setting.
+    let s = RenderSettings {
+        aov: Aov::Steps,
+        packets: true,
+        ..settings(20, 20)
+    };
+    let frame = run(&scenes[0], &Camera::framing(scenes[0].bounds(), 1.0), &s);
+    assert_eq!(frame.totals.counted_rays, 400);
+    assert!(frame.totals.voxels_stepped > 0);
 }

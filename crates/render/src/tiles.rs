@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 use glam::Vec3;
-use grid_core::Scratch;
+use grid_core::{PACKET_RAYS, Scratch};
 use rayon::prelude::*;
 use scene::Camera;
 
@@ -54,6 +54,17 @@ pub struct RenderSettings {
     /// Factor on the shaded radiance before display (1: as computed).
     /// Non-finite or negative values are taken as 1.
     pub exposure: f32,
+    /// Trace the camera rays of each 4 × 4 group of pixels (or preview
+    /// blocks) as a packet, and the shadow rays from their hits as a packet
+    /// per light; the frame is the same bit for bit. Off by default: on
+    /// this project's machine packets made frames slower (the bunny at
+    /// 1280 × 720, one thread: 600 against 511 ms, fastest of three;
+    /// callgrind: +1% on the bunny, +48% on the Cornell box, whose single
+    /// rays are cheaper than a packet's set-up; docs/benchmarks.md). The
+    /// packet path does not count steps and tests: the heatmap AOVs always
+    /// trace single counted rays, and [`Totals::counted_rays`] says how
+    /// many were.
+    pub packets: bool,
 }
 
 impl Default for RenderSettings {
@@ -69,6 +80,7 @@ impl Default for RenderSettings {
             tile: 16,
             downscale: 1,
             exposure: 1.0,
+            packets: false,
         }
     }
 }
@@ -247,8 +259,14 @@ fn options(settings: &RenderSettings, camera: &Camera) -> Options {
     }
 }
 
-/// Traces one tile: one primary ray per `downscale` × `downscale` block. `None`
-/// if cancelled.
+/// Side, in blocks, of the square groups of blocks whose camera rays go
+/// through the grid as one packet: [`PACKET_RAYS`] rays.
+const PACKET_SIDE: u32 = 4;
+const _: () = assert!((PACKET_SIDE * PACKET_SIDE) as usize == PACKET_RAYS);
+
+/// Traces one tile: one primary ray per `downscale` × `downscale` block,
+/// in packets of [`PACKET_SIDE`]² blocks when the settings ask for packets
+/// and the AOV does not need counts. `None` if cancelled.
 fn render_tile(
     tracer: &mut Tracer<'_>,
     camera: &Camera,
@@ -267,22 +285,44 @@ fn render_tile(
     };
     let mut samples = vec![blank; tile_width * (tile.y1 - tile.y0) as usize];
     let mut totals = Totals::default();
-    for by in (tile.y0..tile.y1).step_by(block as usize) {
+    let packets = settings.packets && !settings.aov.is_heatmap();
+    // Without packets a group is one block.
+    let group = if packets { PACKET_SIDE * block } else { block };
+    let mut blocks = [(0, 0, 0, 0); PACKET_RAYS];
+    let mut rays = [camera.ray(tile.x0 as f32, tile.y0 as f32, w, h); PACKET_RAYS];
+    let mut traced = [blank; PACKET_RAYS];
+    for gy in (tile.y0..tile.y1).step_by(group as usize) {
         if cancel.load(Ordering::Relaxed) {
             return None;
         }
-        let bh = block.min(tile.y1 - by);
-        for bx in (tile.x0..tile.x1).step_by(block as usize) {
-            let bw = block.min(tile.x1 - bx);
-            let x = bx as f32 + bw as f32 * 0.5;
-            let y = by as f32 + bh as f32 * 0.5;
-            let sample = tracer.primary(&camera.ray(x, y, w, h), settings.aov);
-            totals.primary_rays += 1;
-            totals.voxels_stepped += u64::from(sample.steps);
-            totals.intersection_tests += u64::from(sample.tests);
-            for row in by..by + bh {
-                let start = (row - tile.y0) as usize * tile_width + (bx - tile.x0) as usize;
-                samples[start..start + bw as usize].fill(sample);
+        for gx in (tile.x0..tile.x1).step_by(group as usize) {
+            // The group's blocks (cut at the tile's edges) and their rays.
+            let mut n = 0;
+            for by in (gy..(gy + group).min(tile.y1)).step_by(block as usize) {
+                let bh = block.min(tile.y1 - by);
+                for bx in (gx..(gx + group).min(tile.x1)).step_by(block as usize) {
+                    let bw = block.min(tile.x1 - bx);
+                    let x = bx as f32 + bw as f32 * 0.5;
+                    let y = by as f32 + bh as f32 * 0.5;
+                    blocks[n] = (bx, by, bw, bh);
+                    rays[n] = camera.ray(x, y, w, h);
+                    n += 1;
+                }
+            }
+            if packets {
+                tracer.primaries(&rays[..n], settings.aov, &mut traced[..n]);
+            } else {
+                traced[0] = tracer.primary(&rays[0], settings.aov);
+                totals.counted_rays += 1;
+            }
+            for (&(bx, by, bw, bh), sample) in blocks.iter().zip(&traced).take(n) {
+                totals.primary_rays += 1;
+                totals.voxels_stepped += u64::from(sample.steps);
+                totals.intersection_tests += u64::from(sample.tests);
+                for row in by..by + bh {
+                    let start = (row - tile.y0) as usize * tile_width + (bx - tile.x0) as usize;
+                    samples[start..start + bw as usize].fill(*sample);
+                }
             }
         }
     }
@@ -335,6 +375,7 @@ fn assemble(settings: &RenderSettings, outputs: Vec<TileOutput>) -> Frame {
         frame.totals.primary_rays += out.totals.primary_rays;
         frame.totals.voxels_stepped += out.totals.voxels_stepped;
         frame.totals.intersection_tests += out.totals.intersection_tests;
+        frame.totals.counted_rays += out.totals.counted_rays;
     }
     match settings.aov {
         Aov::Shaded | Aov::Normal => {}
