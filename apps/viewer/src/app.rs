@@ -925,6 +925,9 @@ impl ViewerApp {
 
     fn side_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("gridtrace viewer");
+        if let Some(notice) = self.builder.notice() {
+            ui.weak(notice);
+        }
         if let Some(e) = &self.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
             if ui.small_button("dismiss").clicked() {
@@ -1352,14 +1355,14 @@ fn grid_section(ui: &mut egui::Ui, current: &Current) {
                 "{level}{nx} × {ny} × {nz} = {} voxels (asked {}, model n = {:.1})",
                 grid.spec().voxel_count(),
                 info.asked.resolution,
-                info.choice.n
+                info.predicted.n
             ));
             match structure {
                 Structure::Uniform => ui.label(format!(
                     "{} non-empty voxels, {} references (predicted {:.0})",
                     grid.occupied_voxels(),
                     grid.references(),
-                    info.choice.predicted_references
+                    info.predicted.references
                 )),
                 Structure::Nested => ui.label(format!(
                     "{} top voxels cut into {} sub-voxels, {} of them listing objects; {} references",
@@ -1380,7 +1383,7 @@ fn grid_section(ui: &mut egui::Ui, current: &Current) {
             ));
             ui.label(format!(
                 "built in {:.1} ms; model predicts {:.0} ns per ray",
-                info.build_ms, info.choice.predicted_ns_per_ray
+                info.build_ms, info.predicted.ns_per_ray
             ));
             for note in &info.notes {
                 ui.weak(note);

@@ -19,6 +19,7 @@
 //! | `scheduler` | progressive passes: preview, then full resolution |
 //! | `worker` | the render thread and the load/build thread |
 //! | `slices` | the same two workers on a web page, without threads |
+//! | `build_worker` | the web page's grid builds in a Web Worker (web) |
 //! | `upload` | the browser's file picker and dropped files (web) |
 //! | `web` | the page's entry point and what it tells its test (web) |
 //! | `overlay` | the ray's voxel path, grid bounds, voxel wireframe |
@@ -27,6 +28,8 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 mod app;
+#[cfg(target_arch = "wasm32")]
+mod build_worker;
 mod camera_panel;
 #[cfg(not(target_arch = "wasm32"))]
 mod cli;
@@ -59,10 +62,14 @@ use {
 #[cfg(not(target_arch = "wasm32"))]
 const APP_NAME: &str = "gridtrace-viewer";
 
-/// On a web page: wasm-bindgen calls this when the module is loaded.
+/// On a web page: wasm-bindgen calls this when the module is loaded. In
+/// the build worker, which loads the same module, there is no page to
+/// start: the worker's script calls `build_in_worker` instead.
 #[cfg(target_arch = "wasm32")]
 fn main() {
-    web::start();
+    if !build_worker::in_worker() {
+        web::start();
+    }
 }
 
 #[cfg(not(target_arch = "wasm32"))]

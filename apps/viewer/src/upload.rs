@@ -33,6 +33,11 @@ pub(crate) struct Upload {
 }
 
 impl Upload {
+    /// Files as names and contents (the build worker's, sent by the page).
+    pub(crate) fn new(files: Vec<(String, Vec<u8>)>) -> Upload {
+        Upload { files }
+    }
+
     /// The files, as `scene::load_obj_bundle` takes them.
     pub(crate) fn files(&self) -> Vec<(&str, &[u8])> {
         self.files

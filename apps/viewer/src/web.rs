@@ -10,7 +10,12 @@
 //! the view on screen is finished); `data-first-frame-ms`, when the first
 //! full frame was delivered, in milliseconds since the page began loading
 //! (`performance.now()`); `data-scene`, the scene last opened;
-//! `data-error`, the last load error (removed when a scene opens).
+//! `data-error`, the last load error (removed when a scene opens);
+//! `data-builder`, where grids of opened files are built (`worker`, or
+//! `page` where no Web Worker could be started); `data-building`, the
+//! number of the request the build worker is working on (absent when it
+//! is idle); `data-answer-ms`, how long the page took to read and check
+//! the worker's last answer.
 
 use std::cell::Cell;
 
@@ -88,6 +93,30 @@ pub(crate) fn scene_done(outcome: Result<String, &String>) {
             }
         }
         Err(message) => set_attribute("data-error", message),
+    }
+}
+
+/// Records how long the page took to read and check the build worker's
+/// last answer, in milliseconds, for the test.
+pub(crate) fn answer_read(ms: f64) {
+    set_attribute("data-answer-ms", &format!("{ms:.0}"));
+}
+
+/// Records where grids of opened files are built, for the test.
+pub(crate) fn builder(place: &str) {
+    set_attribute("data-builder", place);
+}
+
+/// Records the request the build worker is working on, if any, for the
+/// test.
+pub(crate) fn building(id: Option<u64>) {
+    match id {
+        Some(id) => set_attribute("data-building", &id.to_string()),
+        None => {
+            if let Some(canvas) = canvas() {
+                let _ = canvas.remove_attribute("data-building");
+            }
+        }
     }
 }
 

@@ -22,6 +22,7 @@ use render::Scene;
 use scene::{
     GridOptions, LoadOptions, Mesh, MeshGrid, SceneStats, StructureChoice, default_scene, load_obj,
 };
+use serde::{Deserialize, Serialize};
 use web_time::Instant;
 
 use crate::overlay::occupied_voxels;
@@ -198,12 +199,34 @@ pub(crate) enum BuildRequest {
     },
 }
 
+/// What the cost model predicted for the grid it chose (of its
+/// `ResolutionChoice`, what the side panel shows).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Predicted {
+    /// The model's n for the grid (voxels per side of the unit box).
+    pub(crate) n: f64,
+    /// References, from (5a).
+    pub(crate) references: f64,
+    /// Nanoseconds per ray, from (10), without t₀.
+    pub(crate) ns_per_ray: f64,
+}
+
+impl From<&ResolutionChoice> for Predicted {
+    fn from(choice: &ResolutionChoice) -> Predicted {
+        Predicted {
+            n: choice.n,
+            references: choice.predicted_references,
+            ns_per_ray: choice.predicted_ns_per_ray,
+        }
+    }
+}
+
 /// A grid and what is known about it, for the side panel.
 pub(crate) struct GridInfo {
     /// The grid asked for.
     pub(crate) asked: GridAsk,
-    /// What the cost model chose and predicted.
-    pub(crate) choice: ResolutionChoice,
+    /// What the cost model predicted for the grid it chose.
+    pub(crate) predicted: Predicted,
     /// Notes of the build (reduced resolutions and the like).
     pub(crate) notes: Vec<String>,
     /// Wall time of the build, in milliseconds.
@@ -229,6 +252,85 @@ pub(crate) struct Built {
     pub(crate) load_ms: f64,
     /// Whether this was a rebuild of the mesh already shown.
     pub(crate) rebuild: bool,
+}
+
+/// A [`Built`] as bytes, the form in which the web page's build worker
+/// hands it to the page: the grid as `Grid::to_bytes` writes it, the mesh
+/// as `Mesh::to_bytes` does, and the build's figures as JSON. The request
+/// it answers (the source, the grid asked for) the page knows already.
+#[cfg(any(test, target_arch = "wasm32"))]
+pub(crate) struct BuiltBytes {
+    /// The grid's bytes.
+    pub(crate) grid: Vec<u8>,
+    /// The mesh's bytes.
+    pub(crate) mesh: Vec<u8>,
+    /// The figures of the build, as JSON.
+    pub(crate) report: String,
+}
+
+/// The figures of a build that are not in the grid or the mesh.
+#[cfg(any(test, target_arch = "wasm32"))]
+#[derive(Serialize, Deserialize)]
+struct Report {
+    predicted: Predicted,
+    notes: Vec<String>,
+    build_ms: f64,
+    load_ms: f64,
+}
+
+#[cfg(any(test, target_arch = "wasm32"))]
+impl Built {
+    /// The bytes [`Built::from_bytes`] reads.
+    pub(crate) fn to_bytes(&self) -> BuiltBytes {
+        let report = Report {
+            predicted: self.grid.predicted,
+            notes: self.grid.notes.clone(),
+            build_ms: self.grid.build_ms,
+            load_ms: self.load_ms,
+        };
+        BuiltBytes {
+            grid: self.scene.grid().to_bytes(),
+            mesh: self.mesh.to_bytes(),
+            // A struct of numbers and strings always serialises.
+            report: serde_json::to_string(&report).unwrap_or_default(),
+        }
+    }
+
+    /// The scene of `bytes`, the answer to a request for `source` with the
+    /// grid `asked` (a `rebuild` of the mesh shown, or not). The bytes are
+    /// checked as any input is: each by its own reader, then the grid
+    /// against the mesh (`render::Scene::new`), so bytes that do not
+    /// belong together are an error, not a wrong picture.
+    pub(crate) fn from_bytes(
+        bytes: &BuiltBytes,
+        source: Source,
+        asked: GridAsk,
+        rebuild: bool,
+    ) -> Result<Built> {
+        let name = source.name();
+        let grid = grid_core::Grid::from_bytes(&bytes.grid)
+            .map_err(|e| anyhow!("{name}: the grid from the build worker: {e}"))?;
+        let mesh = Arc::new(Mesh::from_bytes(&bytes.mesh).map_err(|e| anyhow!("{name}: {e}"))?);
+        let report: Report = serde_json::from_str(&bytes.report)
+            .map_err(|e| anyhow!("{name}: the build worker's figures: {e}"))?;
+        let scene = Scene::new(grid, mesh.clone()).map_err(|e| anyhow!("{name}: {e}"))?;
+        let occupied = occupied_voxels(scene.grid());
+        Ok(Built {
+            source,
+            stats: mesh.stats(),
+            mesh,
+            scene: Arc::new(scene),
+            grid: GridInfo {
+                asked,
+                predicted: report.predicted,
+                notes: report.notes,
+                build_ms: report.build_ms,
+                occupied,
+            },
+            load_ms: report.load_ms,
+            rebuild,
+        })
+    }
 }
 
 /// The newest build request's number and how far its grid build has got,
@@ -343,6 +445,13 @@ impl BuildWorker {
     pub(crate) fn progress(&self, id: u64) -> Option<BuildProgress> {
         self.status.progress(id)
     }
+
+    /// What the panel should say about where grids are built: nothing
+    /// here, where they have a thread of their own (the web page's
+    /// worker says something when it has no Web Worker).
+    pub(crate) fn notice(&self) -> Option<&'static str> {
+        None
+    }
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -394,7 +503,7 @@ pub(crate) fn build(
         Err(e) => return Err(e.into()),
     };
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
-    let choice = built.choice;
+    let predicted = Predicted::from(&built.choice);
     let notes = built.notes.clone();
     let scene = Scene::from_mesh_grid(built, mesh.clone()).map_err(|e| anyhow!("{name}: {e}"))?;
     let occupied = occupied_voxels(scene.grid());
@@ -405,7 +514,7 @@ pub(crate) fn build(
         scene: Arc::new(scene),
         grid: GridInfo {
             asked,
-            choice,
+            predicted,
             notes,
             build_ms,
             occupied,
@@ -476,6 +585,49 @@ mod tests {
     }
 
     #[test]
+    fn a_build_crosses_as_bytes_and_bad_bytes_are_errors() {
+        let request = BuildRequest::Load {
+            source: Source::BuiltIn,
+            grid: GridAsk::at(Resolution::Cubic(6)),
+        };
+        let built = build(request, &|_| ControlFlow::Continue(()))
+            .unwrap()
+            .unwrap();
+        let bytes = built.to_bytes();
+        let asked = built.grid.asked;
+        let back = Built::from_bytes(&bytes, Source::BuiltIn, asked, false).unwrap();
+        assert_eq!(back.scene.grid().to_bytes(), bytes.grid);
+        assert_eq!(back.mesh.to_bytes(), bytes.mesh);
+        assert_eq!(back.grid.predicted, built.grid.predicted);
+        assert_eq!(back.grid.notes, built.grid.notes);
+        assert_eq!(back.grid.occupied, built.grid.occupied);
+        assert_eq!(back.stats.count, built.stats.count);
+        assert_eq!(back.scene.lights(), built.scene.lights());
+        // Each part is checked; a grid of another mesh is refused too.
+        let other = Mesh::from_triangles(vec![glam::Vec3::ZERO; 3], vec![[0, 1, 2]]).unwrap();
+        for broken in [
+            BuiltBytes {
+                grid: bytes.grid[1..].to_vec(),
+                ..built.to_bytes()
+            },
+            BuiltBytes {
+                mesh: bytes.mesh[1..].to_vec(),
+                ..built.to_bytes()
+            },
+            BuiltBytes {
+                mesh: other.to_bytes(),
+                ..built.to_bytes()
+            },
+            BuiltBytes {
+                report: "{".into(),
+                ..built.to_bytes()
+            },
+        ] {
+            assert!(Built::from_bytes(&broken, Source::BuiltIn, asked, false).is_err());
+        }
+    }
+
+    #[test]
     fn the_newest_job_is_rendered_to_the_end() {
         let built = build(
             BuildRequest::Load {
@@ -486,7 +638,7 @@ mod tests {
         )
         .unwrap()
         .unwrap();
-        assert_eq!(built.grid.choice.spec.resolution(), [8, 8, 8]);
+        assert_eq!(built.scene.grid().spec().resolution(), [8, 8, 8]);
         assert!(built.grid.occupied.as_ref().is_some_and(|o| !o.is_empty()));
         let (tx, rx) = mpsc::channel();
         let tx = std::sync::Mutex::new(tx);
@@ -572,7 +724,7 @@ mod tests {
         // was submitted; never answered after it.
         assert!(answered.iter().all(|&id| id == first || id == second));
         assert_eq!(answered.last(), Some(&second));
-        assert_eq!(built.grid.choice.spec.resolution(), [12, 12, 12]);
+        assert_eq!(built.scene.grid().spec().resolution(), [12, 12, 12]);
         let last = worker.progress(second).unwrap();
         assert_eq!((last.phase, last.done), (grid_build::BuildPhase::Done, 1.0));
         assert!(worker.progress(first).is_none());

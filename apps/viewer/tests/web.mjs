@@ -3,8 +3,16 @@
 // overlay) and drags to orbit, and checks that the canvas shows the scene
 // and that the orbit changed it; then opens an OBJ dropped on the page and
 // a file that is not an OBJ through the file picker, which must give an
-// error while the scene shown stays. Prints the first-frame time and writes
-// the screenshot after the orbit.
+// error while the scene shown stays. Then the build worker: a large OBJ
+// (a height field of about 300,000 triangles, made here) is opened while
+// the mouse orbits, and the page must keep drawing frames while the worker
+// builds its grid, the orbit must submit new views meanwhile, and the new
+// scene must appear; the same upload on a page without `Worker` must fall
+// back to the build on the page, and say so; a newer upload must supersede
+// an older one still building. Prints the first-frame time, the longest
+// gap between animation frames during each large upload, and writes the
+// screenshot after the orbit. WEB_BUILD_RUNS=k repeats the large upload k
+// times on each page, interleaved, and prints the fastest and median.
 //
 // Usage: node web.mjs URL SCREENSHOT.png   (run by .ci/web, which serves the
 // page at URL and installs playwright-core; PLAYWRIGHT_DIR says where.)
@@ -34,12 +42,19 @@ const PATIENCE_MS = 240_000;
 
 const TETRAHEDRON =
   "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+// The large OBJ's height field: QUADS × QUADS quads, two triangles each
+// (304,200 triangles, about 8 MB of text).
+const QUADS = 390;
+const RUNS = Number(process.env.WEB_BUILD_RUNS ?? 1);
+
 // The first bytes of a PNG file: not text, so not an OBJ.
 const NOT_AN_OBJ = Buffer.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0, 0, 0, 13]);
 
 function fail(message) {
   throw new Error(message);
 }
+
+const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor((xs.length - 1) / 2)];
 
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
@@ -226,6 +241,171 @@ try {
   }
   if (same / (after.width * after.height) < 0.99) fail("the picture changed after the error");
   if (errors.length > 0) fail(`the page reported errors: ${errors.join(" | ")}`);
+
+  // The large OBJ, opened while the mouse orbits: how the page answers
+  // while its grid is built, in the worker and (on a page without
+  // `Worker`) on the page.
+  const triangles = 2 * QUADS * QUADS;
+  // The large OBJ, made in the page (a DataTransfer holding it): Playwright's
+  // setInputFiles would decode 8 MB of base64 on the page's thread, inside
+  // the time measured.
+  const bigFile = (p, name) =>
+    p.evaluateHandle(
+      ([n, fileName]) => {
+        // A wavy height field of n × n quads over the unit square.
+        const lines = [];
+        for (let j = 0; j <= n; j++) {
+          for (let i = 0; i <= n; i++) {
+            const [x, y] = [i / n, j / n];
+            const z = 0.08 * Math.sin(9 * x) * Math.cos(7 * y);
+            lines.push(`v ${x.toFixed(5)} ${z.toFixed(5)} ${y.toFixed(5)}`);
+          }
+        }
+        for (let j = 0; j < n; j++) {
+          for (let i = 0; i < n; i++) {
+            const a = j * (n + 1) + i + 1;
+            lines.push(`f ${a} ${a + 1} ${a + n + 2} ${a + n + 1}`);
+          }
+        }
+        const t = new DataTransfer();
+        t.items.add(new File([lines.join("\n") + "\n"], fileName, { type: "text/plain" }));
+        return t;
+      },
+      [QUADS, name],
+    );
+  const drop = async (p, handle) => {
+    for (const type of ["dragenter", "dragover", "drop"]) {
+      await p.dispatchEvent("#gridtrace", type, { dataTransfer: handle });
+    }
+  };
+  const noWorkers = await browser.newPage({ viewport: { width: WIDTH, height: HEIGHT } });
+  noWorkers.on("pageerror", (e) => errors.push(String(e)));
+  await noWorkers.addInitScript(() => {
+    delete window.Worker;
+  });
+  await noWorkers.goto(url);
+  await noWorkers
+    .waitForFunction(() => document.getElementById("gridtrace")?.getAttribute("data-final"), null, {
+      timeout: PATIENCE_MS,
+      polling: 100,
+    })
+    .catch(() => fail("the page without workers drew no frame"));
+  const builders = [
+    ["worker", page],
+    ["page", noWorkers],
+  ];
+  for (const [where, p] of builders) {
+    const builder = await p.evaluate(() => document.getElementById("gridtrace").getAttribute("data-builder"));
+    if (builder !== where) fail(`the page says it builds on the ${builder}, not the ${where}`);
+  }
+  const gaps = { worker: [], page: [] };
+  let workerTotal = 0;
+  for (let run = 1; run <= RUNS; run++) {
+    for (const [where, p] of builders) {
+      const name = `heightfield-${run}.obj`;
+      const file = await bigFile(p, name);
+      // Every animation frame from before the upload until the scene is
+      // shown: its time, whether the worker was building, the view number.
+      await p.evaluate(() => {
+        const c = document.getElementById("gridtrace");
+        const probe = (window.__probe = { frames: [], stop: false });
+        const step = (t) => {
+          probe.frames.push([t, c.hasAttribute("data-building"), Number(c.getAttribute("data-submitted"))]);
+          if (!probe.stop) requestAnimationFrame(step);
+        };
+        requestAnimationFrame(step);
+      });
+      await p.bringToFront();
+      const t0 = await p.evaluate(() => performance.now());
+      await p.mouse.move(cx, cy);
+      await p.mouse.down();
+      await drop(p, file);
+      // Orbit until the scene is shown (or an error naming it: an error
+      // left from the PNG above names the PNG).
+      let shown = false;
+      const opened = p
+        .waitForFunction(
+          (n) => {
+            const c = document.getElementById("gridtrace");
+            return c.getAttribute("data-scene") === n || (c.getAttribute("data-error") ?? "").includes(n);
+          },
+          name,
+          { timeout: PATIENCE_MS, polling: 20 },
+        )
+        .finally(() => (shown = true));
+      for (let i = 0; !shown; i++) {
+        await p.mouse.move(cx + 60 * Math.sin(i / 5), cy + 20 * Math.cos(i / 7));
+      }
+      await opened.catch(() => fail(`the large OBJ did not open on the ${where}`));
+      await p.mouse.up();
+      const error = await p.evaluate(() => document.getElementById("gridtrace").getAttribute("data-error"));
+      if (error?.includes(name)) fail(`the large OBJ gave an error on the ${where}: ${error}`);
+      const frames = await p.evaluate((t) => {
+        window.__probe.stop = true;
+        const shownAt = performance.now();
+        return { shownAt, frames: window.__probe.frames.filter(([f]) => f >= t && f <= shownAt), t };
+      }, t0);
+      const times = [frames.t, ...frames.frames.map(([f]) => f), frames.shownAt];
+      let [gap, at] = [0, 0];
+      for (let i = 1; i < times.length; i++) {
+        if (times[i] - times[i - 1] > gap) [gap, at] = [times[i] - times[i - 1], i];
+      }
+      const flags = frames.frames.map(([, b]) => (b ? "B" : "-")).join("");
+      console.log(`  frames (B: the worker building): ${flags}; the longest gap ends at frame ${at}, ` +
+        `${(times[at - 1] - frames.t).toFixed(0)} ms after the upload began; ` +
+        `the page read the answer in ${await p.evaluate(() => document.getElementById("gridtrace").getAttribute("data-answer-ms"))} ms`);
+      const total = frames.shownAt - frames.t;
+      const whileBuilding = frames.frames.filter(([, building]) => building);
+      const views = new Set(whileBuilding.map(([, , v]) => v));
+      console.log(
+        `${where}: ${triangles} triangles opened in ${total.toFixed(0)} ms; ` +
+          `${frames.frames.length} frames meanwhile, longest gap ${gap.toFixed(0)} ms` +
+          (where === "worker"
+            ? `; ${whileBuilding.length} frames and ${views.size} views while the worker built`
+            : ""),
+      );
+      gaps[where].push(gap);
+      if (where === "worker") {
+        workerTotal = Math.max(workerTotal, total);
+        // The structural facts: frames were drawn, and the orbit went on
+        // submitting views, while the worker was building; no single
+        // gap took most of the time.
+        if (whileBuilding.length < 3) fail("the page drew no frames while the worker built");
+        if (views.size < 2) fail("the orbit submitted no new view while the worker built");
+        if (gap > total / 2) fail("one frame took most of the upload: the page waited for the build");
+      }
+      await settled(`the large OBJ's frame on the ${where}`);
+    }
+  }
+  for (const [where] of builders) {
+    const g = gaps[where];
+    console.log(
+      `longest frame gap opening ${triangles} triangles, grid built on the ${where}: ` +
+        `fastest ${Math.min(...g).toFixed(0)} ms, median ${median(g).toFixed(0)} ms of ${g.length}`,
+    );
+  }
+
+  // A newer upload supersedes an older one still building: the older
+  // one's scene never appears.
+  await drop(page, await bigFile(page, "superseded.obj"));
+  await page.waitForFunction(() => document.getElementById("gridtrace").hasAttribute("data-building"), null, {
+    timeout: PATIENCE_MS,
+    polling: 10,
+  });
+  await page.setInputFiles("#gridtrace-open", { name: "newer.obj", mimeType: "text/plain", buffer: Buffer.from(TETRAHEDRON) });
+  await page
+    .waitForFunction(() => document.getElementById("gridtrace").getAttribute("data-scene") === "newer.obj", null, {
+      timeout: PATIENCE_MS,
+      polling: 50,
+    })
+    .catch(() => fail("the newer upload did not open"));
+  // As long again as the large upload took, so that its answer would
+  // have come by now if it were still coming.
+  await page.waitForTimeout(1.5 * workerTotal);
+  await settled("the newer upload's frame");
+  if ((await attr("data-scene")) !== "newer.obj") fail("the superseded upload replaced the newer one");
+  console.log("a newer upload superseded one still building");
+  if (errors.length > 0) fail(`the pages reported errors: ${errors.join(" | ")}`);
   console.log(`web test passed in ${((Date.now() - start) / 1000).toFixed(1)} s`);
 } finally {
   await browser.close();

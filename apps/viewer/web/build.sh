@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the viewer's web page into target/web/dist (or $1): the viewer
-# compiled for wasm32-unknown-unknown, wasm-bindgen's JavaScript glue, and
-# index.html. Installs the target and wasm-bindgen-cli (the version the
+# compiled for wasm32-unknown-unknown, wasm-bindgen's JavaScript glue,
+# index.html and build-worker.js (the Web Worker that builds grids). Installs the target and wasm-bindgen-cli (the version the
 # viewer pins) if they are missing.
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
@@ -19,5 +19,5 @@ cargo build --quiet -p viewer --target wasm32-unknown-unknown --profile web
 mkdir -p "$out"
 wasm-bindgen --target web --no-typescript --out-dir "$out" \
     target/wasm32-unknown-unknown/web/viewer.wasm
-cp apps/viewer/web/index.html "$out/"
+cp apps/viewer/web/index.html apps/viewer/web/build-worker.js "$out/"
 echo "web: built $out ($(stat -c %s "$out/viewer_bg.wasm") bytes of WASM)"

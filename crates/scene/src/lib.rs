@@ -3,7 +3,9 @@
 //! Everything between a model file and a traceable grid: OBJ/MTL loading
 //! (`obj` reads OBJ, `mtl` MTL, both on the `lexer` below them; `bundle`
 //! finds the OBJ and its MTL files among files held in memory; `mesh` and
-//! `material` are what they produce), the step from a loaded mesh to a grid at the
+//! `material` are what they produce; `mesh_bytes` writes a loaded mesh as
+//! bytes and reads it back, checked, for the web page's build worker), the
+//! step from a loaded mesh to a grid at the
 //! resolution the cost model picks (`prepare`, which calls `grid-build`),
 //! and what a renderer needs besides: cameras (`camera`, and `camera_args`
 //! for the `--eye`/`--target`/`--up`/`--fov` flags both apps take) and
@@ -43,6 +45,7 @@ mod lexer;
 mod light;
 mod material;
 mod mesh;
+mod mesh_bytes;
 mod mtl;
 mod obj;
 mod prepare;

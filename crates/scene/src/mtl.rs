@@ -20,7 +20,7 @@ const DISSOLVE_AGREEMENT: f32 = 1e-4;
 
 /// The largest illumination model the MTL specification defines (`illum 0`
 /// to `illum 10`).
-const MAX_ILLUM: u32 = 10;
+pub(crate) const MAX_ILLUM: u32 = 10;
 
 /// A material being read, with what is needed to finish it.
 struct Pending {
