@@ -6,7 +6,7 @@
 
 use glam::Vec3;
 use grid_build::{BuildOptions, build_grid, empty_bounds, grid_bounds};
-use grid_core::{Grid, GridSpec, Layout, Ray, Scratch, intersect_triangle};
+use grid_core::{Grid, GridSpec, Layout, Ray, Scratch, Structure, intersect_triangle};
 use gridtrace_tests::shared;
 use protocol::SplitMix64;
 use rayon::prelude::*;
@@ -159,6 +159,29 @@ fn teapot_in_a_stadium() {
     let rays = rays_for(pot, Vec3::splat(-20.0), Vec3::splat(20.0), 20_000, 3);
     let hits = assert_agrees(&built.grid, &rays, "stadium, at the teapot");
     assert!(hits >= 12_000, "{hits} hits");
+    // The nested grid gives the teapot's top voxel a child grid (issue
+    // 14): the same answers as brute force, at the teapot and everywhere.
+    let options = GridOptions {
+        memory_budget: budget,
+        structure: Structure::Nested,
+        ..GridOptions::default()
+    };
+    let nested = MeshGrid::build(&mesh_of(&tris), "stadium", &options).expect("builds");
+    assert!(
+        nested.grid.child_grids() >= 1,
+        "the teapot gets a child grid"
+    );
+    nested.grid.validate().expect("valid");
+    assert!(nested.grid.memory_bytes().total() as u64 <= budget);
+    assert_eq!(assert_agrees(&nested.grid, &rays, "nested stadium"), hits);
+    let b = nested.grid.spec().bounds();
+    let around = rays_for(&tris, b.min(), b.max(), 3000, 7);
+    assert_agrees(&nested.grid, &around, "nested stadium, anywhere");
+    // And from its bytes, owned and in place.
+    let bytes = nested.grid.to_bytes();
+    let loaded = Grid::from_bytes(&bytes).expect("loads");
+    assert_eq!(loaded.child_grids(), nested.grid.child_grids());
+    assert_eq!(assert_agrees(&loaded, &rays, "loaded stadium"), hits);
 }
 
 #[test]

@@ -67,6 +67,12 @@ pub struct NestedOptions {
     /// the finer cells add (equation (13)'s terms, per voxel), and this
     /// bounds both.
     pub sub_voxels_per_reference: f64,
+    /// A top voxel whose sub-grid would leave more than this many
+    /// references per non-empty sub-voxel on average gets a child grid
+    /// (grid-core's `child`) over its primitives' own box instead ...
+    pub child_list_length: f64,
+    /// ... if it lists more than this many primitives.
+    pub child_min_primitives: usize,
 }
 
 impl Default for NestedOptions {
@@ -76,6 +82,8 @@ impl Default for NestedOptions {
             top_coarsening: 8.0,
             t_sub: 12.0,
             sub_voxels_per_reference: 2.0,
+            child_list_length: 16.0,
+            child_min_primitives: 64,
         }
     }
 }

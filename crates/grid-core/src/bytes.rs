@@ -52,6 +52,7 @@ use alloc::vec::Vec;
 use glam::Vec3;
 
 use crate::bits::{BitTable, bit_words, words_for};
+use crate::child::{ChildRecord, NestedChild};
 use crate::error::GridError;
 use crate::grid::{Grid, GridView, Voxels, check_primitives};
 use crate::hash::{DenseIndex, VoxelHash, slots_for};
@@ -63,11 +64,15 @@ use crate::spec::{Aabb, GridSpec};
 use crate::uniform::{Index, Uniform, check_in_range};
 
 const MAGIC: &[u8; 8] = b"GRIDTRC\0";
-const VERSION: u32 = 3;
+const VERSION: u32 = 4;
+/// The last version without child grids (read as version 4 without any).
+const VERSION_WITHOUT_CHILDREN: u32 = 3;
 /// The last version without the traced tables.
 const VERSION_WITHOUT_TABLES: u32 = 2;
 /// Fixed-size part: magic, version, structure, bounds, resolution, seven counts.
 const HEADER_BYTES: usize = 8 + 4 + 4 + 24 + 12 + 28;
+/// Words of a child record.
+const RECORD_WORDS: u64 = (core::mem::size_of::<ChildRecord>() / 4) as u64;
 /// The structure codes.
 const UNIFORM_HASHED: u32 = 0;
 const UNIFORM_DENSE: u32 = 1;
@@ -95,6 +100,12 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// A subdivision as one word: log2 per axis in bytes 0, 1, 2.
 fn pack(l: [u8; 3]) -> u32 {
     u32::from(l[0]) | u32::from(l[1]) << 8 | u32::from(l[2]) << 16
+}
+
+/// A top record's second word, as it lies in memory: the subdivision,
+/// and the child mark in the top byte.
+fn pack_top(t: &Top) -> u32 {
+    pack(t.log2) | u32::from(t.pad) << 24
 }
 
 /// [`pack`]'s inverse; `None` for a word with its top byte set.
@@ -133,7 +144,13 @@ fn body(grid: &GridView<'_>) -> Body {
             }
         }
         Voxels::Nested(n) => {
-            let (cells, log2, offsets, refs) = n.lists(triangles);
+            let NestedLists {
+                cells,
+                log2,
+                offsets,
+                refs,
+                ..
+            } = n.lists(triangles);
             Body {
                 code: NESTED,
                 cells,
@@ -221,7 +238,21 @@ pub(crate) fn write(grid: &GridView<'_>) -> Vec<u8> {
         Voxels::Nested(n) => {
             u32s(&mut out, &mut n.bits().raw().iter().copied());
             let tops = n.tops().iter();
-            u32s(&mut out, &mut tops.flat_map(|t| [t.first, pack(t.log2)]));
+            u32s(&mut out, &mut tops.flat_map(|t| [t.first, pack_top(t)]));
+            let (records, bits, tops) = n.child_tables();
+            let counts = [records.len(), bits.len(), tops.len()];
+            u32s(&mut out, &mut counts.into_iter().map(|n| n as u32));
+            u32s(
+                &mut out,
+                &mut bytemuck::cast_slice::<ChildRecord, u32>(records)
+                    .iter()
+                    .copied(),
+            );
+            u32s(&mut out, &mut bits.iter().copied());
+            u32s(
+                &mut out,
+                &mut tops.iter().flat_map(|t| [t.first, pack_top(t)]),
+            );
         }
     }
     let sum = fnv1a(&out);
@@ -273,6 +304,9 @@ struct Header {
     /// Words before the tables, and the tables' words (0 in version 2).
     lists_words: u64,
     table_words: u64,
+    /// The child section's counts (version 4, nested): children, child
+    /// bit-table words, child top records.
+    children: [u64; 3],
     /// Where the checksum starts.
     body: usize,
 }
@@ -291,7 +325,7 @@ fn header(bytes: &[u8]) -> Result<Header, GridError> {
     let mut r = Reader { bytes, at: 8 };
     let version = r.u32()?;
     match version {
-        VERSION | VERSION_WITHOUT_TABLES => {}
+        VERSION | VERSION_WITHOUT_CHILDREN | VERSION_WITHOUT_TABLES => {}
         1 => {
             return Err(bad(
                 "version 1 grids carry no primitive numbers of the model file (triangles are named in the grid's storage order); bake the grid again",
@@ -342,7 +376,23 @@ fn header(bytes: &[u8]) -> Result<Header, GridError> {
                 _ => 2 * voxels,
             }
     };
-    let expected = HEADER_BYTES as u64 + 4 * (lists_words + table_words) + 8;
+    // Version 4's nested grids end with the child section, whose first
+    // three words count it.
+    let mut children = [0u64; 3];
+    let mut child_words = 0;
+    if version == VERSION && code == NESTED {
+        let mut r = Reader {
+            bytes,
+            at: (HEADER_BYTES as u64 + 4 * (lists_words + table_words)).min(bytes.len() as u64)
+                as usize,
+        };
+        for c in &mut children {
+            *c = r.u32()?.into();
+        }
+        let [k, cb, ct] = children;
+        child_words = 3 + RECORD_WORDS * k + cb + 2 * ct;
+    }
+    let expected = HEADER_BYTES as u64 + 4 * (lists_words + table_words + child_words) + 8;
     if bytes.len() as u64 != expected {
         return Err(bad(
             "length does not match the counts in the header",
@@ -362,6 +412,7 @@ fn header(bytes: &[u8]) -> Result<Header, GridError> {
         counts,
         lists_words,
         table_words,
+        children,
         body,
     })
 }
@@ -424,6 +475,44 @@ fn tables<'b>(
     }
 }
 
+/// The children's lists as the stored child tables give them (each
+/// child's cells its set bits, their subdivisions its top records'), to
+/// be rebuilt and compared; `None` if the records do not say where each
+/// child's tables lie, one after the other.
+fn child_lists(records: &[u32], bits: &[u32], tops: &[u32]) -> Option<Vec<NestedChild>> {
+    let records: &[ChildRecord] = bytemuck::try_cast_slice(records).ok()?;
+    let (mut w, mut t) = (0usize, 0usize);
+    let mut children = Vec::with_capacity(records.len());
+    for r in records {
+        let spec = r.spec()?;
+        let voxels = spec.voxel_count();
+        if r.bits as usize != w || r.tops as usize != t || voxels > crate::child::MAX_CHILD_VOXELS {
+            return None;
+        }
+        let words = bits.get(w..w + words_for(voxels))?;
+        let level_tops = tops.get(2 * t..2 * (t + voxels))?;
+        let table = BitTable::borrowed(words);
+        let cells: Vec<u32> = table.iter_ones().map(|p| p as u32).collect();
+        if cells.last().is_some_and(|&c| c as usize >= voxels) {
+            return None;
+        }
+        let log2 = cells
+            .iter()
+            .map(|&c| unpack(level_tops[2 * c as usize + 1] & 0x00ff_ffff))
+            .collect::<Option<Vec<_>>>()?;
+        children.push(NestedChild {
+            parent: r.parent,
+            cell: r.cell,
+            spec,
+            cells,
+            log2,
+        });
+        w += words_for(voxels);
+        t += voxels;
+    }
+    (w == bits.len() && 2 * t == tops.len()).then_some(children)
+}
+
 pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
     let h = header(bytes)?;
     let (code, spec) = (h.code, h.spec);
@@ -435,7 +524,10 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         UNIFORM_DENSE => 4 * voxels,
         _ => 8 * voxels,
     };
-    let needed = voxels / 8 + table + 4 * (h.lists_words + h.table_words) + 64 * p;
+    let [k, cb, ct] = h.children;
+    let child_bytes = 4 * (RECORD_WORDS * k + cb) + 8 * ct;
+    let needed =
+        voxels / 8 + table + 4 * (h.lists_words + h.table_words) + 64 * p + 3 * child_bytes;
     if needed > limit {
         return Err(GridError::OverBudget { needed, limit });
     }
@@ -475,8 +567,42 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
             .map(|&w| unpack(w))
             .collect::<Option<Vec<_>>>()
             .ok_or(bad("a subdivision word with its top byte set", log2_at))?;
-        let lists = NestedLists::new(cells.clone(), unpacked, offsets.clone(), list_refs)?;
-        Grid::new_nested(spec, triangles, polygons, lists)?
+        let children_at = r.at;
+        let (children, child_tables) = if h.version == VERSION {
+            r.at += 12;
+            let records = r.u32s((RECORD_WORDS * k) as usize)?;
+            let bits = r.u32s(cb as usize)?;
+            let tops = r.u32s(2 * ct as usize)?;
+            let children = child_lists(&records, &bits, &tops).ok_or(bad(
+                "the child tables are not a tree of child grids",
+                children_at,
+            ))?;
+            (children, Some((records, bits, tops)))
+        } else {
+            (Vec::new(), None)
+        };
+        let lists = NestedLists::with_children(
+            cells.clone(),
+            unpacked,
+            children,
+            offsets.clone(),
+            list_refs,
+        )?;
+        let grid = Grid::new_nested(spec, triangles, polygons, lists)?;
+        // The tables are the ones the grid derived from the lists.
+        if let (Some((records, bits, tops)), Voxels::Nested(n)) = (child_tables, grid.voxels()) {
+            let (r2, b2, t2) = n.child_tables();
+            let same = bytemuck::cast_slice::<ChildRecord, u32>(r2) == &records[..]
+                && b2 == &bits[..]
+                && t2
+                    .iter()
+                    .flat_map(|t| [t.first, pack_top(t)])
+                    .eq(tops.iter().copied());
+            if !same {
+                return Err(bad("the child tables are not the lists'", children_at));
+            }
+        }
+        grid
     } else {
         let layout = if code == UNIFORM_HASHED {
             Layout::Hashed
@@ -487,7 +613,21 @@ pub(crate) fn read(bytes: &[u8], limit: u64) -> Result<Grid, GridError> {
         Grid::new(spec, triangles, polygons, lists, layout)?
     };
     if h.version != VERSION_WITHOUT_TABLES {
-        tables(&h, &stored, &cells, &log2, &offsets, tables_at)?;
+        match grid.voxels() {
+            Voxels::Nested(n) if !n.child_tables().0.is_empty() => {
+                // Marked voxels: the records the loaded grid made.
+                let words = words_for(spec.voxel_count());
+                let tops = n.tops().iter().flat_map(|t| [t.first, pack_top(t)]);
+                if stored.get(..words) != Some(n.bits().raw())
+                    || !tops.eq(stored[words..].iter().copied())
+                {
+                    return Err(bad("the top-voxel records are not the lists'", tables_at));
+                }
+            }
+            _ => {
+                tables(&h, &stored, &cells, &log2, &offsets, tables_at)?;
+            }
+        }
     }
     if ids.is_empty() {
         Ok(grid)
@@ -513,6 +653,12 @@ pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
         ));
     }
     let [t, p, v, c, refs, ids, subs] = h.counts.map(|n| n as usize);
+    if h.children != [0; 3] {
+        return Err(bad(
+            "a grid with child grids cannot be read in place yet; load it with Grid::from_bytes",
+            HEADER_BYTES,
+        ));
+    }
     if p != 0 || v != 0 {
         return Err(bad(
             "a grid with polygons cannot be read in place (their cell records are derived when loading); load it with Grid::from_bytes",
@@ -575,9 +721,14 @@ pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
             Index::Dense(dense),
             list_refs,
         )),
-        Tables::Nested(bits, tops) => {
-            Voxels::Nested(Nested::borrowed(h.spec, bits, tops, offsets, list_refs))
-        }
+        Tables::Nested(bits, tops) => Voxels::Nested(Nested::borrowed(
+            h.spec,
+            bits,
+            tops,
+            (&[], &[], &[]),
+            offsets,
+            list_refs,
+        )),
     };
     Ok(GridView::borrowed(triangles, ids, voxels))
 }

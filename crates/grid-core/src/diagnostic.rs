@@ -16,7 +16,9 @@ use crate::uniform::Uniform;
 /// What a voxel of the walk looked like (see [`crate::GridView::walk`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VoxelVisit {
-    /// The voxel (i, j, k) (a nested grid's top voxel).
+    /// The voxel (i, j, k): a nested grid's top voxel, or for a voxel of
+    /// a child grid (which replaces a top voxel whose primitives fill a
+    /// small part of it) the voxel of the child's own top level.
     pub voxel: [u32; 3],
     /// In a subdivided voxel of a nested grid, the sub-voxel visited, and
     /// the voxel's sub-resolution; `[0; 3]` and `[1; 3]` otherwise.
@@ -111,13 +113,16 @@ impl GridView<'_> {
                     return;
                 };
                 let span = walk.span();
-                let spec = n.spec();
-                n.walk_all(walk, ray, &mut |p, sub, cell| {
+                n.walk_all(walk, ray, &mut |level, p, sub, cell| {
+                    let Some(level) = n.level(level) else {
+                        return ControlFlow::Continue(());
+                    };
+                    let spec = &level.spec;
                     let voxel = spec.voxel_of(p);
-                    let (r, s, objects) = match (sub, n.subgrid(p)) {
+                    let (r, s, objects) = match (sub, level.subgrid(p)) {
                         (Some(s), Some(grid)) => (
                             grid.resolution(),
-                            grid.cell_of(s - n.top(p).first as usize),
+                            grid.cell_of(s - level.tops[p].first as usize),
                             n.list(s).len() as u32,
                         ),
                         _ => ([1; 3], [0; 3], 0),

@@ -303,6 +303,15 @@ impl<'a> GridView<'a> {
         }
     }
 
+    /// A nested grid's number of child grids (top voxels, at any level,
+    /// replaced by a grid of their own: `child`); 0 for a uniform grid.
+    pub fn child_grids(&self) -> usize {
+        match &self.voxels {
+            Voxels::Uniform(_) => 0,
+            Voxels::Nested(n) => n.children().len(),
+        }
+    }
+
     /// The references and polygon records of either structure.
     fn refs(&self) -> &References<'a> {
         match &self.voxels {

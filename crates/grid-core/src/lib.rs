@@ -72,6 +72,7 @@ extern crate alloc;
 
 mod bits;
 mod bytes;
+mod child;
 mod diagnostic;
 mod error;
 mod exact;
@@ -98,6 +99,7 @@ mod uniform;
 mod validate;
 
 pub use bytes::DEFAULT_LOAD_LIMIT;
+pub use child::{MAX_CHILD_DEPTH, MAX_CHILD_VOXELS, NestedChild, child_bounds};
 pub use diagnostic::VoxelVisit;
 pub use error::GridError;
 pub use fixed::{FRACTION_BITS, WALK_RESOLUTION};

@@ -10,6 +10,7 @@
 
 use alloc::vec::Vec;
 
+use crate::child::NestedChild;
 use crate::error::GridError;
 
 /// How a non-empty voxel's index finds its list.
@@ -113,7 +114,7 @@ impl VoxelLists {
 /// [`crate::MAX_SUBDIVISION_LOG2`]; `offsets` one entry per sub-voxel of
 /// all cells plus one, from 0 to `refs.len()`, never decreasing; each
 /// sub-voxel's list strictly increasing (empty lists allowed).
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct NestedLists {
     pub(crate) cells: Vec<u32>,
     pub(crate) log2: Vec<[u8; 3]>,
@@ -121,6 +122,8 @@ pub struct NestedLists {
     pub(crate) first_sub: Vec<u32>,
     pub(crate) offsets: Vec<u32>,
     pub(crate) refs: Vec<u32>,
+    /// The child grids, each after its parent ([`NestedChild`]).
+    pub(crate) children: Vec<NestedChild>,
 }
 
 impl NestedLists {
@@ -132,20 +135,52 @@ impl NestedLists {
         offsets: Vec<u32>,
         refs: Vec<u32>,
     ) -> Result<NestedLists, GridError> {
+        NestedLists::with_children(cells, log2, Vec::new(), offsets, refs)
+    }
+
+    /// Lists with child grids ([`NestedChild`]): the sub-voxels of the top
+    /// level come first in `offsets`, then each child's, child after child;
+    /// a top voxel replaced by a child has subdivision `[0; 3]` and no
+    /// sub-voxels. Checked as [`NestedLists::new`] checks, and that each
+    /// child's parent is the top level or an earlier child at most
+    /// [`crate::MAX_CHILD_DEPTH`] deep, its voxel is one of the parent's
+    /// cells and no other child's, and its cells lie in its grid.
+    pub fn with_children(
+        cells: Vec<u32>,
+        log2: Vec<[u8; 3]>,
+        children: Vec<NestedChild>,
+        offsets: Vec<u32>,
+        refs: Vec<u32>,
+    ) -> Result<NestedLists, GridError> {
         if log2.len() != cells.len() {
             return bad("one subdivision per cell", log2.len().min(cells.len()));
         }
+        let marks = check_children(&cells, &log2, &children)?;
         let mut first_sub = Vec::with_capacity(cells.len() + 1);
-        check_nested_lists(&cells, log2.iter().copied(), &offsets, &refs, |f| {
-            first_sub.push(f)
-        })?;
+        let mut subs = 0u64;
+        let levels = core::iter::once((&cells[..], &log2[..]))
+            .chain(children.iter().map(|c| (&c.cells[..], &c.log2[..])));
+        for (level, (c, l)) in levels.enumerate() {
+            let marked = |cell: u32| marks.binary_search(&(level as u32, cell)).is_ok();
+            count_subs(c, l.iter().copied(), marked, &mut subs, |f| {
+                first_sub.push(f)
+            })?;
+        }
+        first_sub.push(subs as u32);
+        check_sub_lists(subs, &offsets, &refs)?;
         Ok(NestedLists {
             cells,
             log2,
             first_sub,
             offsets,
             refs,
+            children,
         })
+    }
+
+    /// The child grids, each after its parent.
+    pub fn children(&self) -> &[NestedChild] {
+        &self.children
     }
 
     /// The linear indices of the non-empty top voxels, increasing.
@@ -237,9 +272,10 @@ pub(crate) fn check_voxel_lists(
     Ok(())
 }
 
-/// The invariants of [`NestedLists`], checked on its arrays wherever they
-/// lie: `log2` gives one subdivision per cell (the caller checks there are
-/// as many), and `first` gets each cell's first sub-voxel, then the total.
+/// The invariants of [`NestedLists`] without children, checked on its
+/// arrays wherever they lie: `log2` gives one subdivision per cell (the
+/// caller checks there are as many), and `first` gets each cell's first
+/// sub-voxel, then the total.
 pub(crate) fn check_nested_lists(
     cells: &[u32],
     log2: impl Iterator<Item = [u8; 3]>,
@@ -247,19 +283,47 @@ pub(crate) fn check_nested_lists(
     refs: &[u32],
     mut first: impl FnMut(u32),
 ) -> Result<(), GridError> {
-    check_increasing(cells)?;
     let mut subs = 0u64;
+    count_subs(cells, log2, |_| false, &mut subs, &mut first)?;
+    first(subs as u32);
+    check_sub_lists(subs, offsets, refs)
+}
+
+/// One level's cells and subdivisions: cells strictly increasing, each
+/// subdivision at most [`crate::MAX_SUBDIVISION_LOG2`] (and `[0; 3]` for a
+/// cell `marked` as replaced by a child, which has no sub-voxels); `first`
+/// gets each cell's first sub-voxel, counted on from `subs`.
+pub(crate) fn count_subs(
+    cells: &[u32],
+    log2: impl Iterator<Item = [u8; 3]>,
+    marked: impl Fn(u32) -> bool,
+    subs: &mut u64,
+    mut first: impl FnMut(u32),
+) -> Result<(), GridError> {
+    check_increasing(cells)?;
     for (k, l) in log2.enumerate() {
         if l.iter().any(|&l| l > crate::spec::MAX_SUBDIVISION_LOG2) {
             return bad("subdivision too fine", k);
         }
-        first(subs as u32);
-        subs += 1u64 << (l[0] + l[1] + l[2]);
-        if subs >= u64::from(u32::MAX) {
+        first(*subs as u32);
+        if cells.get(k).is_some_and(|&c| marked(c)) {
+            if l != [0; 3] {
+                return bad("a voxel with a child grid has no subdivision", k);
+            }
+            continue;
+        }
+        *subs += 1u64 << (l[0] + l[1] + l[2]);
+        if *subs >= u64::from(u32::MAX) {
             return bad("too many sub-voxels", k);
         }
     }
-    first(subs as u32);
+    Ok(())
+}
+
+/// The sub-voxels' offsets and lists: one offset per sub-voxel plus one,
+/// from 0 to the number of references, never decreasing, each list
+/// strictly increasing.
+pub(crate) fn check_sub_lists(subs: u64, offsets: &[u32], refs: &[u32]) -> Result<(), GridError> {
     if offsets.len() as u64 != subs + 1 || offsets.first() != Some(&0) {
         return bad(
             "offsets must have one entry per sub-voxel plus one, starting at 0",
@@ -279,6 +343,62 @@ pub(crate) fn check_nested_lists(
         }
     }
     Ok(())
+}
+
+/// The children's structure (see [`NestedLists::with_children`]): the
+/// sorted `(level, cell)` of every voxel replaced by a child.
+pub(crate) fn check_children(
+    cells: &[u32],
+    log2: &[[u8; 3]],
+    children: &[NestedChild],
+) -> Result<Vec<(u32, u32)>, GridError> {
+    let mut depth = Vec::with_capacity(children.len());
+    let mut marks = Vec::with_capacity(children.len());
+    for (k, child) in children.iter().enumerate() {
+        let parent = child.parent as usize;
+        if parent > k {
+            return bad("a child grid's parent must come before it", k);
+        }
+        let d = if parent == 0 {
+            1
+        } else {
+            depth[parent - 1] + 1
+        };
+        if d > crate::child::MAX_CHILD_DEPTH {
+            return bad("child grids nested too deep", k);
+        }
+        depth.push(d);
+        let (pc, pl) = match parent {
+            0 => (cells, log2),
+            p => (&children[p - 1].cells[..], &children[p - 1].log2[..]),
+        };
+        match pc.binary_search(&child.cell) {
+            Ok(i) if pl.get(i) == Some(&[0; 3]) => {}
+            _ => {
+                return bad(
+                    "a child grid's voxel must be an unsubdivided cell of its parent",
+                    k,
+                );
+            }
+        }
+        if child.log2.len() != child.cells.len() {
+            return bad("one subdivision per cell of a child grid", k);
+        }
+        if child.spec.voxel_count() > crate::child::MAX_CHILD_VOXELS
+            || child
+                .cells
+                .last()
+                .is_some_and(|&c| c as usize >= child.spec.voxel_count())
+        {
+            return bad("a child grid's cell lies outside it", k);
+        }
+        marks.push((child.parent, child.cell));
+    }
+    marks.sort_unstable();
+    if let Some(i) = marks.windows(2).position(|w| w[0] == w[1]) {
+        return bad("two child grids replace one voxel", i);
+    }
+    Ok(marks)
 }
 
 #[cfg(test)]

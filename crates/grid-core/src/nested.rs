@@ -49,6 +49,7 @@ use alloc::vec::Vec;
 use core::ops::ControlFlow;
 
 use crate::bits::BitTable;
+use crate::child::{ChildRecord, Level, NestedChild};
 use crate::error::GridError;
 use crate::fixed::Fixed;
 use crate::lists::NestedLists;
@@ -56,7 +57,7 @@ use crate::polygon::Polygon;
 use crate::query::Collect;
 use crate::ray::Ray;
 use crate::refs::References;
-use crate::spec::{GridSpec, SubGrid};
+use crate::spec::GridSpec;
 use crate::stats::{Stats, count};
 use crate::traverse::{CellSpan, Frame, NextCell, Span, Visit};
 
@@ -82,7 +83,13 @@ pub(crate) struct Nested<'a> {
     bits: BitTable<'a>,
     /// One per top voxel; meaningful where the bit is set.
     tops: Cow<'a, [Top]>,
-    /// Sub-voxel `s` lists `refs[offsets[s]..offsets[s + 1]]`.
+    /// The child grids (`child`), each after its parent, and the arenas
+    /// of their bit tables and top records.
+    children: Cow<'a, [ChildRecord]>,
+    child_bits: Cow<'a, [u32]>,
+    child_tops: Cow<'a, [Top]>,
+    /// Sub-voxel `s` lists `refs[offsets[s]..offsets[s + 1]]`, over every
+    /// level: the top level's sub-voxels first, then each child's.
     offsets: Cow<'a, [u32]>,
     refs: References<'a>,
     /// The mean subdivision of the top voxels with a sub-grid, per axis
@@ -152,43 +159,154 @@ impl<'a> Nested<'a> {
             first_sub,
             offsets,
             refs,
+            children,
         } = lists;
+        // Every level's tables: the top level's own, the children's in the
+        // arenas; a voxel replaced by a child is marked in its parent's.
         let mut bits = BitTable::new(spec.voxel_count());
         let mut tops = vec![Top::default(); spec.voxel_count()];
-        for (k, &c) in cells.iter().enumerate() {
-            bits.set(c as usize);
-            tops[c as usize] = Top {
-                first: first_sub[k],
-                log2: log2[k],
-                pad: 0,
+        let mut records = Vec::with_capacity(children.len());
+        let (mut child_bits, mut child_tops) = (Vec::new(), Vec::new());
+        for child in &children {
+            let parent = match child.parent {
+                0 => spec,
+                p => children[p as usize - 1].spec,
             };
+            crate::child::check_inside(&parent, child.cell, &child.spec)?;
+            crate::uniform::check_in_range(&child.spec, &child.cells, &[], 0)?;
+            let b = child.spec.bounds();
+            records.push(ChildRecord {
+                min: b.min().to_array(),
+                max: b.max().to_array(),
+                resolution: child.spec.resolution(),
+                parent: child.parent,
+                cell: child.cell,
+                bits: child_bits.len() as u32,
+                tops: child_tops.len() as u32,
+            });
+            let voxels = child.spec.voxel_count();
+            child_bits.resize(child_bits.len() + crate::bits::words_for(voxels), 0);
+            child_tops.resize(child_tops.len() + voxels, Top::default());
         }
-        let sub_lists = cells.iter().enumerate().flat_map(|(k, &c)| {
-            let voxel = spec.voxel_of(c as usize);
-            let sub = spec.subgrid(voxel, log2[k]);
-            let first = first_sub[k] as usize;
-            let offsets = &offsets;
-            (0..sub.map_or(0, |s| s.cell_count())).filter_map(move |i| {
-                let sub = sub?;
-                let s = first + i;
-                Some((
-                    offsets[s] as usize..offsets[s + 1] as usize,
-                    voxel,
-                    sub.overlap_box(sub.cell_of(i)),
-                ))
-            })
-        });
-        let refs = References::new(refs, triangles, polygons, sub_lists)?;
-        let typical = typical_subdivision(&bits, &tops);
-        Ok(Nested {
+        let mut first = first_sub.iter().copied();
+        let levels = core::iter::once((&cells[..], &log2[..]))
+            .chain(children.iter().map(|c| (&c.cells[..], &c.log2[..])));
+        for (level, (lc, ll)) in levels.enumerate() {
+            for (&c, &l) in lc.iter().zip(ll) {
+                let f = first.next().unwrap_or(0);
+                let top = Top {
+                    first: f,
+                    log2: l,
+                    pad: 0,
+                };
+                if level == 0 {
+                    bits.set(c as usize);
+                    tops[c as usize] = top;
+                } else {
+                    let r = records[level - 1];
+                    let w = r.bits as usize + c as usize / 32;
+                    child_bits[w] |= 1 << (c % 32);
+                    child_tops[r.tops as usize + c as usize] = top;
+                }
+            }
+        }
+        for (k, child) in children.iter().enumerate() {
+            let mark = Top {
+                first: k as u32,
+                log2: [0; 3],
+                pad: 1,
+            };
+            match child.parent {
+                0 => tops[child.cell as usize] = mark,
+                p => child_tops[records[p as usize - 1].tops as usize + child.cell as usize] = mark,
+            }
+        }
+        let nested = Nested {
             spec,
             frame: Frame::new(&spec),
+            typical: typical_subdivision(&bits, &tops),
             bits,
             tops: Cow::Owned(tops),
+            children: Cow::Owned(records),
+            child_bits: Cow::Owned(child_bits),
+            child_tops: Cow::Owned(child_tops),
             offsets: Cow::Owned(offsets),
-            refs,
-            typical,
+            refs: References::borrowed(&[]),
+        };
+        let refs = {
+            let mut sub_lists = Vec::new();
+            nested.for_each_sub_voxel(|level, p, s, sub| {
+                let voxel = level.spec.voxel_of(p);
+                sub_lists.push((nested.list(s), voxel, sub));
+            });
+            References::new(refs, triangles, polygons, sub_lists.into_iter())?
+        };
+        Ok(Nested { refs, ..nested })
+    }
+
+    /// Calls `f` with every sub-voxel of every level: the level, the top
+    /// voxel, the sub-voxel's index among all sub-voxels and its overlap
+    /// box, level by level in the order of the offsets.
+    pub(crate) fn for_each_sub_voxel(
+        &self,
+        mut f: impl FnMut(&Level<'_>, usize, usize, (glam::DVec3, glam::DVec3)),
+    ) {
+        for k in 0..=self.children.len() {
+            let Some(level) = self.level(k) else {
+                continue;
+            };
+            for p in level.bits.iter_ones() {
+                let top = level.tops[p];
+                if top.pad != 0 {
+                    continue;
+                }
+                let Some(sub) = level.subgrid(p) else {
+                    continue;
+                };
+                for i in 0..sub.cell_count() {
+                    f(
+                        &level,
+                        p,
+                        top.first as usize + i,
+                        sub.overlap_box(sub.cell_of(i)),
+                    );
+                }
+            }
+        }
+    }
+
+    /// Level `k`: 0 the top level, `k + 1` child `k`; `None` for a child
+    /// whose record is not a grid (never for a checked one).
+    pub(crate) fn level(&self, k: usize) -> Option<Level<'_>> {
+        if k == 0 {
+            return Some(Level {
+                spec: self.spec,
+                frame: self.frame,
+                bits: BitTable::borrowed(self.bits.raw()),
+                tops: &self.tops,
+            });
+        }
+        let r = self.children.get(k - 1)?;
+        let spec = r.spec()?;
+        let n = spec.voxel_count();
+        let (w, t) = (r.bits as usize, r.tops as usize);
+        Some(Level {
+            spec,
+            frame: Frame::new(&spec),
+            bits: BitTable::borrowed(self.child_bits.get(w..w + crate::bits::words_for(n))?),
+            tops: self.child_tops.get(t..t + n)?,
         })
+    }
+
+    /// The child records.
+    pub(crate) fn children(&self) -> &[ChildRecord] {
+        &self.children
+    }
+
+    /// The child records and the arenas of their bit tables and top
+    /// records, as stored.
+    pub(crate) fn child_tables(&self) -> (&[ChildRecord], &[u32], &[Top]) {
+        (&self.children, &self.child_bits, &self.child_tops)
     }
 
     /// The nested grid over `spec` from arrays checked by the caller
@@ -197,6 +315,7 @@ impl<'a> Nested<'a> {
         spec: GridSpec,
         bits: BitTable<'a>,
         tops: &'a [Top],
+        children: (&'a [ChildRecord], &'a [u32], &'a [Top]),
         offsets: &'a [u32],
         refs: &'a [u32],
     ) -> Nested<'a> {
@@ -206,6 +325,9 @@ impl<'a> Nested<'a> {
             frame: Frame::new(&spec),
             bits,
             tops: Cow::Borrowed(tops),
+            children: Cow::Borrowed(children.0),
+            child_bits: Cow::Borrowed(children.1),
+            child_tops: Cow::Borrowed(children.2),
             offsets: Cow::Borrowed(offsets),
             refs: References::borrowed(refs),
             typical,
@@ -253,11 +375,6 @@ impl<'a> Nested<'a> {
         self.tops[p]
     }
 
-    /// The geometry of top voxel `p`'s sub-grid.
-    pub(crate) fn subgrid(&self, p: usize) -> Option<SubGrid> {
-        self.spec.subgrid(self.spec.voxel_of(p), self.tops[p].log2)
-    }
-
     /// The range of `refs` that is sub-voxel `s`'s list.
     #[inline]
     pub(crate) fn list(&self, s: usize) -> core::ops::Range<usize> {
@@ -280,25 +397,9 @@ impl<'a> Nested<'a> {
         NextCell::new(&self.frame, ray)
     }
 
-    /// The per-ray constants of the sub-walks.
-    #[inline]
-    fn sub_ray(&self, walk: &NextCell, ray: &Ray) -> SubRay {
-        let (o, c) = self.frame.grid_ray(ray);
-        let delta = walk.delta();
-        SubRay {
-            delta,
-            inv_delta: delta.map(|d| 1.0 / d.0 as f64),
-            positive: c.map(|c| c > 0.0),
-            span: walk.span(),
-            o,
-            c,
-            n: self.frame.resolution(),
-            strides: self.frame.strides(),
-        }
-    }
-
-    /// Walks `walk` through the top voxels and their sub-grids, handing
-    /// each non-empty sub-voxel's list to `collect` until it breaks.
+    /// Walks `walk` through the top voxels, their sub-grids and child
+    /// grids, handing each non-empty sub-voxel's list to `collect` until
+    /// it breaks.
     #[inline]
     pub(crate) fn trace<C: Collect>(
         &self,
@@ -307,64 +408,111 @@ impl<'a> Nested<'a> {
         collect: &mut C,
         stats: &mut Stats,
     ) {
-        let mut v = ToSubLists {
+        let mut v = ToSubLists::<C, false> {
             nested: self,
-            sub: self.sub_ray(&walk, ray),
+            tops: &self.tops,
+            ray,
+            sub: SubRay::new(&self.frame, &walk, ray, Fixed(0), Fixed::NEVER),
             collect,
         };
-        walk.run(&self.bits, &mut v, stats);
+        let _ = walk.run(&self.bits, &mut v, stats);
     }
 
     /// Walks every voxel and sub-voxel of `walk`, empty ones included
-    /// (diagnostics): `f` gets the top voxel, the sub-voxel's index among
-    /// all sub-voxels (`None` for an empty top voxel) and its span.
+    /// (diagnostics): `f` gets the level (0 the top level, `k + 1` child
+    /// `k`), the level's top voxel, the sub-voxel's index among all
+    /// sub-voxels (`None` for an empty top voxel) and its span.
     pub(crate) fn walk_all(
         &self,
         walk: NextCell,
         ray: &Ray,
-        f: &mut dyn FnMut(usize, Option<usize>, CellSpan) -> ControlFlow<()>,
+        f: &mut dyn FnMut(usize, usize, Option<usize>, CellSpan) -> ControlFlow<()>,
     ) {
-        let mut v = AllVoxels {
+        let mut v = AllVoxels::<false> {
             nested: self,
-            sub: self.sub_ray(&walk, ray),
+            level: 0,
+            tops: &self.tops,
+            ray,
+            sub: SubRay::new(&self.frame, &walk, ray, Fixed(0), Fixed::NEVER),
             f,
         };
-        walk.run(&self.bits, &mut v, &mut Stats::default());
+        let _ = walk.run(&self.bits, &mut v, &mut Stats::default());
     }
 
-    /// Bytes of the bit table and of the top voxels' records plus the
-    /// sub-voxels' offsets.
+    /// The walk of child `k` along `ray` within the part `[from, to]` of
+    /// the parent walk's span (its top voxel's), in that span's units, and
+    /// the child's level; `None` if the ray misses the child's box there.
+    #[inline]
+    fn child_walk(
+        &self,
+        k: usize,
+        ray: &Ray,
+        span: &Span,
+        (from, to): (Fixed, Fixed),
+    ) -> Option<(Level<'_>, NextCell, SubRay)> {
+        let level = self.level(k + 1)?;
+        let (walk, start) = NextCell::new_within(&level.frame, ray, span, from, to)?;
+        let sub = SubRay::new(&level.frame, &walk, ray, start, to);
+        Some((level, walk, sub))
+    }
+
+    /// Bytes of the bit tables and of the top voxels' records plus the
+    /// sub-voxels' offsets and the child records, over every level.
     pub(crate) fn table_bytes(&self) -> (usize, usize) {
         use core::mem::size_of;
         (
-            self.bits.memory_bytes(),
-            self.tops.len() * size_of::<Top>() + self.offsets.len() * size_of::<u32>(),
+            self.bits.memory_bytes() + self.child_bits.len() * size_of::<u32>(),
+            (self.tops.len() + self.child_tops.len()) * size_of::<Top>()
+                + self.offsets.len() * size_of::<u32>()
+                + self.children.len() * size_of::<ChildRecord>(),
         )
     }
 
     /// The lists in builder form (stored primitive numbers), for
-    /// serialisation and validation: top cells, their subdivisions, the
-    /// sub-voxel offsets and references.
-    pub(crate) fn lists(&self, triangles: usize) -> (Vec<u32>, Vec<[u8; 3]>, Vec<u32>, Vec<u32>) {
-        let occupied = self.bits.count_ones();
-        let mut cells = Vec::with_capacity(occupied);
-        let mut log2 = Vec::with_capacity(occupied);
+    /// serialisation and validation.
+    pub(crate) fn lists(&self, triangles: usize) -> NestedLists {
         let mut offsets = Vec::with_capacity(self.offsets.len());
         let mut refs = Vec::with_capacity(self.refs.refs.len());
         offsets.push(0);
-        for p in self.bits.iter_ones() {
-            let top = self.tops[p];
-            cells.push(p as u32);
-            log2.push(top.log2);
-            let subs = 1usize << (top.log2[0] + top.log2[1] + top.log2[2]);
-            for s in top.first as usize..top.first as usize + subs {
-                for &r in &self.refs.refs[self.list(s)] {
-                    refs.push(self.refs.primitive_of(r, triangles));
-                }
-                offsets.push(refs.len() as u32);
+        self.for_each_sub_voxel(|_, _, s, _| {
+            for &r in &self.refs.refs[self.list(s)] {
+                refs.push(self.refs.primitive_of(r, triangles));
             }
+            offsets.push(refs.len() as u32);
+        });
+        let level_lists = |level: &Level<'_>| -> (Vec<u32>, Vec<[u8; 3]>) {
+            level
+                .bits
+                .iter_ones()
+                .map(|p| (p as u32, level.tops[p].log2))
+                .unzip()
+        };
+        let Some(top) = self.level(0) else {
+            return NestedLists::default();
+        };
+        let (cells, log2) = level_lists(&top);
+        let mut children = Vec::with_capacity(self.children.len());
+        for (k, r) in self.children.iter().enumerate() {
+            let Some(level) = self.level(k + 1) else {
+                continue;
+            };
+            let (cells, log2) = level_lists(&level);
+            children.push(NestedChild {
+                parent: r.parent,
+                cell: r.cell,
+                spec: level.spec,
+                cells,
+                log2,
+            });
         }
-        (cells, log2, offsets, refs)
+        NestedLists {
+            first_sub: Vec::new(),
+            cells,
+            log2,
+            offsets,
+            refs,
+            children,
+        }
     }
 }
 
@@ -386,9 +534,62 @@ struct SubRay {
     /// The top grid's resolution and linear index strides.
     n: [u32; 3],
     strides: [usize; 3],
+    /// Where the level's walk begins (0 for the top level; a child's walk
+    /// begins where the ray enters its box within its parent voxel).
+    from: Fixed,
+    /// Where it must end: a child's parent voxel's exit (`NEVER` for the
+    /// top level, whose walk ends at the span's end by itself).
+    to: Fixed,
 }
 
 impl SubRay {
+    /// The per-ray constants of the sub-walks of the level whose frame is
+    /// `frame` and walk `walk`, which runs from `from` to `to`.
+    #[inline]
+    fn new(frame: &Frame, walk: &NextCell, ray: &Ray, from: Fixed, to: Fixed) -> SubRay {
+        let (o, c) = frame.grid_ray(ray);
+        let delta = walk.delta();
+        SubRay {
+            delta,
+            inv_delta: delta.map(|d| 1.0 / d.0 as f64),
+            positive: c.map(|c| c > 0.0),
+            span: walk.span(),
+            o,
+            c,
+            n: frame.resolution(),
+            strides: frame.strides(),
+            from,
+            to,
+        }
+    }
+
+    /// The span of the level's voxel whose next crossings are `next`.
+    #[inline]
+    fn cell(&self, next: [Fixed; 3]) -> CellSpan {
+        CellSpan {
+            next,
+            delta: self.delta,
+            from: self.from,
+        }
+    }
+
+    /// `cell` as a query of a child level must see it (`CHILD`): ending
+    /// no later than the parent voxel's exit, so that the stop rule of
+    /// `Nearest` (a hit before the cell's exit ends the walk) never stops
+    /// on a hit in a top voxel the parent walk has not reached yet.
+    #[inline(always)]
+    fn clamped<const CHILD: bool>(&self, cell: CellSpan) -> CellSpan {
+        if CHILD && cell.exit() > self.to {
+            CellSpan {
+                next: cell.next.map(|n| n.min(self.to)),
+                delta: cell.delta,
+                from: cell.enter(),
+            }
+        } else {
+            cell
+        }
+    }
+
     /// Walks the sub-grid `top` of the top voxel whose next crossings are
     /// `next`, calling `leaf` with each sub-voxel's index (among all
     /// sub-voxels) and span in ray order, until it breaks or the ray
@@ -406,7 +607,7 @@ impl SubRay {
     ) -> ControlFlow<()> {
         let l = top.log2;
         let strides = [1usize, 1 << l[0], 1 << (l[0] + l[1])];
-        let enter = CellSpan::new(next, self.delta).enter();
+        let enter = self.cell(next).enter();
         let mut d = [Fixed::NEVER; 3];
         let mut ds = [Fixed::NEVER; 3];
         let mut lim = [Fixed::NEVER; 3];
@@ -553,44 +754,51 @@ impl SubRay {
     }
 }
 
-/// The top walk's visitor for the queries: each top voxel's sub-grid is
-/// walked and each non-empty sub-voxel's list handed to the query.
-struct ToSubLists<'a, C> {
-    nested: &'a Nested<'a>,
+/// A level's walk's visitor for the queries: each top voxel's sub-grid
+/// is walked, or its child grid, and each non-empty sub-voxel's list
+/// handed to the query. `CHILD`: the level is a child's (its cells end at
+/// the parent voxel's exit, [`SubRay::clamped`]).
+struct ToSubLists<'n, 'c, C, const CHILD: bool> {
+    nested: &'n Nested<'n>,
+    tops: &'n [Top],
+    ray: &'n Ray,
     sub: SubRay,
-    collect: &'a mut C,
+    collect: &'c mut C,
 }
 
-impl<C: Collect> Visit for ToSubLists<'_, C> {
+impl<C: Collect, const CHILD: bool> Visit for ToSubLists<'_, '_, C, CHILD> {
     const ALL_VOXELS: bool = false;
     const COUNT: bool = C::COUNT;
 
     #[inline]
     fn voxel(&mut self, p: usize, _: bool, next: [Fixed; 3]) -> ControlFlow<()> {
         let nested = self.nested;
-        let top = nested.tops[p];
+        let top = self.tops[p];
         let refs = &nested.refs.refs;
-        let collect = &mut *self.collect;
         if top.log2 == [0; 3] {
+            if top.pad != 0 {
+                return self.child(top.first as usize, next);
+            }
             // Not subdivided: the top voxel is its one sub-voxel.
+            let collect = &mut *self.collect;
             let c = collect.stats();
             count!(C::COUNT, c.hash_lookups += 1);
             let list = nested.list(top.first as usize);
-            let cell = CellSpan::new(next, self.sub.delta);
+            let cell = self.sub.clamped::<CHILD>(self.sub.cell(next));
             return collect.cell(&refs[list], cell);
         }
+        let collect = &mut *self.collect;
         let mut stats = Stats::default();
-        let flow = self
-            .sub
-            .sub_walk(p, top, next, C::COUNT, &mut stats, |s, cell| {
-                let list = nested.list(s);
-                if list.is_empty() {
-                    return ControlFlow::Continue(());
-                }
-                let c = collect.stats();
-                count!(C::COUNT, c.hash_lookups += 1);
-                collect.cell(&refs[list], cell)
-            });
+        let sub = &self.sub;
+        let flow = sub.sub_walk(p, top, next, C::COUNT, &mut stats, |s, cell| {
+            let list = nested.list(s);
+            if list.is_empty() {
+                return ControlFlow::Continue(());
+            }
+            let c = collect.stats();
+            count!(C::COUNT, c.hash_lookups += 1);
+            collect.cell(&refs[list], sub.clamped::<CHILD>(cell))
+        });
         if C::COUNT {
             *collect.stats() += stats;
         }
@@ -598,27 +806,80 @@ impl<C: Collect> Visit for ToSubLists<'_, C> {
     }
 }
 
-/// The top walk's visitor for diagnostics: every voxel and sub-voxel.
-struct AllVoxels<'a, 'f> {
-    nested: &'a Nested<'a>,
-    sub: SubRay,
-    f: &'f mut dyn FnMut(usize, Option<usize>, CellSpan) -> ControlFlow<()>,
+impl<C: Collect, const CHILD: bool> ToSubLists<'_, '_, C, CHILD> {
+    /// Top voxel `next` is replaced by child `k`: the child's walk, within
+    /// the voxel's part of the span (kept out of the loop above: a child
+    /// is rare, and its walk is a walk of its own).
+    #[cold]
+    #[inline(never)]
+    fn child(&mut self, k: usize, next: [Fixed; 3]) -> ControlFlow<()> {
+        let cell = self.sub.clamped::<CHILD>(self.sub.cell(next));
+        let within = (cell.enter(), cell.exit().min(Fixed::ONE));
+        let Some((level, walk, sub)) = self.nested.child_walk(k, self.ray, &self.sub.span, within)
+        else {
+            return ControlFlow::Continue(());
+        };
+        let mut v = ToSubLists::<C, true> {
+            nested: self.nested,
+            tops: level.tops,
+            ray: self.ray,
+            sub,
+            collect: &mut *self.collect,
+        };
+        let mut stats = Stats::default();
+        count!(C::COUNT, stats.subgrids += 1);
+        let flow = walk.run(&level.bits, &mut v, &mut stats);
+        if C::COUNT {
+            *self.collect.stats() += stats;
+        }
+        flow
+    }
 }
 
-impl Visit for AllVoxels<'_, '_> {
+/// A level's walk's visitor for diagnostics: every voxel and sub-voxel,
+/// child grids' included.
+struct AllVoxels<'n, 'f, const CHILD: bool> {
+    nested: &'n Nested<'n>,
+    level: usize,
+    tops: &'n [Top],
+    ray: &'n Ray,
+    sub: SubRay,
+    f: &'f mut dyn FnMut(usize, usize, Option<usize>, CellSpan) -> ControlFlow<()>,
+}
+
+impl<const CHILD: bool> Visit for AllVoxels<'_, '_, CHILD> {
     const ALL_VOXELS: bool = true;
     const COUNT: bool = false;
 
     fn voxel(&mut self, p: usize, occupied: bool, next: [Fixed; 3]) -> ControlFlow<()> {
+        let level = self.level;
+        let cell = self.sub.clamped::<CHILD>(self.sub.cell(next));
         if !occupied {
-            let cell = CellSpan::new(next, self.sub.delta);
-            return (self.f)(p, None, cell);
+            return (self.f)(level, p, None, cell);
         }
-        let top = self.nested.tops[p];
+        let top = self.tops[p];
+        if top.pad != 0 {
+            let k = top.first as usize;
+            let within = (cell.enter(), cell.exit().min(Fixed::ONE));
+            let Some((child, walk, sub)) =
+                self.nested.child_walk(k, self.ray, &self.sub.span, within)
+            else {
+                return ControlFlow::Continue(());
+            };
+            let mut v = AllVoxels::<true> {
+                nested: self.nested,
+                level: k + 1,
+                tops: child.tops,
+                ray: self.ray,
+                sub,
+                f: &mut *self.f,
+            };
+            return walk.run(&child.bits, &mut v, &mut Stats::default());
+        }
         let f = &mut *self.f;
-        self.sub
-            .sub_walk(p, top, next, false, &mut Stats::default(), |s, cell| {
-                f(p, Some(s), cell)
-            })
+        let sub = &self.sub;
+        sub.sub_walk(p, top, next, false, &mut Stats::default(), |s, cell| {
+            f(level, p, Some(s), sub.clamped::<CHILD>(cell))
+        })
     }
 }

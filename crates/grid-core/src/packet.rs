@@ -609,6 +609,14 @@ impl<'a> Packet<'a> {
             for bb in b0..=b1 {
                 let p = base + bb as usize * s[kb] + cc as usize * s[kc];
                 if words.contains(p) && count < cells.len() {
+                    if n.top(p).pad != 0 {
+                        // A child grid: the packet's rays go alone
+                        // (correct and simple; packets could walk it).
+                        for i in bits(self.active) {
+                            self.retire(i, Fate::Alone);
+                        }
+                        return;
+                    }
                     let la = n.top(p).log2[ka];
                     cells[count] = (p, bb, cc, la, -1);
                     count += 1;

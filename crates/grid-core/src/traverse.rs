@@ -542,6 +542,84 @@ impl NextCell {
         Some(walk)
     }
 
+    /// The paper's "Initialization" for a child grid (`child`) whose
+    /// frame is `frame`, inside the part `[from, to]` of an enclosing
+    /// walk's span `outer` (its parent voxel's): the ray clipped to the
+    /// child's box within that part, with every distance measured in
+    /// `outer`'s units, so that the child's voxels are, to the queries,
+    /// more voxels of the enclosing walk, in ray order. In f64 (a child
+    /// is not set up in f32). Also where the child's walk begins; `None`
+    /// if the ray misses the child's box there.
+    pub(crate) fn new_within(
+        frame: &Frame,
+        ray: &Ray,
+        outer: &Span,
+        from: Fixed,
+        to: Fixed,
+    ) -> Option<(NextCell, Fixed)> {
+        let k = &frame.wide;
+        let (o, c) = frame.grid_ray(ray);
+        let dir = ray.direction().to_array().map(f64::from);
+        let org = ray.origin().to_array().map(f64::from);
+        let mut t0 = outer.t_at(from);
+        let mut t1 = outer.t_at(to);
+        // Clipped to the box in world space, as `set_up` does.
+        for a in 0..3 {
+            if dir[a] == 0.0 {
+                if !(org[a] >= k.min[a] && org[a] <= k.max[a]) {
+                    return None;
+                }
+            } else {
+                let inv_d = 1.0 / dir[a];
+                let ta = (k.min[a] - org[a]) * inv_d;
+                let tb = (k.max[a] - org[a]) * inv_d;
+                t0 = max(t0, min(ta, tb));
+                t1 = min(t1, max(ta, tb));
+            }
+        }
+        if t0.partial_cmp(&t1).is_none_or(|o| o.is_gt()) {
+            return None;
+        }
+        let start = outer.fixed_at_f64(t0).max(from);
+        let mut walk = NextCell {
+            p: 0,
+            d: [Fixed::NEVER; 3],
+            delta: [Fixed::NEVER; 3],
+            s: [Fixed::NEVER; 3],
+            step: [0; 3],
+            exit_axis: X,
+            span: *outer,
+        };
+        for a in 0..3 {
+            let entry = o[a] + c[a] * t0;
+            let exit = o[a] + c[a] * t1;
+            let last = k.n[a] - 1.0;
+            let i0 = min(f64::from(max(0.0, entry) as u32), last);
+            let i1 = min(f64::from(max(0.0, exit) as u32), last);
+            walk.p += i0 as usize * frame.strides[a];
+            if dir[a] == 0.0 {
+                continue;
+            }
+            // As `set_up`, with the distances from the outer span's start:
+            // the first crossing at ray parameter t0 + first.
+            let right = c[a] > 0.0;
+            let inv_c = (k.cell[a] / dir[a]).abs();
+            let first = if right {
+                1.0 - (entry - i0)
+            } else {
+                entry - i0
+            } * inv_c;
+            let walls = if right { i1 - i0 } else { i0 - i1 };
+            let stride = frame.strides[a];
+            walk.step[a] = if right { stride } else { stride.wrapping_neg() };
+            walk.d[a] = outer.fixed_at_f64(t0 + first).max(start);
+            walk.delta[a] = Fixed::increment_from_spans(outer.spans(inv_c));
+            walk.s[a] = walk.d[a].plus_steps(max(0.0, walls) as u32, walk.delta[a]);
+        }
+        walk.exit_axis = (0..3).fold(X, |e, a| if walk.s[a] < walk.s[e] { a } else { e });
+        Some((walk, start))
+    }
+
     /// The span the walk's distances are measured in.
     #[inline]
     pub(crate) fn span(&self) -> Span {
@@ -556,14 +634,19 @@ impl NextCell {
 
     /// Walks the voxels along the ray, calling `v` for each non-empty one
     /// (or each one, if `V::ALL_VOXELS`), until `v` breaks or the ray leaves
-    /// the grid or passes `tmax`.
+    /// the grid or passes `tmax`; `Break` if `v` broke.
     #[inline]
-    pub(crate) fn run<V: Visit>(self, bits: &BitTable, v: &mut V, c: &mut Stats) {
-        let _ = match self.exit_axis {
+    pub(crate) fn run<V: Visit>(
+        self,
+        bits: &BitTable,
+        v: &mut V,
+        c: &mut Stats,
+    ) -> ControlFlow<()> {
+        match self.exit_axis {
             X => self.steps::<X, V>(bits, v, c),
             Y => self.steps::<Y, V>(bits, v, c),
             _ => self.steps::<Z, V>(bits, v, c),
-        };
+        }
     }
 
     /// The loop, specialised for one exit axis `EXIT`.
@@ -689,7 +772,7 @@ mod tests {
             delta: walk.delta(),
             cells: Vec::new(),
         };
-        walk.run(
+        let _ = walk.run(
             &BitTable::new(spec.voxel_count()),
             &mut r,
             &mut Stats::default(),

@@ -270,7 +270,7 @@ impl<'a> Uniform<'a> {
                     delta,
                     collect,
                 };
-                walk.run(&self.bits, &mut v, stats);
+                let _ = walk.run(&self.bits, &mut v, stats);
             }
             Index::Dense(dense) => {
                 let mut v = ToLists {
@@ -279,14 +279,14 @@ impl<'a> Uniform<'a> {
                     delta,
                     collect,
                 };
-                walk.run(&self.bits, &mut v, stats);
+                let _ = walk.run(&self.bits, &mut v, stats);
             }
         }
     }
 
     /// Walks every voxel of `walk`, empty ones included (diagnostics).
     pub(crate) fn walk_all<V: Visit>(&self, walk: NextCell, v: &mut V) {
-        walk.run(&self.bits, v, &mut Stats::default());
+        let _ = walk.run(&self.bits, v, &mut Stats::default());
     }
 
     /// Bytes of the bit table and of the voxel table.

@@ -86,28 +86,36 @@ impl GridView<'_> {
 
     fn validate_nested(&self, n: &Nested) -> Result<(), GridError> {
         // The (primitive, sub-voxel) pairs listed, against those the exact
-        // overlap tests give; and the top voxels with a sub-grid, against
-        // those some primitive touches.
+        // overlap tests give, over every level; and each level's top
+        // voxels with a sub-grid or a child, against those some primitive
+        // touches (in a child, a primitive of its parent voxel).
         let refs = n.refs();
         let triangles = self.triangles().len();
         let mut listed: Vec<(u32, u32)> = Vec::with_capacity(refs.refs.len());
-        for p in n.bits().iter_ones() {
-            let Some(grid) = n.subgrid(p) else {
+        let mut touched = Vec::new();
+        for k in 0..=n.children().len() {
+            let Some(level) = n.level(k) else {
                 return Err(GridError::BadVoxelLists {
-                    reason: "a top voxel's subdivision is outside the grid",
-                    at: p as u64,
+                    reason: "a child grid's record is not a grid",
+                    at: k as u64,
                 });
             };
-            let first = n.top(p).first as usize;
-            for s in first..first + grid.cell_count() {
-                for &r in &refs.refs[n.list(s)] {
-                    listed.push((refs.primitive_of(r, triangles), s as u32));
+            for p in level.bits.iter_ones() {
+                if level.subgrid(p).is_none() {
+                    return Err(GridError::BadVoxelLists {
+                        reason: "a top voxel's subdivision is outside the grid",
+                        at: p as u64,
+                    });
                 }
             }
+            touched.push(crate::bits::BitTable::new(level.spec.voxel_count()));
         }
+        n.for_each_sub_voxel(|_, _, s, _| {
+            for &r in &refs.refs[n.list(s)] {
+                listed.push((refs.primitive_of(r, triangles), s as u32));
+            }
+        });
         listed.sort_unstable();
-        let spec = n.spec();
-        let mut touched = crate::bits::BitTable::new(spec.voxel_count());
         let mut next = 0usize;
         let mut expected = Vec::new();
         for id in 0..self.primitive_count() as u32 {
@@ -115,42 +123,7 @@ impl GridView<'_> {
             let Some((lo, hi)) = self.primitive_box(id) else {
                 continue;
             };
-            let [ri, rj, rk] = spec.voxel_range(lo, hi);
-            for k in rk {
-                for j in rj.clone() {
-                    for i in ri.clone() {
-                        let (blo, bhi) = spec.overlap_box([i, j, k]);
-                        if !self.overlaps(id, blo, bhi) {
-                            continue;
-                        }
-                        let p = spec.linear_index([i, j, k]);
-                        touched.set(p);
-                        if !n.bits().contains(p) {
-                            return Err(GridError::ListMismatch {
-                                primitive: id,
-                                voxel: [i, j, k],
-                                listed: false,
-                            });
-                        }
-                        let Some(grid) = n.subgrid(p) else {
-                            continue;
-                        };
-                        let first = n.top(p).first as usize;
-                        let [si, sj, sk] = grid.cell_range(lo, hi);
-                        for c in sk {
-                            for b in sj.clone() {
-                                for a in si.clone() {
-                                    let (slo, shi) = grid.overlap_box([a, b, c]);
-                                    if self.overlaps(id, slo, shi) {
-                                        let s = first + grid.linear_index([a, b, c]);
-                                        expected.push(s as u32);
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
+            self.expected_sub_voxels(n, 0, id, (lo, hi), &mut expected, &mut touched)?;
             expected.sort_unstable();
             let start = next;
             while next < listed.len() && listed[next].0 == id {
@@ -166,11 +139,83 @@ impl GridView<'_> {
                 });
             }
         }
-        if let Some(p) = n.bits().iter_ones().find(|&p| !touched.contains(p)) {
-            return Err(GridError::BadVoxelLists {
-                reason: "a top voxel has a sub-grid but no primitive touches it",
-                at: p as u64,
-            });
+        for (k, touched) in touched.iter().enumerate() {
+            let Some(level) = n.level(k) else { continue };
+            if let Some(p) = level.bits.iter_ones().find(|&p| !touched.contains(p)) {
+                return Err(GridError::BadVoxelLists {
+                    reason: "a top voxel has a sub-grid but no primitive touches it",
+                    at: p as u64,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The sub-voxels of level `k` (and of its children) that stored
+    /// primitive `id`, of box `[lo, hi]`, should be listed in, pushed to
+    /// `expected`; the top voxels it touches marked in `touched`. The
+    /// recursion is as deep as the levels, at most `MAX_CHILD_DEPTH`
+    /// (each child's parent comes before it, checked when it was made).
+    fn expected_sub_voxels(
+        &self,
+        n: &Nested,
+        k: usize,
+        id: u32,
+        (lo, hi): (glam::Vec3, glam::Vec3),
+        expected: &mut Vec<u32>,
+        touched: &mut [crate::bits::BitTable<'static>],
+    ) -> Result<(), GridError> {
+        let Some(level) = n.level(k) else {
+            return Ok(());
+        };
+        let spec = level.spec;
+        let [ri, rj, rk] = spec.voxel_range(lo, hi);
+        for z in rk {
+            for y in rj.clone() {
+                for x in ri.clone() {
+                    let (blo, bhi) = spec.overlap_box([x, y, z]);
+                    if !self.overlaps(id, blo, bhi) {
+                        continue;
+                    }
+                    let p = spec.linear_index([x, y, z]);
+                    touched[k].set(p);
+                    if !level.bits.contains(p) {
+                        return Err(GridError::ListMismatch {
+                            primitive: id,
+                            voxel: [x, y, z],
+                            listed: false,
+                        });
+                    }
+                    let top = level.tops[p];
+                    if top.pad != 0 {
+                        let child = top.first as usize + 1;
+                        if child <= k {
+                            return Err(GridError::BadVoxelLists {
+                                reason: "a child grid's parent must come before it",
+                                at: child as u64,
+                            });
+                        }
+                        self.expected_sub_voxels(n, child, id, (lo, hi), expected, touched)?;
+                        continue;
+                    }
+                    let Some(grid) = level.subgrid(p) else {
+                        continue;
+                    };
+                    let first = top.first as usize;
+                    let [si, sj, sk] = grid.cell_range(lo, hi);
+                    for c in sk {
+                        for b in sj.clone() {
+                            for a in si.clone() {
+                                let (slo, shi) = grid.overlap_box([a, b, c]);
+                                if self.overlaps(id, slo, shi) {
+                                    let s = first + grid.linear_index([a, b, c]);
+                                    expected.push(s as u32);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
         }
         Ok(())
     }
