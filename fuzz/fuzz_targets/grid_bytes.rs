@@ -6,8 +6,8 @@
 //! the last 8 bytes are overwritten with the correct checksum first, so the
 //! fuzzer reaches the checks behind the checksum instead of being stopped by
 //! it at every mutation. The properties: no panic or hang; a grid that loads
-//! serialises back to exactly the same bytes (a version 2 grid: to bytes
-//! that load as the same grid); and if it also passes `validate`, every ray
+//! serialises back to exactly the same bytes (a version 2 or 3 grid: to
+//! bytes that load as the same grid); and if it also passes `validate`, every ray
 //! agrees with brute force over its triangles. The same bytes read in
 //! place (`GridView::in_place`, from an aligned copy) must be accepted
 //! exactly when `from_bytes` accepts them (unless the grid has polygons or
@@ -60,19 +60,26 @@ fuzz_target!(|data: &[u8]| {
         (Err(GridError::OverBudget { .. }), _) | (Err(_), Err(_)) | (Ok(_), Ok(_)) => {}
         (Err(e), Ok(_)) => panic!("in_place accepts what from_bytes refuses: {e}"),
     }
+    // Version 3 is version 4 without the child section: such a grid is
+    // written back as version 4.
+    let version_3 = bytes.get(8..12) == Some(&3u32.to_le_bytes()[..]);
     if let Ok(view) = &view {
-        assert_eq!(
-            view.to_bytes(),
-            bytes,
-            "a view must serialise back to its bytes"
-        );
+        match &loaded {
+            Ok(g) if version_3 => assert_eq!(view.to_bytes(), g.to_bytes()),
+            _ => assert_eq!(
+                view.to_bytes(),
+                bytes,
+                "a view must serialise back to its bytes"
+            ),
+        }
     }
     let Ok(grid) = loaded else {
         return;
     };
-    if version_2 {
+    if version_2 || version_3 {
         // Version 3 adds the tables, which count against the limit: the
         // rewritten bytes may need more than LIMIT, never more than that.
+        // A version 3 grid is rewritten as version 4.
         let again = Grid::from_bytes(&grid.to_bytes()).expect("rewritten bytes load");
         assert_eq!(again.to_bytes(), grid.to_bytes());
     } else {

@@ -47,6 +47,8 @@ pub struct GridSummary {
     pub occupied_voxels: usize,
     /// A nested grid's sub-voxels over all its sub-grids (0 for uniform).
     pub sub_voxels: usize,
+    /// A nested grid's child grids (0 for a uniform grid).
+    pub child_grids: usize,
     pub references: usize,
     pub memory_bytes: Memory,
     pub bytes_per_triangle: f64,
@@ -77,6 +79,7 @@ impl GridSummary {
             layout: format!("{:?}", g.layout()).to_lowercase(),
             occupied_voxels: g.occupied_voxels(),
             sub_voxels: g.sub_voxels(),
+            child_grids: g.child_grids(),
             references: g.references(),
             memory_bytes: memory,
             bytes_per_triangle: memory.total as f64 / triangles.max(1) as f64,
@@ -98,10 +101,11 @@ impl GridSummary {
         };
         let grid = if self.structure == "nested" {
             format!(
-                "grid         nested: top level {nx} x {ny} x {nz} = {} voxels, {} with a sub-grid, {} sub-voxels",
+                "grid         nested: top level {nx} x {ny} x {nz} = {} voxels, {} with a sub-grid or a child grid, {} sub-voxels, {} child grids",
                 u64::from(nx) * u64::from(ny) * u64::from(nz),
                 self.occupied_voxels,
-                self.sub_voxels
+                self.sub_voxels,
+                self.child_grids
             )
         } else {
             format!(

@@ -169,25 +169,31 @@ impl Cutter<'_> {
 
     /// Whether a top voxel listing `count` primitives whose (capped)
     /// sub-grid's lists have these lengths gets a child grid instead: more
-    /// than `child_min_primitives` primitives, and more than
-    /// `child_list_length` references per non-empty sub-voxel on average.
-    /// Equation (10) cannot say this itself: it models a voxel's
-    /// primitives as spread over the whole voxel, so it expects the
-    /// capped sub-grid's lists to be short; long lists after listing are
-    /// the evidence that they fill only a small part of it (a teapot in
-    /// a stadium's voxel), where a grid over their own box pays.
+    /// than `child_min_primitives` primitives, and a mean list length,
+    /// weighted by the references (Σ l² / Σ l: the length of the list a
+    /// reference, and so a hit, typically lies in), above
+    /// `child_list_length`. Weighted, because a wall crossing the voxel
+    /// adds many short lists that would hide a cluster's one long list
+    /// from a plain mean. Equation (10) cannot say this itself: it models
+    /// a voxel's primitives as spread over the whole voxel, so it expects
+    /// the capped sub-grid's lists to be short; long lists after listing
+    /// are the evidence that the primitives fill only a small part of it
+    /// (a teapot in a stadium's voxel), where a grid over their own box
+    /// pays.
     fn wants_child(&self, count: usize, lengths: &[u32]) -> bool {
         let o = &self.options.nested;
-        let non_empty = lengths.iter().filter(|&&l| l > 0).count();
-        let references: u64 = lengths.iter().map(|&l| u64::from(l)).sum();
-        count > o.child_min_primitives
-            && references as f64 > o.child_list_length * non_empty.max(1) as f64
+        let (sum, squares) = lengths.iter().fold((0u64, 0u64), |(s, q), &l| {
+            let l = u64::from(l);
+            (s + l, q + l * l)
+        });
+        count > o.child_min_primitives && squares as f64 > o.child_list_length * sum.max(1) as f64
     }
 
     /// The top level of a child grid over `items` inside the overlap box
     /// `(lo, hi)` of their voxel: the tight box of the primitives (clipped
     /// to the overlap box), at the cost model's resolution for them alone
-    /// as [`crate::nested_top`] sizes a nested grid's top level; `None`
+    /// as [`crate::nested_top`] sizes a nested grid's top level, at most
+    /// `sub_voxels_per_reference` voxels per primitive; `None`
     /// for a box that is flat or empty, or a grid over the cap.
     fn child_spec(&self, items: &[u32], clip: (DVec3, DVec3)) -> Option<GridSpec> {
         let (triangles, polygons, options) = (self.triangles, self.polygons, self.options);
@@ -213,9 +219,16 @@ impl Cutter<'_> {
             circumference / n as f64,
             &bounds,
         );
+        // Within the memory cap the sub-grids obey (sub-voxels per
+        // reference): a child's voxels cost what sub-voxels cost, and a
+        // wall crossing the voxel (in the box with the cluster) would
+        // otherwise make the model ask for a grid fine enough for the
+        // wall's area over the whole box.
         let uniform = g.dimensions.voxels(options.model.optimum(&g).0);
-        let voxels =
-            (uniform / options.nested.top_coarsening.max(1.0)).clamp(1.0, MAX_CHILD_VOXELS as f64);
+        let cap = options.nested.sub_voxels_per_reference * n as f64;
+        let voxels = (uniform / options.nested.top_coarsening.max(1.0))
+            .min(cap)
+            .clamp(1.0, MAX_CHILD_VOXELS as f64);
         grid_of(g.dimensions, bounds, voxels)
             .ok()
             .filter(|s| s.voxel_count() <= MAX_CHILD_VOXELS)

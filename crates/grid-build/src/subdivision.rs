@@ -67,9 +67,9 @@ pub struct NestedOptions {
     /// the finer cells add (equation (13)'s terms, per voxel), and this
     /// bounds both.
     pub sub_voxels_per_reference: f64,
-    /// A top voxel whose sub-grid would leave more than this many
-    /// references per non-empty sub-voxel on average gets a child grid
-    /// (grid-core's `child`) over its primitives' own box instead ...
+    /// A top voxel whose sub-grid would leave lists longer than this on
+    /// average, weighted by their references (Σ l² / Σ l), gets a child
+    /// grid (grid-core's `child`) over its primitives' own box instead ...
     pub child_list_length: f64,
     /// ... if it lists more than this many primitives.
     pub child_min_primitives: usize,

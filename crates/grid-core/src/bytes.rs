@@ -1,7 +1,7 @@
 //! Serialising a built grid to bytes and back, so a grid baked on a host
 //! can ship to a device that links only grid-core.
 //!
-//! Format (little-endian, version 3):
+//! Format (little-endian, version 4):
 //! ```text
 //! magic "GRIDTRC\0" | version u32 | structure u32 (0 uniform hashed,
 //!             1 uniform dense, 2 nested)
@@ -22,9 +22,25 @@
 //!             size for C cells, `hash::slots_for`; empty slots 0xFFFFFFFF)
 //!   uniform dense:  per-voxel offsets u32×(N+1)
 //!   nested:         per-top-voxel records [first sub-voxel u32,
-//!             subdivision u32]×N (zero for an empty top voxel)
+//!             subdivision u32]×N (zero for an empty top voxel; a voxel
+//!             replaced by a child grid: [child number, 1 << 24])
+//! nested only, the child grids (`child`):
+//!   counts u32: children K, child bit-table words B, child top records W
+//!   child records [min f32×3, max f32×3, resolution u32×3, parent level,
+//!             parent voxel, first bit word, first top record]×K
+//!   child bit tables u32×B | child top records [first u32, subdivision
+//!             u32]×W (each child's, child after child)
 //! checksum u64 (FNV-1a of every byte before it)
 //! ```
+//! The sub-voxels of all levels share the offsets and references: the
+//! top level's first, then each child's, in the children's order. A
+//! child's lists (its cells, their subdivisions) are read from its tables
+//! and the grid rebuilt from them, then its tables compared with the
+//! rebuilt grid's, so a child table is accepted exactly when it is the one
+//! a builder would make. Version 3 is version 4 without the child section
+//! (and so without children), and still loads; the in-place reader
+//! refuses a grid with children for now (load it with
+//! [`Grid::from_bytes`]).
 //! Every section starts at a multiple of 4 bytes, so a grid whose bytes
 //! start 4-byte aligned is read in place ([`crate::GridView::in_place`]) on
 //! a little-endian target: each array of the traced grid is a slice of

@@ -35,7 +35,9 @@
 //!
 //! Module map beyond the paper's mechanisms: `grid` (the [`Grid`] type and
 //! its queries), `lists` and `refs` (the lists as built and as traced),
-//! `uniform` (the structure: bit table, voxel table, walk), `query` (what a
+//! `uniform` (the structure: bit table, voxel table, walk), `nested` (the
+//! adaptive grid) and `child` (its child grids, for a top voxel whose
+//! primitives fill a small part of it), `query` (what a
 //! query does with each voxel), `diagnostic` ([`Grid::walk`]), `validate`
 //! ([`Grid::validate`]), `bytes` (the serialised form), `overlap` (the
 //! exact triangle/box test the builder and `validate` share).

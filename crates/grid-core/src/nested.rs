@@ -37,6 +37,18 @@
 //! `s = d + k·∂` over the `k` sub-walls ahead, so the sub-walk can never
 //! leave the top voxel's sub-grid.
 //!
+//! # Child grids
+//! A top voxel may instead hold a child grid (`child`): a nested grid of
+//! its own over its primitives' tight box, walked when the top walk
+//! reaches the voxel by a set-up (`NextCell::new_within`) that clips the
+//! ray to the child's box *within the voxel's part of the span* and
+//! measures every distance in the top walk's span units. To the queries
+//! the child's voxels are more voxels of the same walk, in ray order
+//! (each one's span clamped to end by the parent voxel's exit, so that
+//! `Nearest` never stops on a hit beyond a voxel the top walk has not
+//! reached), and the signatures work unchanged. The same holds one level
+//! further down, to `MAX_CHILD_DEPTH`.
+//!
 //! Invariants: the top bit table marks exactly the top voxels with a
 //! sub-grid; each top voxel's sub-voxels are `first .. first + 2^(lx+ly+lz)`
 //! of one array of lists; a sub-voxel lists exactly the primitives that
