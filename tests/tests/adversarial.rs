@@ -164,6 +164,10 @@ fn teapot_in_a_stadium() {
     let options = GridOptions {
         memory_budget: budget,
         structure: Structure::Nested,
+        nested: grid_build::NestedOptions {
+            child_grids: true,
+            ..grid_build::NestedOptions::default()
+        },
         ..GridOptions::default()
     };
     let nested = MeshGrid::build(&mesh_of(&tris), "stadium", &options).expect("builds");

@@ -72,6 +72,12 @@ pub struct GridArgs {
     /// primitive a top voxel lists).
     #[arg(long, value_enum, default_value_t = NestedRuleArg::Cost)]
     pub nested_rule: NestedRuleArg,
+    /// Let a nested grid give a top voxel whose primitives fill a small
+    /// part of it a child grid of its own (the teapot in a stadium); off
+    /// by default (docs/analysis.md: on the conference room it cost twice
+    /// the memory).
+    #[arg(long)]
+    pub child_grids: bool,
     /// Grid resolution: auto (the paper's cost model), n (about n³ cubic voxels) or nx,ny,nz
     /// (a nested grid's top level).
     #[arg(long, default_value = "auto")]
@@ -103,6 +109,7 @@ impl GridArgs {
         };
         NestedOptions {
             rule,
+            child_grids: self.child_grids,
             ..NestedOptions::default()
         }
     }

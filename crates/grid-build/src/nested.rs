@@ -186,7 +186,9 @@ impl Cutter<'_> {
             let l = u64::from(l);
             (s + l, q + l * l)
         });
-        count > o.child_min_primitives && squares as f64 > o.child_list_length * sum.max(1) as f64
+        o.child_grids
+            && count > o.child_min_primitives
+            && squares as f64 > o.child_list_length * sum.max(1) as f64
     }
 
     /// The top level of a child grid over `items` inside the overlap box
@@ -452,6 +454,7 @@ mod tests {
             // triangles gets a child grid, down to the deepest level.
             let forced = BuildOptions {
                 nested: crate::NestedOptions {
+                    child_grids: true,
                     child_list_length: 0.0,
                     child_min_primitives: 2,
                     ..options.nested

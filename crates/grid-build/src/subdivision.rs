@@ -67,6 +67,11 @@ pub struct NestedOptions {
     /// the finer cells add (equation (13)'s terms, per voxel), and this
     /// bounds both.
     pub sub_voxels_per_reference: f64,
+    /// Whether top voxels may get child grids at all (off by default: on
+    /// the conference room the rule below gave 286 children, 113.5
+    /// instead of 52.1 bytes per triangle and a 12× longer build; the
+    /// teapot in a stadium is what they are for: `--child-grids`).
+    pub child_grids: bool,
     /// A top voxel whose sub-grid would leave lists longer than this on
     /// average, weighted by their references (Σ l² / Σ l), gets a child
     /// grid (grid-core's `child`) over its primitives' own box instead ...
@@ -82,8 +87,9 @@ impl Default for NestedOptions {
             top_coarsening: 8.0,
             t_sub: 12.0,
             sub_voxels_per_reference: 2.0,
-            child_list_length: 16.0,
-            child_min_primitives: 64,
+            child_grids: false,
+            child_list_length: 64.0,
+            child_min_primitives: 256,
         }
     }
 }
