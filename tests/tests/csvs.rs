@@ -13,14 +13,22 @@
 //!   release). `gridtrace analyze counts --out docs/analysis` regenerates
 //!   all of it.
 //!
-//! Timed CSVs (fig10, fig11, fig12, examples, polygons, auto, calibration)
-//! are not checked: their numbers are measurements of a machine.
+//! - the mechanism experiments' deterministic files (issue 17): `step.csv`
+//!   and `hash.csv` in full, `signatures.csv`'s rows of the four small
+//!   shared scenes (the other four load up to 871k triangles).
+//!
+//! Timed CSVs (fig10, fig11, fig12, examples, polygons, auto, calibration,
+//! and `*_cost.csv`) are not checked: their numbers are measurements of a
+//! machine, and their instruction counts need valgrind and a release build.
 
 #![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
 
-use analysis::{COUNTS_HEADER, Experiment, Options, RULES_HEADER, counts_rows, sheet_csv};
+use analysis::{
+    COUNTS_HEADER, Experiment, HASH_HEADER, Options, RULES_HEADER, SIGNATURES_HEADER, STEP_HEADER,
+    counts_rows, hash_csv, sheet_csv, signatures_rows, step_csv,
+};
 
 /// Rays per set of the committed files: `gridtrace analyze`'s default.
 const RAYS: usize = 16_384;
@@ -117,4 +125,43 @@ fn counts_csv_is_current_on_a_subset() {
     let ours: Vec<&str> = ours.lines().collect();
     assert_eq!(ours.len(), 72);
     assert_eq!(ours, theirs);
+}
+
+/// Both walks' steps, and the rays on which the float walk visits exactly
+/// grid-core's voxels.
+#[test]
+fn step_csv_is_current() {
+    let ours = step_csv().unwrap();
+    assert!(ours.starts_with(STEP_HEADER));
+    assert_eq!(ours, committed("step.csv"));
+}
+
+/// Probes per lookup for both hashes and every load factor swept.
+#[test]
+fn hash_csv_is_current() {
+    let ours = hash_csv().unwrap();
+    assert!(ours.starts_with(HASH_HEADER));
+    assert_eq!(ours, committed("hash.csv"));
+}
+
+/// Tests with the signatures on and off, and the hits compared, on the
+/// small shared scenes.
+#[test]
+fn signatures_csv_is_current_on_the_small_scenes() {
+    let small = [
+        "CornellBox-Original",
+        "CornellBox-Water",
+        "bunny_lowres",
+        "teapot",
+    ];
+    let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared");
+    let ours = signatures_rows(&shared, &small).unwrap();
+    let all = committed("signatures.csv");
+    assert!(all.starts_with(SIGNATURES_HEADER));
+    let theirs: Vec<&str> = all
+        .lines()
+        .filter(|l| small.iter().any(|s| l.starts_with(&format!("{s},"))))
+        .collect();
+    assert_eq!(ours.lines().collect::<Vec<_>>(), theirs);
+    assert!(theirs.iter().all(|l| l.ends_with(",true")));
 }

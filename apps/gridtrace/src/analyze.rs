@@ -3,7 +3,7 @@
 
 use anyhow::{Result, bail};
 
-use crate::cli::{AnalyzeArgs, Figures, Global};
+use crate::cli::{AnalyzeArgs, Figures, Global, HarnessArgs};
 
 /// Runs one experiment (or all of them).
 pub fn run(global: &Global, args: &AnalyzeArgs) -> Result<()> {
@@ -39,4 +39,11 @@ pub fn run(global: &Global, args: &AnalyzeArgs) -> Result<()> {
         }
     };
     Ok(analysis::run(args.experiment, &options, &log)?)
+}
+
+/// One pass of an analysis kernel (`gridtrace harness`), its checksum
+/// printed so that the pass is not optimised away.
+pub fn harness(args: &HarnessArgs) -> Result<()> {
+    println!("{}", analysis::harness(&args.args)?);
+    Ok(())
 }

@@ -53,6 +53,18 @@ pub enum Command {
     Bake(BakeArgs),
     /// Reproduce the paper's analysis (docs/analysis.md): CSV, and figures with the `plots` feature.
     Analyze(AnalyzeArgs),
+    /// One pass of an analysis kernel, for `analyze` to count under
+    /// callgrind (not for people: `analyze step`, `termination` and
+    /// `signatures` run it).
+    #[command(hide = true)]
+    Harness(HarnessArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct HarnessArgs {
+    /// The kernel and its arguments (see `analysis::harness`).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    pub args: Vec<String>,
 }
 
 /// How the grid is built.

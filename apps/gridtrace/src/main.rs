@@ -27,6 +27,7 @@ fn main() -> std::process::ExitCode {
         cli::Command::Info(args) => info::run(&cli.global, args),
         cli::Command::Bake(args) => bake::run(&cli.global, args),
         cli::Command::Analyze(args) => analyze::run(&cli.global, args),
+        cli::Command::Harness(args) => analyze::harness(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -67,6 +67,20 @@ pub enum AnalysisError {
     /// malformed (delete it to calibrate afresh).
     #[error(transparent)]
     Calibration(#[from] grid_build::CalibrationError),
+    /// A harness pass was asked for with arguments it does not take.
+    #[error("harness: {message}")]
+    Harness {
+        /// What was wrong.
+        message: String,
+    },
+    /// A harness pass could not be counted under callgrind.
+    #[error("callgrind on `gridtrace harness {args}`: {message}")]
+    Callgrind {
+        /// The harness arguments.
+        args: String,
+        /// What went wrong (valgrind's stderr, or why it could not run).
+        message: String,
+    },
     /// A calibration measured a constant that is no cost: the machine was
     /// too busy for the fits (nothing is written; run it again).
     #[error(

@@ -15,6 +15,23 @@ pub(crate) fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// The first quartile, the median and the third quartile of `v` (sorting
+/// it; linear interpolation between order statistics); NaN for no values.
+/// The interval every timed comparison of issue 17 is reported with.
+pub(crate) fn quartiles(v: &mut [f64]) -> [f64; 3] {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        let x = q * (v.len() - 1) as f64;
+        let (i, f) = (x.floor() as usize, x - x.floor());
+        let j = (i + 1).min(v.len() - 1);
+        v[i] + f * (v[j] - v[i])
+    };
+    [at(0.25), at(0.5), at(0.75)]
+}
+
 /// Least-squares line y = a + b·x; returns (a, b).
 pub(crate) fn fit_line(points: &[(f64, f64)]) -> (f64, f64) {
     let k = points.len() as f64;
@@ -72,6 +89,14 @@ mod tests {
         assert!(median(&mut []).is_nan());
         // An outlier moves the mean, not the median.
         assert_eq!(median(&mut [1.0, 1e9, 2.0, 3.0, 2.0]), 2.0);
+    }
+
+    #[test]
+    fn quartiles_interpolate_between_order_statistics() {
+        assert_eq!(quartiles(&mut [5.0, 1.0, 4.0, 2.0, 3.0]), [2.0, 3.0, 4.0]);
+        assert_eq!(quartiles(&mut [1.0, 2.0]), [1.25, 1.5, 1.75]);
+        assert_eq!(quartiles(&mut [7.0]), [7.0; 3]);
+        assert!(quartiles(&mut []).iter().all(|q| q.is_nan()));
     }
 
     #[test]

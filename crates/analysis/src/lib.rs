@@ -28,6 +28,9 @@
 //! | `fit` | the median, least squares, power-law exponents |
 //! | `model` | the paper's predictions for a synthetic scene |
 //! | `calibrate`, `fig10`, `scaling` (Figures 11, 12), `examples`, `counts`, `polygons`, `auto` | one experiment each |
+//! | `step`, `signatures`, `hashing`, `termination` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
+//! | `dda` | Amanatides and Woo's float walk, the step's alternative |
+//! | `callgrind`, `harness` | instruction and misprediction counts of one pass, under callgrind |
 //! | `figure`, `plot` | what a figure shows; drawing it (`plots` feature) |
 //! | `context` | an experiment's settings, log and output files |
 //!
@@ -46,14 +49,19 @@
 
 mod auto;
 mod calibrate;
+mod callgrind;
 mod context;
 mod counts;
+mod dda;
 mod error;
 mod examples;
 mod fig10;
 mod figure;
 mod fit;
+mod harness;
+mod hashing;
 mod measure;
+mod mechanism;
 mod model;
 mod optimum;
 #[cfg(feature = "plots")]
@@ -63,11 +71,16 @@ mod rules;
 mod run;
 mod scaling;
 mod sheet;
+mod signatures;
+mod step;
 mod synth;
+mod termination;
 mod terms;
 
 pub use counts::{COUNTS_HEADER, COUNTS_NS, counts_rows};
 pub use error::AnalysisError;
+pub use harness::harness;
+pub use hashing::{HASH_HEADER, hash_csv};
 pub use optimum::{OPTIMUM_HEADER, SLOPES_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
 pub use rules::{BOUNDS_HEADER, RULES_HEADER, pbrt_v2_resolution};
 pub use run::{Experiment, Options, PLOTS, run};
@@ -75,6 +88,8 @@ pub use sheet::{
     SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,
     along_rays, sheet_box, sheet_csv, sheet_laws, sheet_squares,
 };
+pub use signatures::{SIGNATURES_HEADER, signatures_rows};
+pub use step::{STEP_HEADER, step_csv};
 pub use synth::{
     BEAM_DIRECTION, DOT_SIDE, SQUARE_SIDE_AT_MATCH, SQUARES_MATCH_N, SynthScene, WEB_ASPECT,
     parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,

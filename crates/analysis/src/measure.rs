@@ -154,6 +154,51 @@ pub(crate) fn measure_interleaved(grids: &[&Grid], rays: &[Ray], repeats: usize)
     out
 }
 
+/// Times each of `passes` over `items` (rays) in every round, `repeats`
+/// rounds, in turns with the order rotating each round (as
+/// [`measure_interleaved`] times grids), after one warm-up pass of each.
+/// Within a round a pass is timed in chunks of [`TIMING_CHUNK`] items,
+/// each chunk run three times back to back and its fastest kept (on a
+/// loaded machine a pass of milliseconds is preempted; a chunk of tens of
+/// microseconds often is not); the round's time is the sum over chunks.
+/// `result[i][r]` is pass `i`'s ns in round `r`. A pass is called with the
+/// range of items to do and returns a checksum, kept from the optimiser.
+/// For comparisons that are not one grid against another (two walks, two
+/// hash functions): the rounds give the distribution an interval is read
+/// from.
+pub(crate) fn time_in_turns<'a>(
+    passes: &mut [&mut (dyn FnMut(std::ops::Range<usize>) -> u64 + 'a)],
+    items: usize,
+    repeats: usize,
+) -> Vec<Vec<f64>> {
+    const BEST_OF: usize = 3;
+    let mut sink = 0u64;
+    for pass in passes.iter_mut() {
+        sink = sink.wrapping_add(pass(0..items));
+    }
+    let k = passes.len();
+    let mut out = vec![Vec::with_capacity(repeats); k];
+    for round in 0..repeats {
+        for turn in 0..k {
+            let i = (turn + round) % k;
+            let mut total = 0.0;
+            for start in (0..items).step_by(TIMING_CHUNK) {
+                let range = start..(start + TIMING_CHUNK).min(items);
+                let mut best = f64::INFINITY;
+                for _ in 0..BEST_OF {
+                    let t = Instant::now();
+                    sink = sink.wrapping_add(std::hint::black_box(passes[i](range.clone())));
+                    best = best.min(t.elapsed().as_secs_f64() * 1e9);
+                }
+                total += best;
+            }
+            out[i].push(total);
+        }
+    }
+    std::hint::black_box(sink);
+    out
+}
+
 /// The counted pass of [`measure`]: per-ray means of the operations and
 /// of the ray geometry (times left at zero).
 pub(crate) fn counted(grid: &Grid, rays: &[Ray], scratch: &mut Scratch) -> Measure {

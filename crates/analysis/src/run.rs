@@ -7,7 +7,10 @@ use std::str::FromStr;
 use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
-use crate::{auto, counts, examples, fig10, optimum, polygons, rules, scaling, sheet, terms};
+use crate::{
+    auto, counts, examples, fig10, hashing, optimum, polygons, rules, scaling, sheet, signatures,
+    step, termination, terms,
+};
 
 /// Whether this build can draw figures (the crate's `plots` feature).
 pub const PLOTS: bool = cfg!(feature = "plots");
@@ -41,13 +44,22 @@ pub enum Experiment {
     /// `auto`'s choice against simple rules (voxels = N, pbrt-v2's) on
     /// `auto`'s sweep.
     Rules,
+    /// The integer next-cell step against Amanatides and Woo's float step.
+    Step,
+    /// Ray signatures on and off on the shared scenes.
+    Signatures,
+    /// The hash table: probes, λ, `p mod M` against Fibonacci, the bit
+    /// table's saving.
+    Hash,
+    /// Termination by limits (three copies, one loop) or a boundary layer.
+    Termination,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 13] = [
+    pub const ALL: [Experiment; 17] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -60,6 +72,10 @@ impl Experiment {
         Experiment::Optimum,
         Experiment::Terms,
         Experiment::Rules,
+        Experiment::Step,
+        Experiment::Signatures,
+        Experiment::Hash,
+        Experiment::Termination,
         Experiment::All,
     ];
 
@@ -78,12 +94,17 @@ impl Experiment {
             Experiment::Optimum => "optimum",
             Experiment::Terms => "terms",
             Experiment::Rules => "rules",
+            Experiment::Step => "step",
+            Experiment::Signatures => "signatures",
+            Experiment::Hash => "hash",
+            Experiment::Termination => "termination",
             Experiment::All => "all",
         }
     }
 
     /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
-    /// `optimum`, `terms` and `rules` write only CSV).
+    /// `optimum`, `terms`, `rules` and the mechanism experiments write
+    /// only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
             self,
@@ -93,6 +114,10 @@ impl Experiment {
                 | Experiment::Optimum
                 | Experiment::Terms
                 | Experiment::Rules
+                | Experiment::Step
+                | Experiment::Signatures
+                | Experiment::Hash
+                | Experiment::Termination
         )
     }
 
@@ -124,6 +149,18 @@ impl Experiment {
             }
             Experiment::Rules => {
                 "auto's resolution against voxels = N and pbrt-v2's 3*N^(1/3) rule on auto's sweep"
+            }
+            Experiment::Step => {
+                "The integer next-cell step against Amanatides-Woo's float step: instructions, mispredictions, ns per step"
+            }
+            Experiment::Signatures => {
+                "Ray signatures on and off on the shared scenes: tests, instructions and time per ray"
+            }
+            Experiment::Hash => {
+                "The hash table: probes against load factor, p mod M against Fibonacci, bit table + hash against hash only"
+            }
+            Experiment::Termination => {
+                "Termination: limits in three loop copies, in one loop, or a boundary layer of set bits"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -212,6 +249,10 @@ pub fn run(
         Experiment::Optimum => optimum::optimum(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Terms => terms::terms(&ctx, &load_or_calibrate(&ctx)?)?,
         Experiment::Rules => rules::rules(&ctx)?,
+        Experiment::Step => step::step(&ctx)?,
+        Experiment::Signatures => signatures::signatures(&ctx)?,
+        Experiment::Hash => hashing::hashing(&ctx)?,
+        Experiment::Termination => termination::termination(&ctx)?,
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -228,6 +269,10 @@ pub fn run(
             optimum::optimum(&ctx, &cal)?;
             terms::terms(&ctx, &cal)?;
             rules::rules(&ctx)?;
+            step::step(&ctx)?;
+            termination::termination(&ctx)?;
+            hashing::hashing(&ctx)?;
+            signatures::signatures(&ctx)?;
         }
     }
     Ok(())

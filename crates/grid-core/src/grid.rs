@@ -337,6 +337,16 @@ impl<'a> GridView<'a> {
         }
     }
 
+    /// The non-empty voxels' linear indices, increasing (a nested grid's
+    /// top voxels with a sub-grid): the keys of the voxel table, for an
+    /// analysis of the table itself (the analysis crate's hash probes).
+    pub fn non_empty_voxels(&self) -> impl Iterator<Item = usize> + '_ {
+        match &self.voxels {
+            Voxels::Uniform(u) => u.bits().iter_ones(),
+            Voxels::Nested(n) => n.bits().iter_ones(),
+        }
+    }
+
     /// Total number of object references over all voxel lists (the paper's R).
     pub fn references(&self) -> usize {
         self.refs().refs.len()
