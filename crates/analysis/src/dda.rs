@@ -50,23 +50,7 @@ impl FloatDda {
         let (lo, hi) = (spec.bounds().min(), spec.bounds().max());
         let n = spec.resolution();
         let (org, dir) = (ray.origin(), ray.direction());
-        let (mut t0, mut t1) = (f64::from(ray.tmin()), f64::from(ray.tmax()));
-        for a in 0..AXES {
-            if dir[a] == 0.0 {
-                if org[a] < lo[a] || org[a] > hi[a] {
-                    return None;
-                }
-                continue;
-            }
-            let inv = 1.0 / f64::from(dir[a]);
-            let u = (f64::from(lo[a]) - f64::from(org[a])) * inv;
-            let v = (f64::from(hi[a]) - f64::from(org[a])) * inv;
-            t0 = t0.max(u.min(v));
-            t1 = t1.min(u.max(v));
-        }
-        if t0.partial_cmp(&t1).is_none_or(|o| o.is_gt()) {
-            return None;
-        }
+        let (t0, _) = clip(spec, ray)?;
         let strides = [
             spec.linear_index([1, 0, 0]),
             spec.linear_index([0, 1, 0]),
@@ -160,6 +144,29 @@ impl FloatDda {
             steps += 1;
         }
     }
+}
+
+/// The part of `ray` inside `spec`'s box and its `[tmin, tmax]`, as ray
+/// parameters in f64 (the slabs, as grid-core clips), or `None` when it
+/// misses: the set-up of every walk of the analysis.
+pub(crate) fn clip(spec: &GridSpec, ray: &Ray) -> Option<(f64, f64)> {
+    let (lo, hi) = (spec.bounds().min(), spec.bounds().max());
+    let (org, dir) = (ray.origin(), ray.direction());
+    let (mut t0, mut t1) = (f64::from(ray.tmin()), f64::from(ray.tmax()));
+    for a in 0..AXES {
+        if dir[a] == 0.0 {
+            if org[a] < lo[a] || org[a] > hi[a] {
+                return None;
+            }
+            continue;
+        }
+        let inv = 1.0 / f64::from(dir[a]);
+        let u = (f64::from(lo[a]) - f64::from(org[a])) * inv;
+        let v = (f64::from(hi[a]) - f64::from(org[a])) * inv;
+        t0 = t0.max(u.min(v));
+        t1 = t1.min(u.max(v));
+    }
+    (t0.partial_cmp(&t1)?.is_le()).then_some((t0, t1))
 }
 
 /// Whether bit `p` of a bit table of `u32` words is set (grid-core's

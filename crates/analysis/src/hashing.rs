@@ -259,8 +259,8 @@ pub(crate) fn hashing(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
         let variants = [
             ("bit table + fibonacci (grid-core)", 0, true),
             ("bit table + p mod M", 1, true),
-            ("hash only, fibonacci", 0, false),
-            ("hash only, p mod M", 1, false),
+            ("hash only: fibonacci", 0, false),
+            ("hash only: p mod M", 1, false),
         ];
         let mut closures: Vec<Box<Pass<'_>>> = variants
             .iter()

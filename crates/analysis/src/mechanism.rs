@@ -12,6 +12,7 @@ use glam::Vec3;
 use grid_core::Ray;
 
 use crate::AnalysisError;
+use crate::callgrind;
 use crate::fit::{fit_line, quartiles};
 use crate::synth::{BEAM_DIRECTION, RAY_SEED, parallel_rays, random_rays};
 
@@ -42,6 +43,55 @@ pub(crate) fn ray_set(name: &str, count: usize) -> Result<Vec<Ray>, AnalysisErro
             message: format!("no ray set {other:?}: expected inside or beam"),
         }),
     }
+}
+
+/// A walk kernel's harness arguments `VARIANT N RAYS`: the variant (by
+/// its name in `variants`), n, and the ray set of [`MECHANISM_RAYS`] rays.
+pub(crate) fn walk_args<V: Copy>(
+    kernel: &str,
+    args: &[String],
+    variants: &[(V, &str)],
+) -> Result<(V, u32, Vec<Ray>), AnalysisError> {
+    let bad = || {
+        let names: Vec<&str> = variants.iter().map(|v| v.1).collect();
+        AnalysisError::Harness {
+            message: format!(
+                "{kernel} wants {} N inside|beam, not {args:?}",
+                names.join("|")
+            ),
+        }
+    };
+    let [v, n, set] = args else {
+        return Err(bad());
+    };
+    let v = variants.iter().find(|x| x.1 == v).ok_or_else(bad)?.0;
+    let n: u32 = n.parse().map_err(|_| bad())?;
+    Ok((v, n, ray_set(set, MECHANISM_RAYS)?))
+}
+
+/// Per-step counts of a walk kernel's variant on a ray set, by callgrind
+/// at each of [`STEP_NS`] (`steps[k]` the steps at `STEP_NS[k]`), as the
+/// CSV fields `ir_per_step,ir_setup_per_ray,branches_per_step,
+/// mispredicted_per_step,mispredicted_setup_per_ray`.
+pub(crate) fn counted_per_step(
+    kernel: &str,
+    variant: &str,
+    set: &str,
+    steps: &[f64],
+) -> Result<String, AnalysisError> {
+    let (mut ir, mut br, mut bm) = (Vec::new(), Vec::new(), Vec::new());
+    for n in STEP_NS {
+        let c = callgrind::count(&[kernel.into(), variant.into(), n.to_string(), set.into()])?;
+        ir.push(c.ir as f64);
+        br.push(c.branches as f64);
+        bm.push(c.mispredicted as f64);
+    }
+    let (ir_step, ir_setup) = per_step(steps, &ir, MECHANISM_RAYS);
+    let (br_step, _) = per_step(steps, &br, MECHANISM_RAYS);
+    let (bm_step, bm_setup) = per_step(steps, &bm, MECHANISM_RAYS);
+    Ok(format!(
+        "{ir_step:.3},{ir_setup:.1},{br_step:.3},{bm_step:.4},{bm_setup:.3}"
+    ))
 }
 
 /// The slope of `cost` against `steps` (one point per resolution): the

@@ -23,7 +23,8 @@ use crate::dda::{FloatDda, bit};
 use crate::fit::quartiles;
 use crate::measure::time_in_turns;
 use crate::mechanism::{
-    MECHANISM_RAYS, Pass, STEP_NS, ns_per_step_by_round, per_step, ray_set, verdict,
+    MECHANISM_RAYS, Pass, STEP_NS, counted_per_step, ns_per_step_by_round, ray_set, verdict,
+    walk_args,
 };
 use crate::synth::unit_cube;
 
@@ -106,18 +107,8 @@ impl Empty {
 
 /// `gridtrace harness step WALK N RAYS`: one pass of a walk, counted.
 pub(crate) fn harness(args: &[String]) -> Result<u64, AnalysisError> {
-    let bad = || AnalysisError::Harness {
-        message: format!("step wants core|float N inside|beam, not {args:?}"),
-    };
-    let [walk, n, set] = args else {
-        return Err(bad());
-    };
-    let walk = Walk::ALL
-        .into_iter()
-        .find(|w| w.arg() == walk)
-        .ok_or_else(bad)?;
-    let n: u32 = n.parse().map_err(|_| bad())?;
-    let rays = ray_set(set, MECHANISM_RAYS)?;
+    let variants = Walk::ALL.map(|w| (w, w.arg()));
+    let (walk, n, rays) = walk_args("step", args, &variants)?;
     let empty = Empty::new(n)?;
     let mut scratch = Scratch::new();
     Ok(harness_kernel(&mut || {
@@ -250,24 +241,7 @@ pub(crate) fn step(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
         let (rq, v) = verdict(ratios);
         for (w, walk) in Walk::ALL.iter().enumerate() {
             let counts = if counting {
-                let mut ir = Vec::new();
-                let mut br = Vec::new();
-                let mut bm = Vec::new();
-                for n in STEP_NS {
-                    let c = callgrind::count(&[
-                        "step".into(),
-                        walk.arg().into(),
-                        n.to_string(),
-                        set.into(),
-                    ])?;
-                    ir.push(c.ir as f64);
-                    br.push(c.branches as f64);
-                    bm.push(c.mispredicted as f64);
-                }
-                let (ir_step, ir_setup) = per_step(&steps, &ir, MECHANISM_RAYS);
-                let (br_step, _) = per_step(&steps, &br, MECHANISM_RAYS);
-                let (bm_step, bm_setup) = per_step(&steps, &bm, MECHANISM_RAYS);
-                format!("{ir_step:.3},{ir_setup:.1},{br_step:.3},{bm_step:.4},{bm_setup:.3}")
+                counted_per_step("step", walk.arg(), set, &steps)?
             } else {
                 ",,,,".to_owned()
             };

@@ -20,11 +20,12 @@ use grid_core::{FRACTION_BITS, GridSpec, Ray};
 use crate::AnalysisError;
 use crate::callgrind::{self, harness_kernel};
 use crate::context::Ctx;
-use crate::dda::bit;
+use crate::dda::{bit, clip};
 use crate::fit::quartiles;
 use crate::measure::time_in_turns;
 use crate::mechanism::{
-    MECHANISM_RAYS, Pass, STEP_NS, ns_per_step_by_round, per_step, ray_set, verdict,
+    MECHANISM_RAYS, Pass, STEP_NS, counted_per_step, ns_per_step_by_round, ray_set, verdict,
+    walk_args,
 };
 use crate::synth::unit_cube;
 
@@ -64,8 +65,8 @@ impl Termination {
 
     fn name(self) -> &'static str {
         match self {
-            Termination::ThreeCopies => "limits, three copies of the loop (paper, grid-core)",
-            Termination::OneLoop => "limits, one loop with three tests",
+            Termination::ThreeCopies => "limits: three copies of the loop (paper; grid-core)",
+            Termination::OneLoop => "limits: one loop with three tests",
             Termination::Boundary => "boundary layer of set bits",
         }
     }
@@ -101,23 +102,7 @@ impl IntWalk {
         let (lo, hi) = (spec.bounds().min(), spec.bounds().max());
         let n = spec.resolution();
         let (org, dir) = (ray.origin(), ray.direction());
-        let (mut t0, mut t1) = (f64::from(ray.tmin()), f64::from(ray.tmax()));
-        for a in 0..3 {
-            if dir[a] == 0.0 {
-                if org[a] < lo[a] || org[a] > hi[a] {
-                    return None;
-                }
-                continue;
-            }
-            let inv = 1.0 / f64::from(dir[a]);
-            let u = (f64::from(lo[a]) - f64::from(org[a])) * inv;
-            let v = (f64::from(hi[a]) - f64::from(org[a])) * inv;
-            t0 = t0.max(u.min(v));
-            t1 = t1.min(u.max(v));
-        }
-        if t0.partial_cmp(&t1).is_none_or(|o| o.is_gt()) {
-            return None;
-        }
+        let (t0, t1) = clip(spec, ray)?;
         let inv_span = if t1 > t0 { 1.0 / (t1 - t0) } else { f64::MAX };
         let stride = strides(n.map(|n| n + 2 * pad));
         let mut w = IntWalk {
@@ -379,20 +364,8 @@ impl Tables {
 
 /// `gridtrace harness termination VARIANT N RAYS`.
 pub(crate) fn harness(args: &[String]) -> Result<u64, AnalysisError> {
-    let bad = || AnalysisError::Harness {
-        message: format!(
-            "termination wants three-copies|one-loop|boundary N inside|beam, not {args:?}"
-        ),
-    };
-    let [t, n, set] = args else {
-        return Err(bad());
-    };
-    let t = Termination::ALL
-        .into_iter()
-        .find(|v| v.arg() == t)
-        .ok_or_else(bad)?;
-    let n: u32 = n.parse().map_err(|_| bad())?;
-    let rays = ray_set(set, MECHANISM_RAYS)?;
+    let variants = Termination::ALL.map(|t| (t, t.arg()));
+    let (t, n, rays) = walk_args("termination", args, &variants)?;
     let tables = Tables::new(n)?;
     Ok(harness_kernel(&mut || tables.pass(t, &rays)))
 }
@@ -402,7 +375,7 @@ pub(crate) fn termination(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     ctx.log("termination: limits in three copies, in one loop, and a boundary layer");
     let counting = callgrind::available();
     let mut csv = String::from(
-        "rays,termination,steps_per_ray_n64,ir_per_step,ir_setup_per_ray,branches_per_step,mispredicted_per_step,ns_per_step_q1,ns_per_step_median,ns_per_step_q3,over_three_copies_q1,over_three_copies_median,over_three_copies_q3,verdict_three_copies_cheaper\n",
+        "rays,termination,steps_per_ray_n64,ir_per_step,ir_setup_per_ray,branches_per_step,mispredicted_per_step,mispredicted_setup_per_ray,ns_per_step_q1,ns_per_step_median,ns_per_step_q3,over_three_copies_q1,over_three_copies_median,over_three_copies_q3,verdict_three_copies_cheaper\n",
     );
     let tables: Vec<Tables> = STEP_NS
         .iter()
@@ -431,24 +404,9 @@ pub(crate) fn termination(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
             .collect();
         for (i, t) in Termination::ALL.iter().enumerate() {
             let counts = if counting {
-                let (mut ir, mut br, mut bm) = (Vec::new(), Vec::new(), Vec::new());
-                for n in STEP_NS {
-                    let c = callgrind::count(&[
-                        "termination".into(),
-                        t.arg().into(),
-                        n.to_string(),
-                        set.into(),
-                    ])?;
-                    ir.push(c.ir as f64);
-                    br.push(c.branches as f64);
-                    bm.push(c.mispredicted as f64);
-                }
-                let (ir_step, ir_setup) = per_step(&steps[i], &ir, MECHANISM_RAYS);
-                let (br_step, _) = per_step(&steps[i], &br, MECHANISM_RAYS);
-                let (bm_step, _) = per_step(&steps[i], &bm, MECHANISM_RAYS);
-                format!("{ir_step:.3},{ir_setup:.1},{br_step:.3},{bm_step:.4}")
+                counted_per_step("termination", t.arg(), set, &steps[i])?
             } else {
-                ",,,".to_owned()
+                ",,,,".to_owned()
             };
             let q = quartiles(&mut per_round[i].clone());
             let ratios: Vec<f64> = per_round[i]
