@@ -375,7 +375,7 @@ pub(crate) fn termination(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     ctx.log("termination: limits in three copies, in one loop, and a boundary layer");
     let counting = callgrind::available();
     let mut csv = String::from(
-        "rays,termination,steps_per_ray_n64,ir_per_step,ir_setup_per_ray,branches_per_step,mispredicted_per_step,mispredicted_setup_per_ray,ns_per_step_q1,ns_per_step_median,ns_per_step_q3,over_three_copies_q1,over_three_copies_median,over_three_copies_q3,verdict_three_copies_cheaper\n",
+        "rays,termination,steps_per_ray_n64,ir_per_step,ir_setup_per_ray,branches_per_step,mispredicted_per_step,ns_per_step_q1,ns_per_step_median,ns_per_step_q3,over_three_copies_q1,over_three_copies_median,over_three_copies_q3,verdict_three_copies_cheaper\n",
     );
     let tables: Vec<Tables> = STEP_NS
         .iter()
@@ -404,9 +404,13 @@ pub(crate) fn termination(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
             .collect();
         for (i, t) in Termination::ALL.iter().enumerate() {
             let counts = if counting {
-                counted_per_step("termination", t.arg(), set, &steps[i])?
+                // The set-up's mispredictions (the last field) are §1's
+                // question, not this one's.
+                let c = counted_per_step("termination", t.arg(), set, &steps[i])?;
+                c.rsplit_once(',')
+                    .map_or(c.clone(), |(head, _)| head.to_owned())
             } else {
-                ",,,,".to_owned()
+                ",,,".to_owned()
             };
             let q = quartiles(&mut per_round[i].clone());
             let ratios: Vec<f64> = per_round[i]
