@@ -374,7 +374,15 @@ pub(crate) fn intersect(ray: &ShearedRay, v: &[Vec3; 3], tmin: f32, tmax: f32) -
             }
         }
     }
-    intersect_exact(ray, v, [x, y], e, tmin, tmax)
+    // The exact signs decide only whether the line meets the triangle; a
+    // plane t outside [tmin, tmax] rejects it whatever they say, and it is
+    // the t `accept` would report. So the cheap test goes first: a shadow
+    // ray that ends on an edge (a point light at the centre of a quad
+    // light, on its diagonal) would otherwise pay the exact path for a
+    // triangle beyond its end (the Cornell box: 19% of a frame's
+    // instructions).
+    let t = plane_t(ray, v).filter(|&t| in_range(t, tmin, tmax))?;
+    intersect_exact(ray, v, [x, y], e, t)
 }
 
 /// The first half of [`intersect`] for four triangles at once, one per
@@ -452,8 +460,9 @@ pub(crate) fn candidate_lanes(v: [[Vec4; 4]; 3], box_bound: Vec4, sigma: Vec4) -
 }
 
 /// The exact decision, for a triangle some edge function of which lies
-/// within its error bound of zero (or det is not finite): all three signs
-/// from `exact::edge_side`, then t, u and v as the fast path gives them.
+/// within its error bound of zero (or det is not finite), whose plane t
+/// (already in range) is `t`: all three signs from `exact::edge_side`,
+/// then u and v as the fast path gives them.
 #[cold]
 #[inline(never)]
 fn intersect_exact(
@@ -461,8 +470,7 @@ fn intersect_exact(
     v: &[Vec3; 3],
     sheared: [Vec4; 2],
     e: Vec4,
-    tmin: f32,
-    tmax: f32,
+    t: f32,
 ) -> Option<TriHit> {
     // U, V, W: edges v1→v2, v2→v0, v0→v1 (see `intersect`).
     let side = |p: usize, q: usize| exact::edge_side(ray.origin, ray.dir, v[p], v[q]);
@@ -475,7 +483,7 @@ fn intersect_exact(
         return None;
     }
     let (u, w) = barycentrics(sheared, e, &sides);
-    accept(ray, v, u, w, tmin, tmax)
+    Some(TriHit { t, u, v: w })
 }
 
 /// u and v of a hit the exact signs put inside, computed as they were
@@ -520,19 +528,31 @@ fn barycentrics(sheared: [Vec4; 2], e: Vec4, sides: &[Side; 3]) -> (f32, f32) {
 /// zero area, which never hits.
 #[inline]
 fn accept(ray: &ShearedRay, v: &[Vec3; 3], u: f32, w: f32, tmin: f32, tmax: f32) -> Option<TriHit> {
+    let t = plane_t(ray, v)?;
+    in_range(t, tmin, tmax).then_some(TriHit { t, u, v: w })
+}
+
+/// The t at which the ray meets the triangle's plane, as [`accept`]
+/// reports it, or `None` for a zero-area triangle or a ray parallel to the
+/// plane.
+#[inline]
+fn plane_t(ray: &ShearedRay, v: &[Vec3; 3]) -> Option<f32> {
     let v0 = v[0].as_dvec3();
     let n = (v[1].as_dvec3() - v0).cross(v[2].as_dvec3() - v0);
     let denom = n.dot(ray.dir.as_dvec3());
     if n == DVec3::ZERO || denom == 0.0 {
         return None;
     }
-    let t = (n.dot(v0 - ray.origin.as_dvec3()) / denom) as f32;
-    // The reported t is what must lie in [tmin, tmax]. The comparison is
-    // total_cmp's, in which -0.0 < +0.0: a surface a hair behind the origin
-    // (t rounding to -0.0) is not taken for one at tmin = 0. A NaN or
-    // infinite t is no point on the ray.
-    let in_range = t.total_cmp(&tmin).is_ge() && t.total_cmp(&tmax).is_le();
-    (t.is_finite() && in_range).then_some(TriHit { t, u, v: w })
+    Some((n.dot(v0 - ray.origin.as_dvec3()) / denom) as f32)
+}
+
+/// Whether a reported t lies in `[tmin, tmax]`. The comparison is
+/// total_cmp's, in which -0.0 < +0.0: a surface a hair behind the origin
+/// (t rounding to -0.0) is not taken for one at tmin = 0. A NaN or
+/// infinite t is no point on the ray.
+#[inline]
+fn in_range(t: f32, tmin: f32, tmax: f32) -> bool {
+    t.is_finite() && t.total_cmp(&tmin).is_ge() && t.total_cmp(&tmax).is_le()
 }
 
 /// True when the triangle has exactly zero area (cross product of edges is
