@@ -17,15 +17,38 @@ fn bits(h: Option<Hit>) -> Option<(u32, u32, u32, u32)> {
 
 /// Checks both packet queries against the single-ray ones on `rays`.
 fn same_as_single(grid: &Grid, rays: &[Ray]) -> Result<(), TestCaseError> {
-    let mut scratch = Scratch::new();
+    same_with(grid, rays, &mut Scratch::new())
+}
+
+/// [`same_as_single`] with the caller's scratch.
+fn same_with(grid: &Grid, rays: &[Ray], scratch: &mut Scratch) -> Result<(), TestCaseError> {
     let mut hits = vec![None; rays.len()];
-    grid.closest_hits(rays, &mut hits, &mut scratch);
+    grid.closest_hits(rays, &mut hits, scratch);
     let mut occluded = vec![false; rays.len()];
-    grid.any_hits(rays, &mut occluded, &mut scratch);
+    grid.any_hits(rays, &mut occluded, scratch);
     for (i, ray) in rays.iter().enumerate() {
-        let alone = grid.closest_hit(ray, &mut scratch);
+        let alone = grid.closest_hit(ray, scratch);
         prop_assert_eq!(bits(hits[i]), bits(alone), "ray {} {:?}", i, ray);
-        prop_assert_eq!(occluded[i], grid.any_hit(ray, &mut scratch), "ray {}", i);
+        prop_assert_eq!(occluded[i], grid.any_hit(ray, scratch), "ray {}", i);
+    }
+    Ok(())
+}
+
+/// The packet queries called a tile of 16 rays at a time, as the renderer
+/// calls them, with one scratch that alternates between `grids` (it keeps
+/// the packet's lanes from call to call): every answer is still the
+/// single ray's on its grid.
+fn same_in_tiles(grids: [&Grid; 2], rays: &[Ray]) -> Result<(), TestCaseError> {
+    let mut scratch = Scratch::new();
+    for (n, tile) in rays.chunks(16).enumerate() {
+        let order = if n % 2 == 0 {
+            grids
+        } else {
+            [grids[1], grids[0]]
+        };
+        for grid in order {
+            same_with(grid, tile, &mut scratch)?;
+        }
     }
     Ok(())
 }
@@ -104,9 +127,15 @@ proptest! {
         let layout = if dense { Layout::Dense } else { Layout::Hashed };
         let structure = if nested { Structure::Nested } else { Structure::Uniform };
         let options = BuildOptions { layout, structure, ..BuildOptions::default() };
+        let other = BuildOptions {
+            structure: if nested { Structure::Uniform } else { Structure::Nested },
+            ..options
+        };
+        let second = build_grid(tris.clone(), vec![], spec, &other).expect("grid");
         let grid = build_grid(tris, vec![], spec, &options).expect("grid");
         let rays = packet_rays(eye, look, spread, shadow, bounds);
         same_as_single(&grid, &rays)?;
+        same_in_tiles([&grid, &second], &rays)?;
     }
 }
 

@@ -56,6 +56,7 @@ use crate::query::Hit;
 use crate::ray::Ray;
 use crate::scratch::Scratch;
 use crate::spec::GridSpec;
+use crate::traverse::{max, min};
 use crate::triangle::{self, ShearedRay, TriHit};
 use crate::uniform::Uniform;
 
@@ -179,28 +180,32 @@ impl Frame {
     /// single-ray path without setting up a walk.
     fn narrow(&self, rays: &[Ray], k: [usize; 3]) -> bool {
         let inv = (self.inv_cell * DVec3::from_array(self.fine)).to_array();
-        let ka = k[2];
-        let range = |f: &dyn Fn(&Ray) -> f64| {
-            let (lo, hi) = rays
-                .iter()
-                .map(f)
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-                    (lo.min(x), hi.max(x))
-                });
-            (lo, hi)
-        };
-        let at = |v: Vec3, a: usize| f64::from(v.to_array()[a]) * inv[a];
-        let (a_lo, a_hi) = range(&|r| at(r.origin(), ka));
+        let [kx, ky, ka] = k;
+        // One pass over the rays: the ranges of the origin on ka, kx, ky
+        // (in cells) and of the slopes of kx and ky against ka.
+        let (mut lo, mut hi) = ([f64::INFINITY; 5], [f64::NEG_INFINITY; 5]);
+        for r in rays {
+            let (o, d) = (r.origin().to_array(), r.direction().to_array());
+            let at = |v: &[f32; 3], a: usize| f64::from(v[a]) * inv[a];
+            let da = at(&d, ka);
+            let x = [
+                at(&o, ka),
+                at(&o, kx),
+                at(&o, ky),
+                at(&d, kx) / da,
+                at(&d, ky) / da,
+            ];
+            for n in 0..5 {
+                lo[n] = min(lo[n], x[n]);
+                hi[n] = max(hi[n], x[n]);
+            }
+        }
+        let depth = self.n[ka] as f64 * self.fine[ka];
         let width = |n: usize| {
-            let (o_lo, o_hi) = range(&|r| at(r.origin(), n));
-            let (s_lo, s_hi) = range(&|r| at(r.direction(), n) / at(r.direction(), ka));
-            let steep = s_lo.abs().max(s_hi.abs());
-            (o_hi - o_lo)
-                + (s_hi - s_lo) * self.n[ka] as f64 * self.fine[ka]
-                + steep * (a_hi - a_lo)
-                + 1.0
+            let steep = lo[n + 2].abs().max(hi[n + 2].abs());
+            (hi[n] - lo[n]) + (hi[n + 2] - lo[n + 2]) * depth + steep * (hi[0] - lo[0]) + 1.0
         };
-        width(k[0]) * width(k[1]) <= NARROW_CELLS
+        width(1) * width(2) <= NARROW_CELLS
     }
 
     /// Whether at least half of these runs of rays pass [`Frame::narrow`]
@@ -219,29 +224,34 @@ impl Frame {
         2 * narrow >= all
     }
 
-    /// A lane for `ray`, clipped to the box as the single-ray walk clips
-    /// it; `Alone` if it misses (the single-ray query then decides).
-    fn lane(&self, ray: &Ray, sheared: ShearedRay, k: [usize; 3]) -> Lane {
-        let (org, dir) = (ray.origin().as_dvec3(), ray.direction().as_dvec3());
+    /// Sets `lane` up for `ray`, clipped to the box as the single-ray walk
+    /// clips it; `Alone` if it misses (the single-ray query then decides).
+    /// Written in place: a lane is a few hundred bytes.
+    #[inline]
+    fn set_lane(&self, lane: &mut Lane, ray: &Ray, sheared: ShearedRay, k: [usize; 3]) {
+        let (oa, da) = (ray.origin().to_array(), ray.direction().to_array());
         let (lo, hi) = (self.min.to_array(), self.max.to_array());
-        let (oa, da) = (org.to_array(), dir.to_array());
+        let (base, inv) = (lo, self.inv_cell.to_array());
         let mut t0 = f64::from(ray.tmin());
         let mut t1 = f64::from(ray.tmax());
         let mut inside = true;
+        let (mut o, mut c) = ([0.0; 3], [0.0; 3]);
         for a in 0..3 {
-            if da[a] == 0.0 {
-                inside &= oa[a] >= lo[a] && oa[a] <= hi[a];
+            let (oa, da) = (f64::from(oa[a]), f64::from(da[a]));
+            if da == 0.0 {
+                inside &= oa >= lo[a] && oa <= hi[a];
             } else {
-                let ta = (lo[a] - oa[a]) / da[a];
-                let tb = (hi[a] - oa[a]) / da[a];
-                t0 = t0.max(ta.min(tb));
-                t1 = t1.min(ta.max(tb));
+                let ta = (lo[a] - oa) / da;
+                let tb = (hi[a] - oa) / da;
+                t0 = max(t0, min(ta, tb));
+                t1 = min(t1, max(ta, tb));
             }
+            o[a] = (oa - base[a]) * inv[a];
+            c[a] = da * inv[a];
         }
-        let o = ((org - self.min) * self.inv_cell).to_array();
-        let c = (dir * self.inv_cell).to_array();
         let [kx, ky, ka] = k;
-        let slice = |x: f64| x.clamp(0.0, (self.n[ka] - 1) as f64) as i64;
+        let top = (self.n[ka] - 1) as f64;
+        let slice = |x: f64| min(max(x, 0.0), top) as i64;
         let hits_box = inside && t0 <= t1;
         let (pa0, pa1) = (o[ka] + c[ka] * t0, o[ka] + c[ka] * t1);
         let (first, last) = if hits_box {
@@ -249,32 +259,32 @@ impl Frame {
         } else {
             (0, 0)
         };
-        let slope = [kx, ky].map(|b| c[b] / c[ka]);
-        Lane {
-            sheared,
-            tmin: ray.tmin(),
-            tmax: ray.tmax(),
-            best: None,
-            tie: false,
-            hit: false,
-            fate: if hits_box { Fate::Active } else { Fate::Alone },
-            o: o[ka],
-            c: c[ka],
-            from: pa0.min(pa1),
-            to: pa0.max(pa1),
-            offset: [0, 1].map(|i| o[k[i]] - slope[i] * o[ka]),
-            slope,
-            first,
-            last,
-        }
+        let slope = [c[kx] / c[ka], c[ky] / c[ka]];
+        lane.sheared = sheared;
+        lane.tmin = ray.tmin();
+        lane.tmax = ray.tmax();
+        lane.best = None;
+        lane.tie = false;
+        lane.hit = false;
+        lane.fate = if hits_box { Fate::Active } else { Fate::Alone };
+        lane.o = o[ka];
+        lane.c = c[ka];
+        lane.from = min(pa0, pa1);
+        lane.to = max(pa0, pa1);
+        lane.offset = [o[kx] - slope[0] * o[ka], o[ky] - slope[1] * o[ka]];
+        lane.slope = slope;
+        lane.first = first;
+        lane.last = last;
     }
 }
 
-/// A packet's walk over one grid: its lanes and what the walk reads.
-struct Packet<'a> {
-    grid: &'a Grid,
-    level: Level<'a>,
-    frame: &'a Frame,
+/// A packet's rays: their lanes and what they share. Kept in the caller's
+/// [`Scratch`] between calls of the packet queries and refilled in place
+/// ([`Packet::load`]): the lanes are kilobytes, which a packet set up anew
+/// or returned by value per call would copy (the renderer calls once per
+/// tile of 4 × 4 pixels; the copies were the largest item of its profile).
+#[derive(Clone, Debug)]
+pub(crate) struct PacketLanes {
     lanes: [Lane; PACKET_RAYS],
     /// The lane constants of each group of four rays.
     groups: [RayLanes4; GROUPS],
@@ -284,6 +294,14 @@ struct Packet<'a> {
     k: [usize; 3],
     /// The rays still walking, a bit each.
     active: u32,
+}
+
+/// A packet's walk over one grid: its lanes and what the walk reads.
+struct Packet<'a> {
+    grid: &'a Grid,
+    level: Level<'a>,
+    frame: &'a Frame,
+    s: alloc::boxed::Box<PacketLanes>,
 }
 
 /// The packet's rays as one frustum in grid space: every ray's kx and ky
@@ -353,65 +371,116 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
 }
 
 impl<'a> Packet<'a> {
-    /// The packet of `rays` (at most [`PACKET_RAYS`]), or `None` when they
-    /// cannot be walked together (their axis permutations differ).
-    fn new(grid: &'a Grid, level: Level<'a>, frame: &'a Frame, rays: &[Ray]) -> Option<Packet<'a>> {
-        let first = rays.first()?;
+    /// The packet for a call of the packet queries, with the lanes the
+    /// scratch keeps (or new ones, on a scratch's first call), to be
+    /// [`Packet::load`]ed; [`Packet::finish`] gives them back.
+    fn reuse(
+        grid: &'a Grid,
+        level: Level<'a>,
+        frame: &'a Frame,
+        scratch: &mut Scratch,
+        ray: &Ray,
+    ) -> Packet<'a> {
+        let s = scratch.packet.take().unwrap_or_else(|| {
+            let sheared = ShearedRay::new(ray.origin(), ray.direction());
+            let k = sheared.lane_constants().3;
+            let mut lane = Lane {
+                sheared,
+                tmin: 0.0,
+                tmax: 0.0,
+                best: None,
+                tie: false,
+                hit: false,
+                fate: Fate::Done,
+                o: 0.0,
+                c: 0.0,
+                from: 0.0,
+                to: 0.0,
+                offset: [0.0; 2],
+                slope: [0.0; 2],
+                first: 0,
+                last: 0,
+            };
+            frame.set_lane(&mut lane, ray, sheared, k);
+            lane.fate = Fate::Done;
+            alloc::boxed::Box::new(PacketLanes {
+                lanes: [lane; PACKET_RAYS],
+                groups: [RayLanes4::new([&sheared; 4]); GROUPS],
+                beam: Beam::empty(),
+                k,
+                active: 0,
+            })
+        });
+        Packet {
+            grid,
+            level,
+            frame,
+            s,
+        }
+    }
+
+    /// Gives the lanes back to the scratch for the next call.
+    fn finish(self, scratch: &mut Scratch) {
+        scratch.packet = Some(self.s);
+    }
+
+    /// Fills the packet with `rays` (at most [`PACKET_RAYS`]); false when
+    /// they cannot be walked together (judged too wide, or their axis
+    /// permutations differ), and the packet is then to be ignored.
+    fn load(&mut self, rays: &[Ray]) -> bool {
+        let Some(first) = rays.first() else {
+            return false;
+        };
+        let frame = self.frame;
         // The width estimate first, from the first ray's axes alone: a
         // packet judged wide costs only this before its rays go alone.
         let k = ShearedRay::new(first.origin(), first.direction())
             .lane_constants()
             .3;
         if !frame.narrow(rays, k) {
-            return None;
+            return false;
         }
         let (min, max) = (frame.min.as_vec3(), frame.max.as_vec3());
-        let sheared: [ShearedRay; PACKET_RAYS] = core::array::from_fn(|i| {
+        self.s.k = k;
+        self.s.active = 0;
+        for i in 0..PACKET_RAYS {
             let r = rays.get(i).unwrap_or(first);
-            ShearedRay::within(r.origin(), r.direction(), min, max)
-        });
-        if sheared.iter().any(|s| s.lane_constants().3 != k) {
-            return None;
-        }
-        let lanes: [Lane; PACKET_RAYS] = core::array::from_fn(|i| {
-            let mut lane = frame.lane(rays.get(i).unwrap_or(first), sheared[i], k);
+            let sheared = ShearedRay::within(r.origin(), r.direction(), min, max);
+            if sheared.lane_constants().3 != k {
+                return false;
+            }
+            let lane = &mut self.s.lanes[i];
+            frame.set_lane(lane, r, sheared, k);
             if i >= rays.len() {
                 lane.fate = Fate::Done;
             }
-            lane
-        });
-        let groups = core::array::from_fn(|g| {
-            let l = &sheared[g * 4..g * 4 + 4];
-            RayLanes4::new([&l[0], &l[1], &l[2], &l[3]])
-        });
+            self.s.active |= u32::from(lane.fate == Fate::Active) << i;
+        }
+        for g in 0..GROUPS {
+            let l = &self.s.lanes[g * 4..g * 4 + 4];
+            self.s.groups[g] =
+                RayLanes4::new([&l[0].sheared, &l[1].sheared, &l[2].sheared, &l[3].sheared]);
+        }
         let permuted = |v: Vec3| {
             let a = v.to_array();
             [a[k[0]], a[k[1]], a[k[2]]]
         };
-        let beam = Beam::new(
+        match Beam::new(
             (0..PACKET_RAYS)
                 .map(|i| rays.get(i).unwrap_or(first))
                 .map(|r| (permuted(r.origin()), permuted(r.direction()))),
-        )?;
-        let active = lanes
-            .iter()
-            .enumerate()
-            .fold(0, |m, (i, l)| m | u32::from(l.fate == Fate::Active) << i);
-        Some(Packet {
-            grid,
-            level,
-            frame,
-            lanes,
-            groups,
-            beam,
-            k,
-            active,
-        })
+        ) {
+            Some(beam) => {
+                self.s.beam = beam;
+                true
+            }
+            None => false,
+        }
     }
 
     /// The frustum of the active rays.
     fn frustum(&self) -> Frustum {
-        let reference = self.lanes[0].o;
+        let reference = self.s.lanes[0].o;
         let mut f = Frustum {
             reference,
             offset: [[f64::INFINITY, f64::NEG_INFINITY]; 2],
@@ -419,8 +488,8 @@ impl<'a> Packet<'a> {
             from: f64::INFINITY,
             to: f64::NEG_INFINITY,
         };
-        for i in bits(self.active) {
-            let l = &self.lanes[i];
+        for i in bits(self.s.active) {
+            let l = &self.s.lanes[i];
             for n in 0..2 {
                 let offset = l.offset[n] + l.slope[n] * reference;
                 f.offset[n] = [f.offset[n][0].min(offset), f.offset[n][1].max(offset)];
@@ -435,19 +504,19 @@ impl<'a> Packet<'a> {
     /// Ray `i`'s walk ends: `fate` is `Done` or `Alone`.
     #[inline]
     fn retire(&mut self, i: usize, fate: Fate) {
-        self.lanes[i].fate = fate;
-        self.active &= !(1 << i);
+        self.s.lanes[i].fate = fate;
+        self.s.active &= !(1 << i);
     }
 
     /// Walks the slices (Wald et al. 2006, §4: the frustum's cells slice
     /// by slice along the dominant axis) until every ray is done, testing
     /// the triangles of each slice's cells against the active rays.
     fn walk<const ANY: bool>(&mut self, scratch: &mut Scratch) {
-        let [kb, kc, ka] = self.k;
-        if self.active == 0 {
+        let [kb, kc, ka] = self.s.k;
+        if self.s.active == 0 {
             return;
         }
-        let forward = self.lanes[0].c > 0.0;
+        let forward = self.s.lanes[0].c > 0.0;
         let step = if forward { 1 } else { -1 };
         // From the first slice any ray enters to the last any leaves.
         let init = if forward {
@@ -455,8 +524,8 @@ impl<'a> Packet<'a> {
         } else {
             (i64::MIN, i64::MAX)
         };
-        let (mut j, end) = bits(self.active)
-            .map(|i| (self.lanes[i].first, self.lanes[i].last))
+        let (mut j, end) = bits(self.s.active)
+            .map(|i| (self.s.lanes[i].first, self.s.lanes[i].last))
             .fold(init, |(j, end), (first, last)| {
                 if forward {
                     (j.min(first), end.max(last))
@@ -472,12 +541,12 @@ impl<'a> Packet<'a> {
             // part of the slice along ka, on kx and ky.
             let (wall_lo, wall_hi) = (j as f64, (j + 1) as f64);
             let (lo, hi) = (f.from.max(wall_lo), f.to.min(wall_hi));
-            let in_slice = if lo <= hi { self.active } else { 0 };
+            let in_slice = if lo <= hi { self.s.active } else { 0 };
             let (b0, b1) = cell_range(f.across(0, lo, hi), top_b);
             let (c0, c1) = cell_range(f.across(1, lo, hi), top_c);
             if in_slice != 0 {
                 if (b1 - b0 + 1) * (c1 - c0 + 1) > WIDE_CELLS {
-                    for i in bits(self.active) {
+                    for i in bits(self.s.active) {
                         self.retire(i, Fate::Alone);
                     }
                     return;
@@ -501,19 +570,19 @@ impl<'a> Packet<'a> {
                         self.nested_slice::<ANY>(n, j, rect, (lo, hi), &f, scratch);
                     }
                 }
-                if ANY && self.active == 0 {
+                if ANY && self.s.active == 0 {
                     return;
                 }
                 // Retire the rays that leave the grid in this slice, and
                 // those whose nearest hit lies before its far wall.
                 let far = if forward { wall_hi } else { wall_lo };
-                for i in bits(self.active & in_slice) {
-                    if j == self.lanes[i].last || self.found_before(i, far, forward) {
+                for i in bits(self.s.active & in_slice) {
+                    if j == self.s.lanes[i].last || self.found_before(i, far, forward) {
                         self.retire(i, Fate::Done);
                     }
                 }
             }
-            if j == end || self.active == 0 {
+            if j == end || self.s.active == 0 {
                 return;
             }
             j += step;
@@ -525,7 +594,7 @@ impl<'a> Packet<'a> {
     #[inline]
     fn cell<const ANY: bool>(&mut self, refs: &[u32], scratch: &mut Scratch) {
         let triangles = self.grid.triangles();
-        let [kx, ky, kz] = self.k;
+        let [kx, ky, kz] = self.s.k;
         let mut signatures = scratch.triangles.for_ray();
         for &id in refs {
             if signatures.check(id as usize, || ()).1 {
@@ -536,19 +605,19 @@ impl<'a> Packet<'a> {
                 let a: &[f32; 3] = p.as_ref();
                 [a[kx], a[ky], a[kz]]
             });
-            if self.beam.culls(&v) {
+            if self.s.beam.culls(&v) {
                 continue;
             }
-            let active = self.active;
+            let active = self.s.active;
             for g in 0..GROUPS {
-                let mut lanes = self.groups[g].candidates(&v) & (active >> (4 * g)) & 0b1111;
+                let mut lanes = self.s.groups[g].candidates(&v) & (active >> (4 * g)) & 0b1111;
                 while lanes != 0 {
                     let i = 4 * g + lanes.trailing_zeros() as usize;
                     lanes &= lanes - 1;
                     self.test::<ANY>(i, tri, id);
                 }
             }
-            if ANY && self.active == 0 {
+            if ANY && self.s.active == 0 {
                 return;
             }
         }
@@ -559,7 +628,7 @@ impl<'a> Packet<'a> {
     /// with [`DONE_MARGIN`] to spare.
     #[inline]
     fn found_before(&self, i: usize, far: f64, forward: bool) -> bool {
-        let l = &self.lanes[i];
+        let l = &self.s.lanes[i];
         l.best.is_some() && {
             let at = l.o + l.c * f64::from(l.tmax);
             let spare = DONE_MARGIN + DONE_RELATIVE * (at - l.o).abs();
@@ -595,7 +664,7 @@ impl<'a> Packet<'a> {
         f: &Frustum,
         scratch: &mut Scratch,
     ) {
-        let [kb, kc, ka] = self.k;
+        let [kb, kc, ka] = self.s.k;
         let s = self.frame.strides;
         let base = j as usize * s[ka];
         let words = n.bits().words();
@@ -612,7 +681,7 @@ impl<'a> Packet<'a> {
                     if n.top(p).pad != 0 {
                         // A child grid: the packet's rays go alone
                         // (correct and simple; packets could walk it).
-                        for i in bits(self.active) {
+                        for i in bits(self.s.active) {
                             self.retire(i, Fate::Alone);
                         }
                         return;
@@ -634,7 +703,7 @@ impl<'a> Packet<'a> {
             ((lo - j as f64) * slabs, (hi - j as f64) * slabs),
             slabs - 1.0,
         );
-        let forward = self.lanes[0].c > 0.0;
+        let forward = self.s.lanes[0].c > 0.0;
         for k in 0..=last - first {
             let slab = if forward { first + k } else { last - k };
             for c in cells.iter_mut() {
@@ -644,18 +713,18 @@ impl<'a> Packet<'a> {
                 if js != c.4 {
                     c.4 = js;
                     self.sub_slice::<ANY>(n, c.0, [c.1, c.2, j], js, range, f, scratch);
-                    if ANY && self.active == 0 {
+                    if ANY && self.s.active == 0 {
                         return;
                     }
                 }
             }
             let far = j as f64 + (if forward { slab + 1 } else { slab }) as f64 / slabs;
-            for i in bits(self.active) {
+            for i in bits(self.s.active) {
                 if self.found_before(i, far, forward) {
                     self.retire(i, Fate::Done);
                 }
             }
-            if self.active == 0 {
+            if self.s.active == 0 {
                 return;
             }
         }
@@ -676,7 +745,7 @@ impl<'a> Packet<'a> {
         f: &Frustum,
         scratch: &mut Scratch,
     ) {
-        let [kb, kc, ka] = self.k;
+        let [kb, kc, ka] = self.s.k;
         let top = n.top(p);
         let l = top.log2;
         // The sub-voxel strides of the real axes, as `SubGrid::cell_of`
@@ -700,7 +769,7 @@ impl<'a> Packet<'a> {
                 let list = n.list(sub);
                 if !list.is_empty() {
                     self.cell::<ANY>(&n.refs().refs[list], scratch);
-                    if ANY && self.active == 0 {
+                    if ANY && self.s.active == 0 {
                         return;
                     }
                 }
@@ -711,7 +780,7 @@ impl<'a> Packet<'a> {
     /// The full test of triangle `id` for ray `i`.
     #[inline]
     fn test<const ANY: bool>(&mut self, i: usize, tri: &[Vec3; 3], id: u32) {
-        let l = &mut self.lanes[i];
+        let l = &mut self.s.lanes[i];
         let Some(h) = triangle::intersect(&l.sheared, tri, l.tmin, l.tmax) else {
             return;
         };
@@ -811,20 +880,27 @@ impl Grid {
         // every SAMPLE_STRIDE-th run. When most runs would go alone anyway,
         // every ray does, without a width test each (a run judged wide
         // costs its test on top of its rays' single-ray queries).
+        // A call of a few packets (the renderer's, a tile's rays at a time)
+        // skips it: each packet's own test decides at the same cost.
         let level = level.filter(|_| {
-            frame
-                .as_ref()
-                .is_some_and(|f| f.mostly_narrow(rays.chunks(PACKET_RAYS).step_by(SAMPLE_STRIDE)))
+            rays.len() <= PACKET_RAYS * SAMPLE_STRIDE
+                || frame.as_ref().is_some_and(|f| {
+                    f.mostly_narrow(rays.chunks(PACKET_RAYS).step_by(SAMPLE_STRIDE))
+                })
         });
+        let mut packet = match (level, &frame, rays.first()) {
+            (Some(l), Some(f), Some(first)) => Some(Packet::reuse(self, l, f, scratch, first)),
+            _ => None,
+        };
         for (n, chunk) in rays.chunks(PACKET_RAYS).enumerate() {
-            let packet = match (level, &frame) {
-                (Some(l), Some(f)) if chunk.len() > 1 => Packet::new(self, l, f, chunk),
+            let walked = match packet.as_mut() {
+                Some(p) if chunk.len() > 1 => p.load(chunk).then_some(p),
                 _ => None,
             };
-            match packet {
-                Some(mut packet) => {
+            match walked {
+                Some(packet) => {
                     packet.walk::<ANY>(scratch);
-                    for (i, lane) in packet.lanes.iter().take(chunk.len()).enumerate() {
+                    for (i, lane) in packet.s.lanes.iter().take(chunk.len()).enumerate() {
                         answer(n * PACKET_RAYS + i, self, Some(lane), scratch);
                     }
                 }
@@ -834,6 +910,9 @@ impl Grid {
                     }
                 }
             }
+        }
+        if let Some(packet) = packet {
+            packet.finish(scratch);
         }
     }
 }

@@ -105,6 +105,20 @@ const BEAM_MARGIN: f32 = 1e-5;
 const BEAM_FLOOR: f32 = 1e-30;
 
 impl Beam {
+    /// A beam that culls nothing, for a packet not yet loaded.
+    pub(crate) fn empty() -> Beam {
+        let (zero, inf) = (Vec4::ZERO, Vec4::INFINITY);
+        Beam {
+            c: [zero; 3],
+            s_lo: [-inf; 2],
+            s_hi: [inf; 2],
+            a_lo: [-inf; 2],
+            a_hi: [inf; 2],
+            s_abs: [inf; 2],
+            a_abs: [inf; 2],
+        }
+    }
+
     /// The beam of rays with these origins and directions (on the axes kx,
     /// ky, kz; `d[2]` non-zero).
     pub(crate) fn new(rays: impl Iterator<Item = ([f32; 3], [f32; 3])> + Clone) -> Option<Beam> {

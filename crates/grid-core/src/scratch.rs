@@ -6,6 +6,7 @@
 //! threads trace one grid at once without locks.
 
 use crate::mailbox::{Mailbox, SignatureRecord};
+use crate::packet::PacketLanes;
 use crate::polygon::PlaneHit;
 use crate::stats::Stats;
 
@@ -19,6 +20,8 @@ pub struct ScratchView<'b> {
     pub(crate) triangles: Mailbox<'b, ()>,
     pub(crate) polygons: Mailbox<'static, Option<PlaneHit>>,
     pub(crate) stats: Stats,
+    /// The packet queries' lanes, kept between calls (`packet`).
+    pub(crate) packet: Option<alloc::boxed::Box<PacketLanes>>,
 }
 
 /// Scratch state that owns its records: what a host thread uses.
@@ -43,6 +46,7 @@ impl<'b> ScratchView<'b> {
             triangles: Mailbox::borrowing(records),
             polygons: Mailbox::default(),
             stats: Stats::default(),
+            packet: None,
         }
     }
 

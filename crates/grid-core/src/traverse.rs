@@ -45,15 +45,15 @@ const Z: usize = 2;
 
 /// The larger of `a` and `b`; `a` when `b` is NaN. One instruction (maxsd
 /// in f64), where `f64::max`'s NaN rules take several: the set-up runs once
-/// per ray.
+/// per ray (and a packet's once per lane).
 #[inline(always)]
-fn max<R: PartialOrd>(a: R, b: R) -> R {
+pub(crate) fn max<R: PartialOrd>(a: R, b: R) -> R {
     if b > a { b } else { a }
 }
 
 /// The smaller of `a` and `b`; `a` when `b` is NaN (see [`max`]).
 #[inline(always)]
-fn min<R: PartialOrd>(a: R, b: R) -> R {
+pub(crate) fn min<R: PartialOrd>(a: R, b: R) -> R {
     if b < a { b } else { a }
 }
 
