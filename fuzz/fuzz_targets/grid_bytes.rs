@@ -11,7 +11,7 @@
 //! agrees with brute force over its triangles. The same bytes read in
 //! place (`GridView::in_place`, from an aligned copy) must be accepted
 //! exactly when `from_bytes` accepts them (unless the grid has polygons or
-//! child grids or is version 2, which the view refuses, or is over the fuzzer's memory
+//! is version 2, which the view refuses, or is over the fuzzer's memory
 //! limit, which only `from_bytes` has), and then trace every ray as the
 //! loaded grid does and write the same bytes back.
 
@@ -54,7 +54,7 @@ fuzz_target!(|data: &[u8]| {
     let version_2 = bytes.get(8..12) == Some(&2u32.to_le_bytes()[..]);
     match (&loaded, &view) {
         (Ok(g), Err(e)) => assert!(
-            version_2 || !g.polygons().is_empty() || g.child_grids() > 0,
+            version_2 || !g.polygons().is_empty(),
             "from_bytes accepts what in_place refuses: {e}"
         ),
         (Err(GridError::OverBudget { .. }), _) | (Err(_), Err(_)) | (Ok(_), Ok(_)) => {}

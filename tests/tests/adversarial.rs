@@ -186,6 +186,20 @@ fn teapot_in_a_stadium() {
     let loaded = Grid::from_bytes(&bytes).expect("loads");
     assert_eq!(loaded.child_grids(), nested.grid.child_grids());
     assert_eq!(assert_agrees(&loaded, &rays, "loaded stadium"), hits);
+    let words: Vec<u32> = bytes
+        .chunks_exact(4)
+        .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+        .collect();
+    let view = grid_core::GridView::in_place(bytemuck::cast_slice(&words)).expect("in place");
+    assert_eq!(view.child_grids(), nested.grid.child_grids());
+    assert_eq!(view.to_bytes(), bytes);
+    let (mut s, mut t) = (Scratch::new(), Scratch::new());
+    for ray in &rays {
+        assert_eq!(
+            view.closest_hit(ray, &mut s),
+            loaded.closest_hit(ray, &mut t)
+        );
+    }
 }
 
 #[test]

@@ -46,13 +46,32 @@ fn fix_checksum(bytes: &mut [u8]) {
     }
 }
 
-fn build(tris: Vec<[Vec3; 3]>, res: [u32; 3], structure: Structure, layout: Layout) -> Grid {
+/// What a test grid is: its structure and layout, and whether (nested)
+/// child grids are forced on every top voxel of more than two triangles.
+type Kind = (Structure, Layout, bool);
+
+fn build(tris: Vec<[Vec3; 3]>, res: [u32; 3], (structure, layout, children): Kind) -> Grid {
     let bounds = grid_bounds(&tris, &[]).expect("a non-empty scene has a box");
     let spec = GridSpec::new(bounds, res).expect("spec");
+    let defaults = BuildOptions::default();
     let options = BuildOptions {
         structure,
         layout,
-        ..BuildOptions::default()
+        nested: grid_build::NestedOptions {
+            child_grids: children,
+            child_list_length: if children {
+                0.0
+            } else {
+                defaults.nested.child_list_length
+            },
+            child_min_primitives: if children {
+                2
+            } else {
+                defaults.nested.child_min_primitives
+            },
+            ..defaults.nested
+        },
+        ..defaults
     };
     build_grid(tris, vec![], spec, &options).expect("build")
 }
@@ -74,11 +93,12 @@ fn triangles() -> impl Strategy<Value = Vec<[Vec3; 3]>> {
     )
 }
 
-fn kind() -> impl Strategy<Value = (Structure, Layout)> {
+fn kind() -> impl Strategy<Value = Kind> {
     prop_oneof![
-        Just((Structure::Uniform, Layout::Hashed)),
-        Just((Structure::Uniform, Layout::Dense)),
-        Just((Structure::Nested, Layout::Dense)),
+        Just((Structure::Uniform, Layout::Hashed, false)),
+        Just((Structure::Uniform, Layout::Dense, false)),
+        Just((Structure::Nested, Layout::Dense, false)),
+        Just((Structure::Nested, Layout::Dense, true)),
     ]
 }
 
@@ -123,11 +143,11 @@ proptest! {
     fn a_view_answers_as_the_grid(
         tris in triangles(),
         res in (1u32..10, 1u32..10, 1u32..10),
-        (structure, layout) in kind(),
+        kind in kind(),
         points in proptest::collection::vec((v3(), v3()), 48),
         short in 0usize..3,
     ) {
-        let grid = build(tris, [res.0, res.1, res.2], structure, layout);
+        let grid = build(tris, [res.0, res.1, res.2], kind);
         let words = aligned(&grid.to_bytes());
         let bytes = as_bytes(&words);
         let view = GridView::in_place(bytes).expect("a baked grid reads in place");
@@ -149,12 +169,12 @@ proptest! {
     fn malformed_bytes_are_refused_alike(
         tris in triangles(),
         res in (1u32..6, 1u32..6, 1u32..6),
-        (structure, layout) in kind(),
+        kind in kind(),
         flip in any::<prop::sample::Index>(), bit in 0u8..8,
         cut in any::<prop::sample::Index>(), cutting in any::<bool>(),
         points in proptest::collection::vec((v3(), v3()), 16),
     ) {
-        let grid = build(tris, [res.0, res.1, res.2], structure, layout);
+        let grid = build(tris, [res.0, res.1, res.2], kind);
         let mut bytes = grid.to_bytes();
         if cutting {
             // Whole words, so that the view sees the cut and not the
@@ -182,7 +202,7 @@ fn cube_grid(structure: Structure, layout: Layout) -> Grid {
         [Vec3::ZERO, Vec3::X, Vec3::Y],
         [Vec3::Z, Vec3::X + Vec3::Z, Vec3::ONE],
     ];
-    build(tris, [3, 2, 2], structure, layout)
+    build(tris, [3, 2, 2], (structure, layout, false))
 }
 
 fn message(e: GridError) -> String {
@@ -242,4 +262,72 @@ fn polygons_and_version_2_are_refused_with_a_reason() {
     assert!(message(err).contains("bake the grid again"));
     let old = Grid::from_bytes(&v2).expect("from_bytes reads version 2");
     assert_eq!(old.to_bytes(), v3);
+}
+
+/// A nested grid with child grids (forced on every top voxel of more than
+/// two triangles, so several levels deep) reads in place: the same bytes
+/// back, the same counts, the same answers as the grid; and a child
+/// record, a child's bit table or a child's top record changed (the
+/// checksum made right again) is refused by both readers.
+#[test]
+fn child_grids_read_in_place() {
+    // Small triangles crowded into one corner of a large box.
+    let mut tris = vec![[
+        Vec3::ZERO,
+        Vec3::new(8.0, 0.0, 0.0),
+        Vec3::new(0.0, 8.0, 8.0),
+    ]];
+    let mut rng = protocol::SplitMix64::new(7);
+    for _ in 0..300 {
+        let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 0.5;
+        let d = |r: &mut protocol::SplitMix64| {
+            Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) * 0.05
+        };
+        tris.push([c, c + d(&mut rng), c + d(&mut rng)]);
+    }
+    let grid = build(tris, [2, 2, 2], (Structure::Nested, Layout::Dense, true));
+    assert!(
+        grid.child_grids() >= 2,
+        "{} child grids",
+        grid.child_grids()
+    );
+    let bytes = grid.to_bytes();
+    let words = aligned(&bytes);
+    let view = GridView::in_place(as_bytes(&words)).expect("a grid with children reads in place");
+    assert_eq!(view.to_bytes(), bytes);
+    assert_eq!(view.child_grids(), grid.child_grids());
+    assert_eq!(view.references(), grid.references());
+    view.validate().expect("the view passes validation");
+    let mut rng = protocol::SplitMix64::new(11);
+    let points: Vec<(Vec3, Vec3)> = (0..400)
+        .map(|_| {
+            let mut p = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            (p(), p() * 0.5)
+        })
+        .collect();
+    same_answers(&grid, &view, &points, grid.triangles().len()).expect("same answers");
+    // A word changed: every one of the last thousand before the checksum
+    // (the child section: counts, records, bit tables, top records, and
+    // the top level's tables before it) and every seventh elsewhere. Both
+    // readers refuse it, or both accept it and trace alike.
+    let body = bytes.len() - 8;
+    let tail = body.saturating_sub(4000);
+    let positions = (0..tail).step_by(28).chain((tail..body).step_by(4));
+    let mut refused = 0;
+    for at in positions {
+        let mut bad = bytes.clone();
+        bad[at] ^= 0x11;
+        fix_checksum(&mut bad);
+        let words = aligned(&bad);
+        match (Grid::from_bytes(&bad), GridView::in_place(as_bytes(&words))) {
+            (Err(_), Err(_)) => refused += 1,
+            (Ok(owned), Ok(view)) => same_answers(&owned, &view, &points, 0).expect("alike"),
+            (o, v) => panic!(
+                "byte {at}: from_bytes {:?} but in_place {:?}",
+                o.err(),
+                v.err()
+            ),
+        }
+    }
+    assert!(refused > 0);
 }

@@ -38,9 +38,9 @@
 //! and the grid rebuilt from them, then its tables compared with the
 //! rebuilt grid's, so a child table is accepted exactly when it is the one
 //! a builder would make. Version 3 is version 4 without the child section
-//! (and so without children), and still loads; the in-place reader
-//! refuses a grid with children for now (load it with
-//! [`Grid::from_bytes`]).
+//! (and so without children), and still loads. The in-place reader checks
+//! a grid with children by the same rules without rebuilding it
+//! (`view_children`).
 //! Every section starts at a multiple of 4 bytes, so a grid whose bytes
 //! start 4-byte aligned is read in place ([`crate::GridView::in_place`]) on
 //! a little-endian target: each array of the traced grid is a slice of
@@ -72,7 +72,10 @@ use crate::child::{ChildRecord, NestedChild};
 use crate::error::GridError;
 use crate::grid::{Grid, GridView, Voxels, check_primitives};
 use crate::hash::{DenseIndex, VoxelHash, slots_for};
-use crate::lists::{Layout, NestedLists, VoxelLists, check_nested_lists, check_voxel_lists};
+use crate::lists::{
+    Layout, NestedLists, VoxelLists, check_children, check_nested_lists, check_sub_lists,
+    check_voxel_lists, count_subs,
+};
 use crate::nested::{Nested, Top, tops_of};
 use crate::polygon::Polygon;
 use crate::refs::POLYGON_REF;
@@ -455,14 +458,7 @@ fn tables<'b>(
     at: usize,
 ) -> Result<Tables<'b>, GridError> {
     let voxels = h.spec.voxel_count();
-    let (bits, rest) = words.split_at(words_for(voxels).min(words.len()));
-    if !bit_words(voxels, cells).eq(bits.iter().copied()) {
-        return Err(bad(
-            "the bit table does not mark exactly the listed voxels",
-            at,
-        ));
-    }
-    let bits = BitTable::borrowed(bits);
+    let (bits, rest) = top_bits(h, words, cells, at)?;
     let at = at + 4 * words_for(voxels);
     match h.code {
         UNIFORM_HASHED => {
@@ -483,12 +479,34 @@ fn tables<'b>(
             let tops: &[Top] = bytemuck::try_cast_slice(rest)
                 .map_err(|_| bad("the top-voxel records are cut short", at))?;
             let log2 = |k: usize| unpack(log2[k]).unwrap_or_default();
-            if tops.len() != voxels || !tops_of(voxels, cells, log2).eq(tops.iter().copied()) {
+            if tops.len() != voxels
+                || !tops_of(voxels, cells, log2, |_| None, 0).eq(tops.iter().copied())
+            {
                 return Err(bad("the top-voxel records are not the lists'", at));
             }
             Ok(Tables::Nested(bits, tops))
         }
     }
+}
+
+/// The top level's bit table at the start of the traced tables `words`
+/// (at byte `at`), checked to mark exactly the listed `cells`, and the
+/// words after it.
+fn top_bits<'b>(
+    h: &Header,
+    words: &'b [u32],
+    cells: &[u32],
+    at: usize,
+) -> Result<(BitTable<'b>, &'b [u32]), GridError> {
+    let voxels = h.spec.voxel_count();
+    let (bits, rest) = words.split_at(words_for(voxels).min(words.len()));
+    if !bit_words(voxels, cells).eq(bits.iter().copied()) {
+        return Err(bad(
+            "the bit table does not mark exactly the listed voxels",
+            at,
+        ));
+    }
+    Ok((BitTable::borrowed(bits), rest))
 }
 
 /// The children's lists as the stored child tables give them (each
@@ -669,12 +687,7 @@ pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
         ));
     }
     let [t, p, v, c, refs, ids, subs] = h.counts.map(|n| n as usize);
-    if h.children != [0; 3] {
-        return Err(bad(
-            "a grid with child grids cannot be read in place yet; load it with Grid::from_bytes",
-            HEADER_BYTES,
-        ));
-    }
+    let [k, cb, ct] = h.children.map(|n| n as usize);
     if p != 0 || v != 0 {
         return Err(bad(
             "a grid with polygons cannot be read in place (their cell records are derived when loading); load it with Grid::from_bytes",
@@ -703,7 +716,13 @@ pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
     let offsets = take(if h.code == NESTED { subs + 1 } else { c + 1 });
     let list_refs = take(refs);
     let table = take(h.table_words as usize);
-    let tables_at = bytes.len() - 8 - 4 * table.len();
+    // Version 4's nested grids end with the child section (`read`).
+    let sectioned = h.version == VERSION && h.code == NESTED;
+    let counts = take(if sectioned { 3 } else { 0 });
+    let children_at =
+        bytes.len() - 8 - 4 * (counts.len() + RECORD_WORDS as usize * k + cb + 2 * ct);
+    let section = (take(RECORD_WORDS as usize * k), take(cb), take(2 * ct));
+    let tables_at = children_at - 4 * table.len();
 
     check_primitives(&h.spec, triangles, &[])?;
     if h.code == NESTED {
@@ -711,8 +730,10 @@ pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
             let at = HEADER_BYTES + 4 * (9 * t + ids.len() + c + k);
             return Err(bad("a subdivision word with its top byte set", at));
         }
-        let unpacked = log2.iter().map(|&w| unpack(w).unwrap_or_default());
-        check_nested_lists(cells, unpacked, offsets, list_refs, |_| {})?;
+        if k == 0 {
+            let unpacked = log2.iter().map(|&w| unpack(w).unwrap_or_default());
+            check_nested_lists(cells, unpacked, offsets, list_refs, |_| {})?;
+        }
     } else {
         check_voxel_lists(cells, offsets, list_refs)?;
     }
@@ -722,6 +743,11 @@ pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
             what: "references",
             count: list_refs.len() as u64,
         });
+    }
+    if k != 0 {
+        let at = (tables_at, children_at);
+        let voxels = view_children(&h, [cells, log2, offsets, list_refs], table, section, at)?;
+        return Ok(GridView::borrowed(triangles, ids, voxels));
     }
     let voxels = match tables(&h, table, cells, log2, offsets, tables_at)? {
         Tables::Hashed(bits, hash) => {
@@ -747,4 +773,121 @@ pub(crate) fn view(bytes: &[u8]) -> Result<GridView<'_>, GridError> {
         )),
     };
     Ok(GridView::borrowed(triangles, ids, voxels))
+}
+
+/// The voxels of a nested grid with child grids, read in place: accepted
+/// exactly when [`read`] accepts them (it rebuilds the grid from the lists
+/// and compares every table with the rebuilt grid's), here by the same
+/// checks on the stored arrays: `NestedLists::with_children`'s on the
+/// lists, `Nested::new`'s on the children, and each table against the one
+/// `Nested::new` derives, record by record and voxel by voxel. Only the
+/// children's cell lists and the top level's subdivisions are allocated
+/// (the children's cells are their bit tables' set bits); the lists, the
+/// references and every table stay in `bytes`.
+fn view_children<'b>(
+    h: &Header,
+    [cells, log2, offsets, refs]: [&'b [u32]; 4],
+    table: &'b [u32],
+    (records, bits, tops): (&'b [u32], &'b [u32], &'b [u32]),
+    (tables_at, children_at): (usize, usize),
+) -> Result<Voxels<'b>, GridError> {
+    let not_a_tree = || {
+        bad(
+            "the child tables are not a tree of child grids",
+            children_at,
+        )
+    };
+    let not_the_lists = || bad("the child tables are not the lists'", children_at);
+    let children = child_lists(records, bits, tops).ok_or_else(not_a_tree)?;
+    let top_log2: Vec<[u8; 3]> = log2
+        .iter()
+        .map(|&w| unpack(w).unwrap_or_default())
+        .collect();
+    // The lists, as `NestedLists::with_children` checks them.
+    let marks = check_children(cells, &top_log2, &children)?;
+    let levels = || {
+        core::iter::once((cells, &top_log2[..]))
+            .chain(children.iter().map(|c| (&c.cells[..], &c.log2[..])))
+    };
+    // The first sub-voxel of each level (they are numbered on through
+    // the levels).
+    let mut subs = 0u64;
+    let mut starts = Vec::with_capacity(children.len() + 1);
+    for (level, (lc, ll)) in levels().enumerate() {
+        starts.push(subs as u32);
+        let marked = |cell: u32| marks.binary_search(&(level as u32, cell)).is_ok();
+        count_subs(lc, ll.iter().copied(), marked, &mut subs, |_| {})?;
+    }
+    check_sub_lists(subs, offsets, refs)?;
+    // The children, as `Nested::new` checks them.
+    for child in &children {
+        let parent = match child.parent {
+            0 => h.spec,
+            p => children[p as usize - 1].spec,
+        };
+        crate::child::check_inside(&parent, child.cell, &child.spec)?;
+        check_in_range(&child.spec, &child.cells, &[], 0)?;
+    }
+    // The records `Nested::new` writes: each child's box, resolution,
+    // parent, and where its tables start in the arenas.
+    let stored: &[ChildRecord] = bytemuck::try_cast_slice(records).map_err(|_| not_a_tree())?;
+    let (mut w, mut t) = (0usize, 0usize);
+    for (child, record) in children.iter().zip(stored) {
+        let b = child.spec.bounds();
+        let made = ChildRecord {
+            min: b.min().to_array(),
+            max: b.max().to_array(),
+            resolution: child.spec.resolution(),
+            parent: child.parent,
+            cell: child.cell,
+            bits: w as u32,
+            tops: t as u32,
+        };
+        if *record != made {
+            return Err(not_the_lists());
+        }
+        w += words_for(child.spec.voxel_count());
+        t += child.spec.voxel_count();
+    }
+    let voxels = h.spec.voxel_count();
+    let (top_bits, rest) = top_bits(h, table, cells, tables_at)?;
+    // Every level's top records: a cell's first sub-voxel (numbered on
+    // through the levels) and subdivision, or the mark of the child that
+    // replaces it; zero elsewhere.
+    let top_tops: &[Top] = bytemuck::try_cast_slice(rest)
+        .map_err(|_| bad("the top-voxel records are cut short", tables_at))?;
+    let child_tops: &[Top] = bytemuck::try_cast_slice(tops).map_err(|_| not_a_tree())?;
+    let mut replaced: Vec<(u32, u32, u32)> = (children.iter().enumerate())
+        .map(|(k, c)| (c.parent, c.cell, k as u32))
+        .collect();
+    replaced.sort_unstable();
+    for (level, (lc, ll)) in levels().enumerate() {
+        let (n, stored, at) = match level {
+            0 => (voxels, top_tops, tables_at),
+            k => {
+                let r = stored[k - 1];
+                let n = children[k - 1].spec.voxel_count();
+                let level_tops = child_tops.get(r.tops as usize..r.tops as usize + n);
+                (n, level_tops.ok_or_else(not_a_tree)?, children_at)
+            }
+        };
+        let child = |c: u32| {
+            let key = (level as u32, c);
+            (replaced.binary_search_by(|&(lv, cell, _)| (lv, cell).cmp(&key)))
+                .ok()
+                .map(|i| replaced[i].2)
+        };
+        let made = tops_of(n, lc, |i| ll[i], child, starts[level]);
+        if stored.len() != n || !made.eq(stored.iter().copied()) {
+            return Err(bad("the top-voxel records are not the lists'", at));
+        }
+    }
+    Ok(Voxels::Nested(Nested::borrowed(
+        h.spec,
+        top_bits,
+        top_tops,
+        (stored, bits, child_tops),
+        offsets,
+        refs,
+    )))
 }

@@ -157,7 +157,9 @@ impl Grid {
 impl<'a> GridView<'a> {
     /// The grid [`Grid::to_bytes`] wrote, read in place: nothing is copied
     /// or allocated, every array of the grid is a slice of `bytes`, so a
-    /// device can trace a grid that lies in flash. The bytes are checked as
+    /// device can trace a grid that lies in flash (a nested grid with child
+    /// grids allocates, while it is checked, its children's cell lists and
+    /// one subdivision per top cell; its arrays still stay in `bytes`). The bytes are checked as
     /// [`Grid::from_bytes`] checks them (every malformed byte string is an
     /// error, in time linear in its length) and must also be 4-byte
     /// aligned (embed them with an alignment: `include_bytes!` alone

@@ -124,20 +124,31 @@ fn typical_subdivision(bits: &BitTable<'_>, tops: &[Top]) -> [f64; 3] {
     sum.map(|s| libm::exp2(s as f64 / count.max(1) as f64))
 }
 
-/// The top-voxel records of the nested lists `cells`, `log2` (checked:
-/// one subdivision per cell), one per top voxel, as [`Nested::new`] makes
-/// them, one at a time: so that a borrowed table can be checked without
-/// allocating. Each cell's sub-voxels follow the previous cell's.
+/// The top-voxel records of one level's nested lists `cells`, `log2`
+/// (checked: one subdivision per cell), one per voxel, as [`Nested::new`]
+/// makes them, one at a time: so that a borrowed table can be checked
+/// without allocating. Each cell's sub-voxels follow the previous cell's,
+/// from sub-voxel `first`; a cell that `child` names a child grid for
+/// holds that child's mark instead, and no sub-voxels.
 pub(crate) fn tops_of<'l>(
     voxels: usize,
     cells: &'l [u32],
     log2: impl Fn(usize) -> [u8; 3] + 'l,
+    child: impl Fn(u32) -> Option<u32> + 'l,
+    mut first: u32,
 ) -> impl Iterator<Item = Top> + 'l {
     let mut next = 0usize;
-    let mut first = 0u32;
     (0..voxels).map(move |p| match cells.get(next) {
         Some(&c) if c as usize == p => {
             let l = log2(next);
+            next += 1;
+            if let Some(k) = child(c) {
+                return Top {
+                    first: k,
+                    log2: [0; 3],
+                    pad: 1,
+                };
+            }
             let top = Top {
                 first,
                 log2: l,
@@ -147,7 +158,6 @@ pub(crate) fn tops_of<'l>(
             // arithmetic is made total anyway, so no input can panic here.
             let subs = u32::from(l[0]) + u32::from(l[1]) + u32::from(l[2]);
             first = first.wrapping_add(1u32.checked_shl(subs).unwrap_or(0));
-            next += 1;
             top
         }
         _ => Top::default(),
