@@ -17,6 +17,10 @@
 //!   and `hash.csv` in full, `signatures.csv`'s rows of the four small
 //!   shared scenes (the other four load up to 871k triangles).
 //!
+//! - the experiments of issue 17's last parts: `three.csv` and `edges.csv`
+//!   in full (edges: every count, and that both tracers found the same
+//!   hit on every ray), `threads.csv`'s rows of the two small scenes.
+//!
 //! Timed CSVs (fig10, fig11, fig12, examples, polygons, auto, calibration,
 //! and `*_cost.csv`) are not checked: their numbers are measurements of a
 //! machine, and their instruction counts need valgrind and a release build.
@@ -26,8 +30,9 @@
 use std::path::{Path, PathBuf};
 
 use analysis::{
-    COUNTS_HEADER, Experiment, HASH_HEADER, Options, RULES_HEADER, SIGNATURES_HEADER, STEP_HEADER,
-    counts_rows, hash_csv, sheet_csv, signatures_rows, step_csv,
+    COUNTS_HEADER, EDGES_HEADER, Experiment, HASH_HEADER, Options, RULES_HEADER, SIGNATURES_HEADER,
+    STEP_HEADER, THREADS_HEADER, THREE_HEADER, counts_rows, edges_csv, hash_csv, sheet_csv,
+    signatures_rows, step_csv, threads_rows, three_csv,
 };
 
 /// Rays per set of the committed files: `gridtrace analyze`'s default.
@@ -158,6 +163,43 @@ fn signatures_csv_is_current_on_the_small_scenes() {
     let ours = signatures_rows(&shared, &small).unwrap();
     let all = committed("signatures.csv");
     assert!(all.starts_with(SIGNATURES_HEADER));
+    let theirs: Vec<&str> = all
+        .lines()
+        .filter(|l| small.iter().any(|s| l.starts_with(&format!("{s},"))))
+        .collect();
+    assert_eq!(ours.lines().collect::<Vec<_>>(), theirs);
+    assert!(theirs.iter().all(|l| l.ends_with(",true")));
+}
+
+/// The voxels a ray meets its struck square in, n·side up to 32, and the
+/// infinite plane's limit.
+#[test]
+fn three_csv_is_current() {
+    let ours = three_csv(&["beam", "inside"]).unwrap();
+    assert!(ours.starts_with(THREE_HEADER));
+    assert_eq!(ours, committed("three.csv"));
+}
+
+/// Edge tests of grid-core's subsets and of the all-edges baseline, and
+/// the hits of both compared on every ray (the last field: 0 rays differ).
+#[test]
+fn edges_csv_is_current() {
+    let ours = edges_csv(&|_, _| true).unwrap();
+    assert!(ours.starts_with(EDGES_HEADER));
+    assert_eq!(ours.lines().count(), 1 + 2 * 7 * 3);
+    assert!(ours.lines().skip(1).all(|l| l.ends_with(",0")), "{ours}");
+    assert_eq!(ours, committed("edges.csv"));
+}
+
+/// Counts per ray and the hits of 1 and 2 threads compared, on the two
+/// small scenes of `threads.csv`.
+#[test]
+fn threads_csv_is_current_on_the_small_scenes() {
+    let small = ["CornellBox-Water", "teapot"];
+    let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared");
+    let ours = threads_rows(&shared, &small).unwrap();
+    let all = committed("threads.csv");
+    assert!(all.starts_with(THREADS_HEADER));
     let theirs: Vec<&str> = all
         .lines()
         .filter(|l| small.iter().any(|s| l.starts_with(&format!("{s},"))))

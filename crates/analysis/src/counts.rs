@@ -22,7 +22,7 @@ use crate::synth::{
 
 /// Voxels in which a ray meets the object it finally hits: those it
 /// visits up to the hit whose overlap box the object touches.
-fn voxels_meeting_hit(g: &Grid, ray: &Ray, hit: &Hit) -> u32 {
+pub(crate) fn voxels_meeting_hit(g: &Grid, ray: &Ray, hit: &Hit) -> u32 {
     let spec = *g.spec();
     let tris = g.triangles().len();
     let mut meets = 0u32;

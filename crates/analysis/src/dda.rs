@@ -96,6 +96,21 @@ impl FloatDda {
     /// loop, ties to x, then y, then z). Returns the steps taken.
     #[inline(always)]
     pub(crate) fn run(self, mut visit: impl FnMut(usize) -> bool) -> u64 {
+        self.walk::<false>(|p, _| visit(p))
+    }
+
+    /// [`FloatDda::run`], also telling `visit` the ray parameter where the
+    /// ray leaves the voxel (the least `t_max`), for a walk that must know
+    /// whether a hit lies in the voxel visited (the baseline of `edges`).
+    #[inline(always)]
+    pub(crate) fn run_spans(self, visit: impl FnMut(usize, f32) -> bool) -> u64 {
+        self.walk::<true>(visit)
+    }
+
+    /// The loop of both: with `SPANS` false `visit` gets 0 for the exit,
+    /// a constant, so `run`'s loop computes nothing it does not need.
+    #[inline(always)]
+    fn walk<const SPANS: bool>(self, mut visit: impl FnMut(usize, f32) -> bool) -> u64 {
         let FloatDda {
             mut p,
             cell: [mut x, mut y, mut z],
@@ -107,7 +122,7 @@ impl FloatDda {
         } = self;
         let mut steps = 0;
         loop {
-            if !visit(p) {
+            if !visit(p, if SPANS { tx.min(ty).min(tz) } else { 0.0 }) {
                 return steps;
             }
             if tx <= ty {

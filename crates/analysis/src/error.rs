@@ -81,6 +81,14 @@ pub enum AnalysisError {
         /// What went wrong (valgrind's stderr, or why it could not run).
         message: String,
     },
+    /// A pool of worker threads could not be started.
+    #[error("cannot start a pool of {threads} threads")]
+    Threads {
+        /// The threads asked for.
+        threads: usize,
+        /// What rayon said.
+        source: rayon::ThreadPoolBuildError,
+    },
     /// A calibration measured a constant that is no cost: the machine was
     /// too busy for the fits (nothing is written; run it again).
     #[error(

@@ -28,7 +28,9 @@
 //! | `fit` | the median, least squares, power-law exponents |
 //! | `model` | the paper's predictions for a synthetic scene |
 //! | `calibrate`, `fig10`, `scaling` (Figures 11, 12), `examples`, `counts`, `polygons`, `auto` | one experiment each |
-//! | `step`, `signatures`, `hashing`, `termination` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
+//! | `step`, `signatures`, `hashing`, `termination`, `edges` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
+//! | `three` | the voxels a ray meets its struck object in, at large n·side |
+//! | `threads` | 1 and 2 threads on the shared scenes (the paper's multiprocessor remark) |
 //! | `dda` | Amanatides and Woo's float walk, the step's alternative |
 //! | `callgrind`, `harness` | instruction and misprediction counts of one pass, under callgrind |
 //! | `figure`, `plot` | what a figure shows; drawing it (`plots` feature) |
@@ -53,6 +55,7 @@ mod callgrind;
 mod context;
 mod counts;
 mod dda;
+mod edges;
 mod error;
 mod examples;
 mod fig10;
@@ -76,8 +79,11 @@ mod step;
 mod synth;
 mod termination;
 mod terms;
+mod threads;
+mod three;
 
 pub use counts::{COUNTS_HEADER, COUNTS_NS, counts_rows};
+pub use edges::{EDGES_HEADER, edges_csv};
 pub use error::AnalysisError;
 pub use harness::harness;
 pub use hashing::{HASH_HEADER, hash_csv};
@@ -95,3 +101,5 @@ pub use synth::{
     parallel_rays, random_rays, scaled_side, unit_cube, unit_cube_chord,
 };
 pub use terms::TERMS_HEADER;
+pub use threads::{THREADS_HEADER, THREADS_SCENES, threads_rows};
+pub use three::{THREE_HEADER, three_csv};

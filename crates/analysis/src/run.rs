@@ -8,8 +8,8 @@ use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
 use crate::{
-    auto, counts, examples, fig10, hashing, optimum, polygons, rules, scaling, sheet, signatures,
-    step, termination, terms,
+    auto, counts, edges, examples, fig10, hashing, optimum, polygons, rules, scaling, sheet,
+    signatures, step, termination, terms, threads, three,
 };
 
 /// Whether this build can draw figures (the crate's `plots` feature).
@@ -53,13 +53,19 @@ pub enum Experiment {
     Hash,
     /// Termination by limits (three copies, one loop) or a boundary layer.
     Termination,
+    /// The voxels a ray meets its struck object in, big squares.
+    Three,
+    /// Polygon edge subsets against testing every edge, regular k-gons.
+    Edges,
+    /// 1 and 2 threads on the shared scenes.
+    Threads,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 17] = [
+    pub const ALL: [Experiment; 20] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -76,6 +82,9 @@ impl Experiment {
         Experiment::Signatures,
         Experiment::Hash,
         Experiment::Termination,
+        Experiment::Three,
+        Experiment::Edges,
+        Experiment::Threads,
         Experiment::All,
     ];
 
@@ -98,6 +107,9 @@ impl Experiment {
             Experiment::Signatures => "signatures",
             Experiment::Hash => "hash",
             Experiment::Termination => "termination",
+            Experiment::Three => "three",
+            Experiment::Edges => "edges",
+            Experiment::Threads => "threads",
             Experiment::All => "all",
         }
     }
@@ -118,6 +130,8 @@ impl Experiment {
                 | Experiment::Signatures
                 | Experiment::Hash
                 | Experiment::Termination
+                | Experiment::Edges
+                | Experiment::Threads
         )
     }
 
@@ -161,6 +175,15 @@ impl Experiment {
             }
             Experiment::Termination => {
                 "Termination: limits in three loop copies, in one loop, or a boundary layer of set bits"
+            }
+            Experiment::Three => {
+                "Voxels a ray meets its struck object in (the paper's three), squares up to 32 voxels wide"
+            }
+            Experiment::Edges => {
+                "Polygon edge subsets against a tracer testing every edge: edge tests, hits with none, ns per ray"
+            }
+            Experiment::Threads => {
+                "1 and 2 threads on the shared scenes: ns per ray, speedup against the model's P"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -253,6 +276,9 @@ pub fn run(
         Experiment::Signatures => signatures::signatures(&ctx)?,
         Experiment::Hash => hashing::hashing(&ctx)?,
         Experiment::Termination => termination::termination(&ctx)?,
+        Experiment::Three => three::three(&ctx)?,
+        Experiment::Edges => edges::edges(&ctx)?,
+        Experiment::Threads => threads::threads(&ctx)?,
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -273,6 +299,9 @@ pub fn run(
             termination::termination(&ctx)?;
             hashing::hashing(&ctx)?;
             signatures::signatures(&ctx)?;
+            three::three(&ctx)?;
+            edges::edges(&ctx)?;
+            threads::threads(&ctx)?;
         }
     }
     Ok(())

@@ -32,13 +32,23 @@ pub const SIGNATURES_HEADER: &str = "scene,triangles,structure,rays,tests_on,rep
 /// A shared scene's grid (built as `auto` builds it) and its first
 /// [`MECHANISM_RAYS`] primary and bounce rays.
 fn load(shared: &Path, name: &str) -> Result<(Grid, Vec<Ray>), AnalysisError> {
+    load_rays(shared, name, MECHANISM_RAYS)
+}
+
+/// [`load`] with the first `per_set` rays of each set (all of them, for
+/// `usize::MAX`): the grid `gridtrace trace` builds by default.
+pub(crate) fn load_rays(
+    shared: &Path,
+    name: &str,
+    per_set: usize,
+) -> Result<(Grid, Vec<Ray>), AnalysisError> {
     let shared = SharedDir::new(shared);
     let mesh = load_obj(&shared.scene(name), &LoadOptions::TRIANGLES)?;
     let built = MeshGrid::build(&mesh, name, &GridOptions::default())?;
     let mut rays = Vec::new();
     for set in ["primary", "bounce"] {
         let mut r = protocol::read_rays(&shared.rays(name, set))?;
-        r.truncate(MECHANISM_RAYS);
+        r.truncate(per_set);
         rays.extend(r);
     }
     Ok((built.grid, rays))

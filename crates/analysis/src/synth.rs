@@ -73,20 +73,11 @@ impl SynthScene {
     pub fn random_rectangles(count: usize, a: f32, b: f32, seed: u64) -> SynthScene {
         let mut rng = SplitMix64::new(seed);
         let r = 0.5 * (a * a + b * b).sqrt();
-        let margin = f64::from(r.min(0.499));
         let quads = (0..count)
             .map(|_| {
-                let c = Vec3::new(
-                    rng.range(margin, 1.0 - margin) as f32,
-                    rng.range(margin, 1.0 - margin) as f32,
-                    rng.range(margin, 1.0 - margin) as f32,
-                );
-                let normal = rng.unit_vector();
-                let (u0, v0) = normal.any_orthonormal_pair();
-                let theta = rng.range(0.0, std::f64::consts::TAU) as f32;
-                let (s, co) = theta.sin_cos();
-                let u = (u0 * co + v0 * s) * (0.5 * a);
-                let v = (v0 * co - u0 * s) * (0.5 * b);
+                let (c, e1, e2) = random_frame(&mut rng, r);
+                let u = e1 * (0.5 * a);
+                let v = e2 * (0.5 * b);
                 [c - u - v, c + u - v, c + u + v, c - u + v]
             })
             .collect();
@@ -164,6 +155,49 @@ impl SynthScene {
             .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
             .collect()
     }
+}
+
+/// A random object frame: a centre uniform in the cube shrunk by the
+/// object's circumradius `r` (so the object lies inside it), and an
+/// orthonormal in-plane pair, the normal uniform on the sphere and the
+/// rotation about it uniform.
+fn random_frame(rng: &mut SplitMix64, r: f32) -> (Vec3, Vec3, Vec3) {
+    let margin = f64::from(r.min(0.499));
+    let c = Vec3::new(
+        rng.range(margin, 1.0 - margin) as f32,
+        rng.range(margin, 1.0 - margin) as f32,
+        rng.range(margin, 1.0 - margin) as f32,
+    );
+    let normal = rng.unit_vector();
+    let (u0, v0) = normal.any_orthonormal_pair();
+    let theta = rng.range(0.0, std::f64::consts::TAU) as f32;
+    let (s, co) = theta.sin_cos();
+    (c, u0 * co + v0 * s, v0 * co - u0 * s)
+}
+
+/// `count` regular `k`-gons of circumradius `radius`, placed and oriented
+/// as [`SynthScene::random_rectangles`] places its rectangles (centres in
+/// the cube shrunk by the radius, normals uniform, rotation uniform): the
+/// many-edged polygons of the edge-subset experiment (`edges`).
+pub(crate) fn regular_polygons(
+    count: usize,
+    k: usize,
+    radius: f32,
+    seed: u64,
+) -> Result<Vec<Polygon>, GridError> {
+    let mut rng = SplitMix64::new(seed);
+    (0..count)
+        .map(|i| {
+            let (c, e1, e2) = random_frame(&mut rng, radius);
+            let corners = (0..k)
+                .map(|j| {
+                    let (s, co) = (std::f32::consts::TAU * j as f32 / k as f32).sin_cos();
+                    c + (e1 * co + e2 * s) * radius
+                })
+                .collect();
+            Polygon::new(i, corners)
+        })
+        .collect()
 }
 
 /// How a synthetic scene's objects go into the grid.
