@@ -215,6 +215,12 @@ fn rows(sets: &[&str]) -> Result<(String, Vec<Series>), AnalysisError> {
         // from every direction.
         let direction = (set == "beam").then(|| Vec3::from_array(BEAM_DIRECTION).normalize());
         let (met, line) = plane_limit(direction, PLANE_SAMPLES, RAY_SEED);
+        let limit = summary(f32::INFINITY, u32::MAX, &met).mean;
+        series.push(Series::dashed(
+            &format!("{set}: infinite plane, {limit:.2}"),
+            vec![(0.5, limit), (32.0, limit)],
+            series.len(),
+        ));
         for (side, counts, predicted) in [("inf", &met, PREDICTED), ("line", &line, WHOLE_LINE)] {
             let p = summary(f32::INFINITY, u32::MAX, counts);
             let _ = writeln!(
