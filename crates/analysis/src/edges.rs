@@ -131,7 +131,8 @@ impl Whole {
 
     /// The crossing-number test against every edge: a ray from `p` along
     /// +u flips `inside` at each edge it crosses (an end at `p`'s height
-    /// counts as above it).
+    /// counts as below it, as if `p` were moved up a little, so that a
+    /// crossing through a vertex is counted once).
     fn contains(&self, p: DVec2) -> bool {
         let mut inside = false;
         let k = self.flat.len();

@@ -115,8 +115,8 @@ impl Experiment {
     }
 
     /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
-    /// `optimum`, `terms`, `rules` and the mechanism experiments write
-    /// only CSV).
+    /// `optimum`, `terms`, `rules`, `threads` and the mechanism
+    /// experiments write only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
             self,
