@@ -382,7 +382,9 @@ pub fn edges_csv(keep: &dyn Fn(&str, usize) -> bool) -> Result<String, AnalysisE
 /// Runs the experiment: `edges.csv` and `edges_cost.csv`.
 pub(crate) fn edges(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     ctx.log("edges: grid-core's edge subsets against testing every edge, regular k-gons");
-    let (csv, cases) = rows(&|_, _| true, true)?;
+    // A quick run: the fewest and the most edges only.
+    let quick = ctx.quick;
+    let (csv, cases) = rows(&|_, k| !quick || k == 4 || k == 256, true)?;
     for line in csv.lines().skip(1) {
         ctx.log(&format!("  {line}"));
     }

@@ -190,7 +190,14 @@ pub(crate) fn threads(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     let mut cost = String::from(
         "scene,rays,one_ns_fastest,one_ns_q1,one_ns_median,one_ns_q3,two_ns_fastest,two_ns_q1,two_ns_median,two_ns_q3,speedup_fastest,speedup_q1,speedup_median,speedup_q3,predicted_speedup,one_cores_given,two_cores_given,two_over_one_cpu_ns_per_ray,verdict_speedup_near_2,load_before,load_after\n",
     );
-    for name in THREADS_SCENES {
+    // A quick run: the two small scenes only (the dragon's load alone
+    // takes seconds).
+    let scenes = if ctx.quick {
+        &THREADS_SCENES[..2]
+    } else {
+        &THREADS_SCENES[..]
+    };
+    for name in scenes {
         let (grid, rays) = load_rays(&ctx.shared, name, usize::MAX)?;
         csv.push_str(&counted_row(name, &grid, &rays, &pools));
         let before = load_average();
