@@ -175,7 +175,7 @@ fn voxels_on_plane(start: DVec3, d: DVec3, end: DVec3, hit: DVec3, m: DVec3, hal
 }
 
 /// `three.csv` (after [`THREE_HEADER`]'s line) for the ray sets `sets`
-/// (`beam`, `inside`), each of [`MECHANISM_RAYS`] rays: deterministic.
+/// (`beam`, `inside`), each of `mechanism::MECHANISM_RAYS` rays: deterministic.
 pub fn three_csv(sets: &[&str]) -> Result<String, AnalysisError> {
     Ok(rows(sets)?.0)
 }
