@@ -161,11 +161,18 @@ fn signatures_csv_is_current_on_the_small_scenes() {
     ];
     let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared");
     let ours = signatures_rows(&shared, &small).unwrap();
-    let all = committed("signatures.csv");
-    assert!(all.starts_with(SIGNATURES_HEADER));
+    assert_rows_current("signatures.csv", SIGNATURES_HEADER, &small, &ours);
+}
+
+/// That `ours`, the rows of the `scenes` regenerated, are the committed
+/// `file`'s rows for them (which has `header`), each ending in `true`
+/// (the experiment's own check of its hits).
+fn assert_rows_current(file: &str, header: &str, scenes: &[&str], ours: &str) {
+    let all = committed(file);
+    assert!(all.starts_with(header));
     let theirs: Vec<&str> = all
         .lines()
-        .filter(|l| small.iter().any(|s| l.starts_with(&format!("{s},"))))
+        .filter(|l| scenes.iter().any(|s| l.starts_with(&format!("{s},"))))
         .collect();
     assert_eq!(ours.lines().collect::<Vec<_>>(), theirs);
     assert!(theirs.iter().all(|l| l.ends_with(",true")));
@@ -198,12 +205,5 @@ fn threads_csv_is_current_on_the_small_scenes() {
     let small = ["CornellBox-Water", "teapot"];
     let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared");
     let ours = threads_rows(&shared, &small).unwrap();
-    let all = committed("threads.csv");
-    assert!(all.starts_with(THREADS_HEADER));
-    let theirs: Vec<&str> = all
-        .lines()
-        .filter(|l| small.iter().any(|s| l.starts_with(&format!("{s},"))))
-        .collect();
-    assert_eq!(ours.lines().collect::<Vec<_>>(), theirs);
-    assert!(theirs.iter().all(|l| l.ends_with(",true")));
+    assert_rows_current("threads.csv", THREADS_HEADER, &small, &ours);
 }
