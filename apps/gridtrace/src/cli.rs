@@ -29,6 +29,24 @@ pub struct Global {
     /// Print the summary as one JSON object on stdout.
     #[arg(long, global = true)]
     pub json: bool,
+    /// The SIMD width of the triangle lane tests: `auto` takes 8 (AVX2)
+    /// where the CPU has it, else 4; `4` forces the portable baseline. Every
+    /// width gives the same hits, bit for bit.
+    #[arg(long, global = true, value_enum, default_value_t = LanesArg::Auto)]
+    pub lanes: LanesArg,
+}
+
+/// `--lanes`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LanesArg {
+    /// The widest this CPU runs.
+    Auto,
+    /// Four lanes (every CPU).
+    #[value(name = "4")]
+    Four,
+    /// Eight lanes (AVX2; an error where the CPU lacks it).
+    #[value(name = "8")]
+    Eight,
 }
 
 #[derive(Subcommand, Debug)]

@@ -19,16 +19,31 @@ mod trace;
 
 use clap::Parser;
 
+/// Sets the lane width every scratch of this run uses (`--lanes`).
+fn lanes(arg: cli::LanesArg) -> anyhow::Result<()> {
+    let lanes = match arg {
+        cli::LanesArg::Auto => return Ok(()),
+        cli::LanesArg::Four => grid_core::Lanes::Four,
+        cli::LanesArg::Eight => grid_core::Lanes::Eight,
+    };
+    anyhow::ensure!(
+        lanes.prefer(),
+        "--lanes {}: this CPU (or this build) cannot run that width",
+        lanes.count()
+    );
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
     let cli = cli::Cli::parse();
-    let result = match &cli.command {
+    let result = lanes(cli.global.lanes).and_then(|()| match &cli.command {
         cli::Command::Render(args) => render::run(&cli.global, args),
         cli::Command::Trace(args) => trace::run(&cli.global, args),
         cli::Command::Info(args) => info::run(&cli.global, args),
         cli::Command::Bake(args) => bake::run(&cli.global, args),
         cli::Command::Analyze(args) => analyze::run(&cli.global, args),
         cli::Command::Harness(args) => analyze::harness(args),
-    };
+    });
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

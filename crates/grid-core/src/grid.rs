@@ -30,6 +30,7 @@ use crate::query::{Collect, Hit, Nearest, Occluded, Query, Records};
 use crate::ray::Ray;
 use crate::refs::References;
 use crate::scratch::ScratchView;
+use crate::simd::Lanes;
 use crate::spec::GridSpec;
 use crate::stats::{Stats, count};
 use crate::uniform::Uniform;
@@ -409,7 +410,13 @@ impl<'a> GridView<'a> {
     }
 
     fn closest<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> Option<Hit> {
-        let best = self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT>::new, |n| n.best)?;
+        // One walk per lane width (`simd`), each with its own lane tests
+        // compiled in: no per-voxel choice on the four-lane path.
+        let best = if scratch.lanes == Lanes::Eight {
+            self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT, true>::new, |n| n.best)
+        } else {
+            self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT, false>::new, |n| n.best)
+        }?;
         best.map(|h| Hit {
             primitive: self.primitive_id(h.primitive),
             ..h
@@ -417,8 +424,12 @@ impl<'a> GridView<'a> {
     }
 
     fn any<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> bool {
-        self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT>::new, |o| o.hit)
-            .unwrap_or(false)
+        if scratch.lanes == Lanes::Eight {
+            self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT, true>::new, |o| o.hit)
+        } else {
+            self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT, false>::new, |o| o.hit)
+        }
+        .unwrap_or(false)
     }
 
     /// One query: a new signature for the ray, the walk through the
@@ -899,6 +910,53 @@ mod tests {
                     ControlFlow::Continue(())
                 });
                 prop_assert!(ok, "walk of {:?}", ray);
+            }
+        }
+
+        /// The lane tests' two widths (`simd`) give the same answers bit
+        /// for bit, single rays and packets, on uniform and nested grids
+        /// whose voxels list many triangles (so that most lists fill
+        /// batches of eight, with remainders of every length). Where the
+        /// CPU lacks AVX2 (or the build has `baseline-lanes`), both
+        /// scratches take four lanes and this checks nothing new.
+        #[test]
+        fn lane_widths_agree(
+            tris in proptest::collection::vec(triangle_strategy(), 0..160),
+            res in (1u32..4, 1u32..4, 1u32..4),
+            seed in any::<u64>(),
+            rays in proptest::collection::vec(ray_strategy(), 64),
+            eye in v3(),
+        ) {
+            let res = [res.0, res.1, res.2];
+            let (uniform, tris, polys) = scene(tris, vec![], res, Layout::Hashed);
+            let spec = *uniform.spec();
+            let nested = Grid::new_nested(spec, tris.clone(), polys.clone(),
+                brute_nested(&spec, &tris, &polys, random_log2(seed))).unwrap();
+            let (mut four, mut eight) = (Scratch::new(), Scratch::new());
+            prop_assert!(four.set_lanes(crate::Lanes::Four));
+            prop_assert_eq!(eight.set_lanes(crate::Lanes::Eight), crate::Lanes::Eight.is_supported());
+            // Random rays one at a time, and a camera's coherent rays (one
+            // origin, directions on a small grid) as packets.
+            let single: Vec<Ray> = rays.into_iter().filter_map(|r| make_ray(r, &tris, &polys)).collect();
+            let camera: Vec<Ray> = (0..64).filter_map(|i| {
+                let target = Vec3::new(0.2 + 0.6 * (i % 8) as f32 / 8.0, 0.2 + 0.6 * (i / 8) as f32 / 8.0, 0.5);
+                Ray::from_origin(eye - Vec3::new(0.0, 0.0, 1.5), target - eye + Vec3::new(0.0, 0.0, 1.5)).ok()
+            }).collect();
+            for grid in [&uniform, &nested] {
+                for ray in &single {
+                    prop_assert_eq!(grid.closest_hit(ray, &mut four), grid.closest_hit(ray, &mut eight));
+                    prop_assert_eq!(grid.any_hit(ray, &mut four), grid.any_hit(ray, &mut eight));
+                }
+                for rays in [&single, &camera] {
+                    let mut hits = [vec![None; rays.len()], vec![None; rays.len()]];
+                    grid.closest_hits(rays, &mut hits[0], &mut four);
+                    grid.closest_hits(rays, &mut hits[1], &mut eight);
+                    prop_assert_eq!(&hits[0], &hits[1]);
+                    let mut any = [vec![false; rays.len()], vec![false; rays.len()]];
+                    grid.any_hits(rays, &mut any[0], &mut four);
+                    grid.any_hits(rays, &mut any[1], &mut eight);
+                    prop_assert_eq!(&any[0], &any[1]);
+                }
             }
         }
 

@@ -21,6 +21,7 @@
 //! | ray signatures | `mailbox` (the records), [`Scratch`] (one per thread) |
 //! | polygons: plane once per ray, only the edges crossing the voxel | [`Polygon`] |
 //! | the operation counts of §III | `Stats`, `Grid::closest_hit_counted` (feature `stats`) |
+//! | (beyond the paper) the lane tests' SIMD width, 4 or 8 (AVX2) chosen at run time | `simd` ([`Lanes`]), `wide` |
 //!
 //! Triangles use the watertight test of Woop, Benthin and Wald (2013), so
 //! rays through shared edges and vertices of a closed mesh never slip through.
@@ -93,12 +94,15 @@ mod query;
 mod ray;
 mod refs;
 mod scratch;
+mod simd;
 mod spec;
 mod stats;
 mod traverse;
 mod triangle;
 mod uniform;
 mod validate;
+#[cfg(target_arch = "x86_64")]
+mod wide;
 
 pub use bytes::DEFAULT_LOAD_LIMIT;
 pub use child::{MAX_CHILD_DEPTH, MAX_CHILD_VOXELS, NestedChild, child_bounds};
@@ -115,6 +119,7 @@ pub use polygon::Polygon;
 pub use query::Hit;
 pub use ray::Ray;
 pub use scratch::{Scratch, ScratchView};
+pub use simd::Lanes;
 pub use spec::{
     Aabb, GridSpec, MAX_AXIS_RESOLUTION, MAX_SUBDIVISION_LOG2, MAX_VOXELS, OVERLAP_MARGIN, SubGrid,
 };

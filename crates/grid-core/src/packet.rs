@@ -51,10 +51,13 @@ use glam::{DVec3, Vec3};
 
 use crate::grid::{Grid, Voxels};
 use crate::nested::Nested;
+#[cfg(target_arch = "x86_64")]
+use crate::packet_lanes::RayLanes8;
 use crate::packet_lanes::{Beam, RayLanes4};
 use crate::query::Hit;
 use crate::ray::Ray;
 use crate::scratch::Scratch;
+use crate::simd::Lanes;
 use crate::spec::GridSpec;
 use crate::traverse::{max, min};
 use crate::triangle::{self, ShearedRay, TriHit};
@@ -288,6 +291,10 @@ pub(crate) struct PacketLanes {
     lanes: [Lane; PACKET_RAYS],
     /// The lane constants of each group of four rays.
     groups: [RayLanes4; GROUPS],
+    /// The lane constants of each half of the packet, eight rays each, on
+    /// the AVX2 path ([`Lanes::Eight`]): set by every load on that path.
+    #[cfg(target_arch = "x86_64")]
+    halves: Option<[RayLanes8; 2]>,
     /// The packet's beam, to cull a triangle for all its rays at once.
     beam: Beam,
     /// The axes kx, ky, kz every ray shares.
@@ -302,6 +309,8 @@ struct Packet<'a> {
     level: Level<'a>,
     frame: &'a Frame,
     s: alloc::boxed::Box<PacketLanes>,
+    /// Eight-lane tests ([`Lanes::Eight`], the scratch's width).
+    eight: bool,
 }
 
 /// The packet's rays as one frustum in grid space: every ray's kx and ky
@@ -405,7 +414,9 @@ impl<'a> Packet<'a> {
             lane.fate = Fate::Done;
             alloc::boxed::Box::new(PacketLanes {
                 lanes: [lane; PACKET_RAYS],
-                groups: [RayLanes4::new([&sheared; 4]); GROUPS],
+                groups: [RayLanes4::new(&[&sheared; 4]); GROUPS],
+                #[cfg(target_arch = "x86_64")]
+                halves: None,
                 beam: Beam::empty(),
                 k,
                 active: 0,
@@ -416,6 +427,7 @@ impl<'a> Packet<'a> {
             level,
             frame,
             s,
+            eight: scratch.lanes == Lanes::Eight,
         }
     }
 
@@ -456,10 +468,22 @@ impl<'a> Packet<'a> {
             }
             self.s.active |= u32::from(lane.fate == Fate::Active) << i;
         }
-        for g in 0..GROUPS {
-            let l = &self.s.lanes[g * 4..g * 4 + 4];
-            self.s.groups[g] =
-                RayLanes4::new([&l[0].sheared, &l[1].sheared, &l[2].sheared, &l[3].sheared]);
+        let sheared = |i: usize| &self.s.lanes[i].sheared;
+        #[cfg(target_arch = "x86_64")]
+        if self.eight {
+            // SAFETY: `eight` is set only for a scratch whose lanes are
+            // `Lanes::Eight`, which it holds only where
+            // `Lanes::is_supported` found AVX2 by CPUID.
+            let half = |h: usize| unsafe {
+                RayLanes8::new8(&core::array::from_fn(|i| sheared(8 * h + i)))
+            };
+            self.s.halves = Some([half(0), half(1)]);
+        }
+        if !self.eight {
+            for g in 0..GROUPS {
+                self.s.groups[g] =
+                    RayLanes4::new(&core::array::from_fn::<_, 4, _>(|i| sheared(4 * g + i)));
+            }
         }
         let permuted = |v: Vec3| {
             let a = v.to_array();
@@ -511,7 +535,7 @@ impl<'a> Packet<'a> {
     /// Walks the slices (Wald et al. 2006, §4: the frustum's cells slice
     /// by slice along the dominant axis) until every ray is done, testing
     /// the triangles of each slice's cells against the active rays.
-    fn walk<const ANY: bool>(&mut self, scratch: &mut Scratch) {
+    fn walk<const ANY: bool, const WIDE: bool>(&mut self, scratch: &mut Scratch) {
         let [kb, kc, ka] = self.s.k;
         if self.s.active == 0 {
             return;
@@ -560,14 +584,14 @@ impl<'a> Packet<'a> {
                             for bb in b0..=b1 {
                                 let p = base + bb as usize * s[kb] + cc as usize * s[kc];
                                 if words.contains(p) {
-                                    self.cell::<ANY>(&u.refs().refs[u.list(p)], scratch);
+                                    self.cell::<ANY, WIDE>(&u.refs().refs[u.list(p)], scratch);
                                 }
                             }
                         }
                     }
                     Level::Nested(n) => {
                         let rect = [(b0, b1), (c0, c1)];
-                        self.nested_slice::<ANY>(n, j, rect, (lo, hi), &f, scratch);
+                        self.nested_slice::<ANY, WIDE>(n, j, rect, (lo, hi), &f, scratch);
                     }
                 }
                 if ANY && self.s.active == 0 {
@@ -592,7 +616,7 @@ impl<'a> Packet<'a> {
     /// One non-empty cell: each triangle new to the packet against every
     /// active ray (paper §II, "Intersection calculations", per packet).
     #[inline]
-    fn cell<const ANY: bool>(&mut self, refs: &[u32], scratch: &mut Scratch) {
+    fn cell<const ANY: bool, const WIDE: bool>(&mut self, refs: &[u32], scratch: &mut Scratch) {
         let triangles = self.grid.triangles();
         let [kx, ky, kz] = self.s.k;
         let mut signatures = scratch.triangles.for_ray();
@@ -608,19 +632,39 @@ impl<'a> Packet<'a> {
             if self.s.beam.culls(&v) {
                 continue;
             }
-            let active = self.s.active;
-            for g in 0..GROUPS {
-                let mut lanes = self.s.groups[g].candidates(&v) & (active >> (4 * g)) & 0b1111;
-                while lanes != 0 {
-                    let i = 4 * g + lanes.trailing_zeros() as usize;
-                    lanes &= lanes - 1;
-                    self.test::<ANY>(i, tri, id);
-                }
+            // Which active rays may hit it: the lane tests of every group
+            // of the packet's rays first (they do not depend on the hits
+            // found), then the full test of each, lowest ray first.
+            let mut lanes = self.candidates::<WIDE>(&v) & self.s.active;
+            while lanes != 0 {
+                let i = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                self.test::<ANY>(i, tri, id);
             }
             if ANY && self.s.active == 0 {
                 return;
             }
         }
+    }
+
+    /// Bit i set unless ray i certainly misses the triangle with vertices
+    /// `v` (on the axes kx, ky, kz): the lane tests of four rays at a time,
+    /// or eight on the AVX2 path.
+    #[inline]
+    fn candidates<const WIDE: bool>(&self, v: &[[f32; 3]; 3]) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(halves) = self.s.halves.as_ref().filter(|_| WIDE) {
+            // SAFETY: `WIDE` walks are made only for a scratch whose lanes
+            // are `Lanes::Eight` (`Grid::packets`), which it holds only
+            // where `Lanes::is_supported` found AVX2 by CPUID.
+            let [a, b] = halves.each_ref().map(|h| unsafe { h.candidates8(v) });
+            return a | b << 8;
+        }
+        let mut mask = 0;
+        for (g, group) in self.s.groups.iter().enumerate() {
+            mask |= group.candidates(v) << (4 * g);
+        }
+        mask
     }
 
     /// Whether ray `i`'s nearest hit so far lies before the wall at
@@ -655,7 +699,7 @@ impl<'a> Packet<'a> {
     /// tested, so a ray whose nearest hit lies before that wall is done
     /// (the module doc's argument, with slabs for slices) and the packet
     /// stops testing triangles behind its hits.
-    fn nested_slice<const ANY: bool>(
+    fn nested_slice<const ANY: bool, const WIDE: bool>(
         &mut self,
         n: &'a Nested<'static>,
         j: i64,
@@ -712,7 +756,7 @@ impl<'a> Packet<'a> {
                 let js = slab >> (finest - c.3);
                 if js != c.4 {
                     c.4 = js;
-                    self.sub_slice::<ANY>(n, c.0, [c.1, c.2, j], js, range, f, scratch);
+                    self.sub_slice::<ANY, WIDE>(n, c.0, [c.1, c.2, j], js, range, f, scratch);
                     if ANY && self.s.active == 0 {
                         return;
                     }
@@ -735,7 +779,7 @@ impl<'a> Packet<'a> {
     /// rectangle of sub-voxels the frustum `f` crosses there, within the
     /// slicing coordinates `(lo, hi)`, each non-empty one's list tested.
     #[allow(clippy::too_many_arguments)]
-    fn sub_slice<const ANY: bool>(
+    fn sub_slice<const ANY: bool, const WIDE: bool>(
         &mut self,
         n: &'a Nested<'static>,
         p: usize,
@@ -768,7 +812,7 @@ impl<'a> Packet<'a> {
                 let sub = base + bb as usize * strides[kb] + cc as usize * strides[kc];
                 let list = n.list(sub);
                 if !list.is_empty() {
-                    self.cell::<ANY>(&n.refs().refs[list], scratch);
+                    self.cell::<ANY, WIDE>(&n.refs().refs[list], scratch);
                     if ANY && self.s.active == 0 {
                         return;
                     }
@@ -899,7 +943,11 @@ impl Grid {
             };
             match walked {
                 Some(packet) => {
-                    packet.walk::<ANY>(scratch);
+                    if packet.eight {
+                        packet.walk::<ANY, true>(scratch);
+                    } else {
+                        packet.walk::<ANY, false>(scratch);
+                    }
                     for (i, lane) in packet.s.lanes.iter().take(chunk.len()).enumerate() {
                         answer(n * PACKET_RAYS + i, self, Some(lane), scratch);
                     }

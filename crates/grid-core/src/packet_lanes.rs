@@ -17,54 +17,92 @@
 
 use glam::Vec4;
 
+use crate::simd::Lane;
 use crate::triangle::{self, ShearedRay};
 
-/// Four rays' constants of the prefilter, one ray per lane.
+/// The prefilter's constants of as many rays as the lane type `L` has
+/// lanes (four in a `Vec4`; eight in the AVX2 path's vector), one ray per
+/// lane.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct RayLanes4 {
+pub(crate) struct RayLanes<L> {
     /// The origins on the axes kx, ky, kz.
-    o: [Vec4; 3],
+    o: [L; 3],
     /// The shears Sx, Sy.
-    s: [Vec4; 2],
+    s: [L; 2],
     /// The rays' error bounds for the grid's box (`ShearedRay::within`).
-    bound: Vec4,
+    bound: L,
     /// The rays' σ of the triangles' own error bounds.
-    sigma: Vec4,
+    sigma: L,
 }
 
-impl RayLanes4 {
-    /// The lanes of four rays sharing one axis permutation.
-    #[inline]
-    pub(crate) fn new(rays: [&ShearedRay; 4]) -> RayLanes4 {
-        let c = rays.map(ShearedRay::lane_constants);
-        let lane = |f: &dyn Fn(usize) -> f32| Vec4::new(f(0), f(1), f(2), f(3));
-        RayLanes4 {
-            o: [0, 1, 2].map(|a| lane(&|i| c[i].0[a])),
-            s: [0, 1].map(|a| lane(&|i| c[i].1[a])),
-            bound: lane(&|i| c[i].2),
-            sigma: lane(&|i| c[i].4),
+/// Four rays in `Vec4` lanes: every CPU.
+pub(crate) type RayLanes4 = RayLanes<Vec4>;
+
+impl<L: Lane> RayLanes<L> {
+    /// The lanes of rays sharing one axis permutation (lane i is ray i;
+    /// `rays` has one per lane).
+    #[inline(always)]
+    pub(crate) fn new(rays: &[&ShearedRay]) -> RayLanes<L> {
+        // Each ray's constants once (at most eight lanes): o[kx], o[ky],
+        // o[kz], Sx, Sy, the box bound, σ.
+        let mut c = [[0.0f32; 7]; 8];
+        for (slot, ray) in c.iter_mut().zip(rays) {
+            let (o, s, bound, _, sigma) = ray.lane_constants();
+            *slot = [o[0], o[1], o[2], s[0], s[1], bound, sigma];
+        }
+        let lane = |k: usize| L::from_fn(|i| c[i][k]);
+        RayLanes {
+            o: [lane(0), lane(1), lane(2)],
+            s: [lane(3), lane(4)],
+            bound: lane(5),
+            sigma: lane(6),
         }
     }
 
-    /// Which of the four rays may hit the triangle whose vertices are
+    /// Which of the rays may hit the triangle whose vertices are
     /// `v[j] = (v[kx], v[ky], v[kz])` on the rays' permuted axes: bit i for
     /// lane i, clear when the triangle is certainly missed (see the module
     /// doc).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn candidates(&self, v: &[[f32; 3]; 3]) -> u32 {
         // `ShearedRay::shear_lanes`, with the vertex splat and the ray in
         // the lanes: A = V − O; x = A[kx] − Sx·A[kz], y likewise.
-        let shear = |p: &[f32; 3]| {
-            let az = Vec4::splat(p[2]) - self.o[2];
-            let x = (Vec4::splat(p[0]) - self.o[0]) - self.s[0] * az;
-            let y = (Vec4::splat(p[1]) - self.o[1]) - self.s[1] * az;
-            [x, y, x.abs() + y.abs(), az.abs()]
-        };
+        // A function, not a closure: a closure would not be inlined into
+        // the AVX2 code of `candidates8`.
+        #[inline(always)]
+        fn shear<L: Lane>(o: [L; 3], s: [L; 2], p: &[f32; 3]) -> [L; 4] {
+            triangle::shear_lanes(o, s, [L::splat(p[0]), L::splat(p[1]), L::splat(p[2])])
+        }
+        let (o, s) = (self.o, self.s);
         triangle::candidate_lanes(
-            [shear(&v[0]), shear(&v[1]), shear(&v[2])],
+            [shear(o, s, &v[0]), shear(o, s, &v[1]), shear(o, s, &v[2])],
             self.bound,
             self.sigma,
         )
+    }
+}
+
+/// Eight rays in AVX2 lanes ([`crate::Lanes::Eight`]).
+#[cfg(target_arch = "x86_64")]
+pub(crate) type RayLanes8 = RayLanes<crate::wide::F8>;
+
+#[cfg(target_arch = "x86_64")]
+impl RayLanes8 {
+    /// [`RayLanes::new`] for eight rays, compiled for AVX2.
+    ///
+    /// Safe to call only where the CPU has AVX2 (`Lanes::is_supported`).
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn new8(rays: &[&ShearedRay; 8]) -> RayLanes8 {
+        RayLanes::new(rays)
+    }
+
+    /// [`RayLanes::candidates`] compiled for AVX2: the eight rays' lanes
+    /// against one triangle.
+    ///
+    /// Safe to call only where the CPU has AVX2 (`Lanes::is_supported`).
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn candidates8(&self, v: &[[f32; 3]; 3]) -> u32 {
+        self.candidates(v)
     }
 }
 
@@ -241,7 +279,7 @@ mod tests {
             let k = all[0].lane_constants().3;
             let rays = all.map(|r| if r.lane_constants().3 == k { r } else { all[0] });
             let v = tri.map(|p| { let a = p.to_array(); [a[k[0]], a[k[1]], a[k[2]]] });
-            let got = RayLanes4::new([&rays[0], &rays[1], &rays[2], &rays[3]]).candidates(&v);
+            let got = RayLanes4::new(&[&rays[0], &rays[1], &rays[2], &rays[3]]).candidates(&v);
             for (i, ray) in rays.iter().enumerate() {
                 // candidates4 rejects by the box bound and then by the
                 // triangle's own: the rays' lanes keep exactly its lanes.

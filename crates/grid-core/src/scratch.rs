@@ -8,6 +8,7 @@
 use crate::mailbox::{Mailbox, SignatureRecord};
 use crate::packet::PacketLanes;
 use crate::polygon::PlaneHit;
+use crate::simd::Lanes;
 use crate::stats::Stats;
 
 /// Mailboxes and counters for one tracing thread. Reuse it for every ray of
@@ -22,6 +23,8 @@ pub struct ScratchView<'b> {
     pub(crate) stats: Stats,
     /// The packet queries' lanes, kept between calls (`packet`).
     pub(crate) packet: Option<alloc::boxed::Box<PacketLanes>>,
+    /// The width of the lane tests (`simd`); never a width the CPU lacks.
+    pub(crate) lanes: Lanes,
 }
 
 /// Scratch state that owns its records: what a host thread uses.
@@ -47,7 +50,26 @@ impl<'b> ScratchView<'b> {
             polygons: Mailbox::default(),
             stats: Stats::default(),
             packet: None,
+            lanes: Lanes::preferred(),
         }
+    }
+
+    /// The width of the lane tests this scratch's queries use: from
+    /// [`Lanes::preferred`] when it was made, or [`ScratchView::set_lanes`].
+    pub fn lanes(&self) -> Lanes {
+        self.lanes
+    }
+
+    /// Makes the queries traced with this scratch use lane tests of this
+    /// width; false, and nothing changes, if the CPU cannot run it. Every
+    /// width gives the same answers, bit for bit (`simd`): this changes
+    /// only the speed, e.g. to compare the widths in one process.
+    pub fn set_lanes(&mut self, lanes: Lanes) -> bool {
+        let ok = lanes.is_supported();
+        if ok {
+            self.lanes = lanes;
+        }
+        ok
     }
 
     /// Gives the next ray its signature.

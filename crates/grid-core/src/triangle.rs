@@ -34,6 +34,7 @@
 
 use core::cmp::Ordering;
 
+use crate::simd::Lane;
 use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
 
 use crate::exact::{self, Side};
@@ -285,10 +286,7 @@ impl ShearedRay {
     /// bits wherever it is sheared, and shared edges stay shared.
     #[inline]
     fn shear_lanes(&self, along_x: Vec4, along_y: Vec4, along_z: Vec4) -> [Vec4; 4] {
-        let az = along_z - self.o[2];
-        let x = (along_x - self.o[0]) - self.s[0] * az;
-        let y = (along_y - self.o[1]) - self.s[1] * az;
-        [x, y, x.abs() + y.abs(), az.abs()]
+        shear_lanes(self.o, self.s, [along_x, along_y, along_z])
     }
 
     /// The three vertices in ray space (lane i is vertex i; the fourth
@@ -316,10 +314,21 @@ impl ShearedRay {
 /// σ when the lanes hold different rays, `packet_lanes`): one home for
 /// the operations, so every form of the test computes the same bits.
 #[inline(always)]
-pub(crate) fn error_bound(rho: Vec4, z: Vec4, sigma: Vec4) -> Vec4 {
-    let n = (rho + sigma * z) + Vec4::splat(MAGNITUDE_FLOOR);
-    let r = rho + n * SHEAR_ERROR;
-    (r * n) * EDGE_ERROR
+pub(crate) fn error_bound<L: Lane>(rho: L, z: L, sigma: L) -> L {
+    let n = (rho + sigma * z) + L::splat(MAGNITUDE_FLOOR);
+    let r = rho + n * L::splat(SHEAR_ERROR);
+    (r * n) * L::splat(EDGE_ERROR)
+}
+
+/// [`ShearedRay::shear_lanes`] for any lane width, given the ray's origin
+/// on kx, ky, kz (`o`) and its shears Sx, Sy (`s`) in every lane, and the
+/// points' coordinates on kx, ky, kz (`along`): the one home of the shear.
+#[inline(always)]
+pub(crate) fn shear_lanes<L: Lane>(o: [L; 3], s: [L; 2], along: [L; 3]) -> [L; 4] {
+    let az = along[2] - o[2];
+    let x = (along[0] - o[0]) - s[0] * az;
+    let y = (along[1] - o[1]) - s[1] * az;
+    [x, y, x.abs() + y.abs(), az.abs()]
 }
 
 /// The largest of lanes 0, 1 and 2, in each of them (lane 3 is not used):
@@ -426,25 +435,29 @@ pub(crate) fn candidates4(ray: &ShearedRay, tris: [&[Vec3; 3]; 4]) -> u32 {
 /// (`candidates4`) or one triangle against four rays (`packet_lanes`);
 /// either way a cleared bit is a lane `intersect` rejects too.
 #[inline(always)]
-pub(crate) fn candidate_lanes(v: [[Vec4; 4]; 3], box_bound: Vec4, sigma: Vec4) -> u32 {
+pub(crate) fn candidate_lanes<L: Lane>(v: [[L; 4]; 3], box_bound: L, sigma: L) -> u32 {
     let [[x0, y0, r0, z0], [x1, y1, r1, z1], [x2, y2, r2, z2]] = v;
     // U, V, W as in `intersect`: edge p→q gives q.x·p.y − q.y·p.x.
     let eu = x2 * y1 - y2 * x1;
     let ev = x0 * y2 - y0 * x2;
     let ew = x1 * y0 - y1 * x0;
     let det = eu + ev + ew;
-    let finite = det.abs().cmplt(Vec4::INFINITY);
-    let rejected_by = |bound: Vec4| {
+    let finite = det.abs().lt(L::splat(f32::INFINITY));
+    // A function, not a closure: a closure would not be inlined into the
+    // eight-lane test's AVX2 code (`candidates8`).
+    #[inline(always)]
+    fn rejected<L: Lane>([eu, ev, ew]: [L; 3], finite: L::Mask, bound: L) -> u32 {
         let below = -bound;
-        let positive = eu.cmpgt(bound) | ev.cmpgt(bound) | ew.cmpgt(bound);
-        let negative = eu.cmplt(below) | ev.cmplt(below) | ew.cmplt(below);
-        (finite & positive & negative).bitmask() & 0b1111
-    };
+        let positive = eu.gt(bound) | ev.gt(bound) | ew.gt(bound);
+        let negative = eu.lt(below) | ev.lt(below) | ew.lt(below);
+        L::bits(finite & positive & negative) & L::ALL
+    }
+    let rejected_by = |bound: L| rejected([eu, ev, ew], finite, bound);
     // First the ray's bound for its whole box ([`ShearedRay::within`]),
     // which costs nothing here and rejects most lists of a ray that starts
     // near the mesh (a bounce or shadow ray).
     let rejected = rejected_by(box_bound);
-    if rejected == 0b1111 {
+    if rejected == L::ALL {
         return 0;
     }
     // Then each triangle's own bound, exactly as `intersect` computes it
@@ -456,7 +469,30 @@ pub(crate) fn candidate_lanes(v: [[Vec4; 4]; 3], box_bound: Vec4, sigma: Vec4) -
     // before the exact decisions; 26.1M with this second rule, bounce
     // rays 91.3M → 92.4M, shadow rays unchanged at 75.8M).
     let own = error_bound(r0.max(r1).max(r2), z0.max(z1).max(z2), sigma);
-    !(rejected | rejected_by(own)) & 0b1111
+    !(rejected | rejected_by(own)) & L::ALL
+}
+
+/// [`candidates4`] for eight triangles at once, in AVX2 registers
+/// ([`crate::Lanes::Eight`]): lane i computes the same f32 operations as
+/// lane i of [`candidates4`] would for triangle i, so the bits are the
+/// ones two calls of [`candidates4`] give.
+///
+/// Safe to call only where the CPU has AVX2 (`Lanes::is_supported`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn candidates8(ray: &ShearedRay, tris: [&[Vec3; 3]; 8]) -> u32 {
+    use crate::wide::F8;
+    let [kx, ky, kz] = ray.k;
+    let lanes = |j: usize, k: usize| F8::new(tris.map(|t| AsRef::<[f32; 3]>::as_ref(&t[j])[k]));
+    let o = ray.o.map(|o| F8::splat(o.x));
+    let s = ray.s.map(|s| F8::splat(s.x));
+    let sheared = |j: usize| shear_lanes(o, s, [lanes(j, kx), lanes(j, ky), lanes(j, kz)]);
+    candidate_lanes(
+        [sheared(0), sheared(1), sheared(2)],
+        F8::splat(ray.box_bound.x),
+        F8::splat(ray.sigma.x),
+    )
 }
 
 /// The exact decision, for a triangle some edge function of which lies
