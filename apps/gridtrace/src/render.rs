@@ -23,6 +23,8 @@ struct RenderSummary {
     height: u32,
     aov: String,
     threads: usize,
+    /// The SIMD width of the lane tests (`--lanes`): 4, or 8 with AVX2.
+    lanes: usize,
     trace_ms: f64,
     rays: u64,
     primary_rays: u64,
@@ -129,6 +131,7 @@ fn run_in_pool(global: &Global, args: &RenderArgs, threads: usize) -> Result<()>
         height: frame.height,
         aov: args.aov.to_string(),
         threads,
+        lanes: grid_core::Lanes::preferred().count(),
         trace_ms,
         rays: t.rays,
         primary_rays: t.primary_rays,
@@ -139,12 +142,13 @@ fn run_in_pool(global: &Global, args: &RenderArgs, threads: usize) -> Result<()>
     };
     let mut lines = summary.grid.lines();
     lines.push(format!(
-        "render       {}x{} {} in {:.1} ms on {} thread(s): {} rays ({} primary), {:.2} Mrays/s",
+        "render       {}x{} {} in {:.1} ms on {} thread(s), {} lanes: {} rays ({} primary), {:.2} Mrays/s",
         summary.width,
         summary.height,
         summary.aov,
         summary.trace_ms,
         threads,
+        summary.lanes,
         summary.rays,
         summary.primary_rays,
         summary.mrays_per_s

@@ -22,6 +22,8 @@ struct TraceSummary {
     hits: usize,
     any_hit: bool,
     threads: usize,
+    /// The SIMD width of the lane tests (`--lanes`): 4, or 8 with AVX2.
+    lanes: usize,
     trace_ms: f64,
     mrays_per_s: f64,
     /// Operations per ray, with `--counts`.
@@ -137,14 +139,15 @@ fn trace(global: &Global, args: &TraceArgs, threads: usize) -> Result<()> {
         hits: hits.iter().filter(|h| h.0 != u32::MAX).count(),
         any_hit: args.any_hit,
         threads,
+        lanes: grid_core::Lanes::preferred().count(),
         trace_ms,
         mrays_per_s: rays.len() as f64 / trace_ms.max(1e-9) / 1e3,
         counts: args.counts.then(|| per_ray(grid, &rays, args.any_hit)),
     };
     let mut lines = summary.grid.lines();
     lines.push(format!(
-        "trace        {} rays, {} hits, {:.1} ms on {} thread(s): {:.2} Mrays/s",
-        summary.rays, summary.hits, summary.trace_ms, threads, summary.mrays_per_s
+        "trace        {} rays, {} hits, {:.1} ms on {} thread(s), {} lanes: {:.2} Mrays/s",
+        summary.rays, summary.hits, summary.trace_ms, threads, summary.lanes, summary.mrays_per_s
     ));
     if let Some(c) = &summary.counts {
         lines.push(format!(
