@@ -256,12 +256,12 @@ pub(crate) fn fig11(ctx: &Ctx<'_>, rows: &[ScaleRow]) -> Result<(), AnalysisErro
     if let Some(&x0) = xs.first() {
         let n0 = rows.first().map_or(1.0, |r| f64::from(r.n_best)).max(1.0);
         n.push(Series::dashed(
-            "∝ N^1/3",
+            "c·N^(1/3), through the first best n",
             xs.iter().map(|&x| (x, n0 * (x / x0).cbrt())).collect(),
             4,
         ));
         n.push(Series::dashed(
-            "∝ N^1/2",
+            "c·N^(1/2), through the first best n",
             xs.iter().map(|&x| (x, n0 * (x / x0).sqrt())).collect(),
             5,
         ));
@@ -271,7 +271,7 @@ pub(crate) fn fig11(ctx: &Ctx<'_>, rows: &[ScaleRow]) -> Result<(), AnalysisErro
         "N (objects)",
         "ns per ray",
         true,
-        false,
+        true,
         t,
     ));
     panels.push(Panel::new(
