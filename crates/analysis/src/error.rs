@@ -60,6 +60,17 @@ pub enum AnalysisError {
     /// A shared scene could not be loaded, or its grid built.
     #[error(transparent)]
     Scene(#[from] scene::SceneError),
+    /// The renderer's scene did not match its grid.
+    #[error(transparent)]
+    Render(#[from] render::SceneMismatch),
+    /// An experiment reads another's output, and it is not there.
+    #[error("{}: {what}", file.display())]
+    Input {
+        /// The file read.
+        file: std::path::PathBuf,
+        /// What is missing, and which experiment writes it.
+        what: String,
+    },
     /// A shared ray set could not be read.
     #[error(transparent)]
     Protocol(#[from] protocol::ProtocolError),

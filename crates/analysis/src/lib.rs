@@ -30,6 +30,7 @@
 //! | `calibrate`, `fig10`, `scaling` (Figures 11, 12), `examples`, `counts`, `polygons`, `auto` | one experiment each |
 //! | `step`, `signatures`, `hashing`, `termination`, `edges` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
 //! | `three` | the voxels a ray meets its struck object in, at large n·side |
+//! | `shading` | the renderer's shading cost per hit, t₀'s lighting term (Figure 12) |
 //! | `threads` | 1 and 2 threads on the shared scenes (the paper's multiprocessor remark) |
 //! | `dda` | Amanatides and Woo's float walk, the step's alternative |
 //! | `callgrind`, `harness` | instruction and misprediction counts of one pass, under callgrind |
@@ -73,6 +74,7 @@ mod polygons;
 mod rules;
 mod run;
 mod scaling;
+mod shading;
 mod sheet;
 mod signatures;
 mod step;
@@ -90,6 +92,7 @@ pub use hashing::{HASH_HEADER, hash_csv};
 pub use optimum::{OPTIMUM_HEADER, SLOPES_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
 pub use rules::{BOUNDS_HEADER, RULES_HEADER, pbrt_v2_resolution};
 pub use run::{Experiment, Options, PLOTS, run};
+pub use shading::SHADING_HEADER;
 pub use sheet::{
     SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,
     along_rays, sheet_box, sheet_csv, sheet_laws, sheet_squares,

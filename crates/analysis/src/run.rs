@@ -145,7 +145,9 @@ impl Experiment {
             Experiment::Fig11 => {
                 "Figure 11: time, optimum n and space against N, scaled and unscaled"
             }
-            Experiment::Fig12 => "Figure 12: irreducible time and overhead against N",
+            Experiment::Fig12 => {
+                "Figure 12: the irreducible fraction against N, from fig11's sweep (fig12.csv, fig11.csv in --out) and the renderer's shading cost per hit"
+            }
             Experiment::Examples => {
                 "Examples 2 and 3: exponents for the spider's web and stellar dots"
             }
@@ -259,7 +261,10 @@ pub fn run(
         Experiment::Counts => counts::counts(&ctx)?,
         Experiment::Sheet => sheet::sheet(&ctx)?,
         Experiment::Fig10 => fig10::fig10(&ctx, &load_or_calibrate(&ctx)?)?,
-        Experiment::Fig11 | Experiment::Fig12 => {
+        // From fig11's committed sweep (fig12.csv, fig11.csv in --out) and
+        // the renderer's shading cost, measured now.
+        Experiment::Fig12 => scaling::fig12_fraction(&ctx)?,
+        Experiment::Fig11 => {
             // One sweep serves both figures.
             let cal = load_or_calibrate(&ctx)?;
             let rows = scaling::scaling(&ctx, &cal)?;
@@ -350,6 +355,21 @@ mod tests {
             )
         );
         assert!(!out.join("fig10.csv").exists());
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// Figure 12 reads the sweep's rows: without them it stops, naming
+    /// the file and the experiment that writes it, before measuring.
+    #[test]
+    fn figure_12_without_the_sweep_is_an_error() {
+        let out = std::env::temp_dir().join(format!("analysis-fig12-{}", std::process::id()));
+        let e = run(Experiment::Fig12, &tiny(out.clone(), false), &|_| {}).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`gridtrace analyze fig11` writes it"),
+            "{e}"
+        );
+        assert!(!out.join("shading.csv").exists());
         std::fs::remove_dir_all(&out).unwrap();
     }
 

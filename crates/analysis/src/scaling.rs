@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 
-use grid_build::{Calibration, RayStarts};
+use grid_build::{Calibration, RayStarts, objects_crossed};
 use grid_core::{Layout, Ray};
 
 use crate::AnalysisError;
@@ -13,7 +13,8 @@ use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::measure::{Measure, measure, measure_rho0};
 use crate::model::{SWEEP_HALF_WIDTH, Setting, Sizes, sweep_around};
-use crate::synth::{Prims, SEED, SYNTH_BUDGET, SynthScene};
+use crate::shading;
+use crate::synth::{Prims, SEED, SQUARE_SIDE_AT_MATCH, SYNTH_BUDGET, SynthScene, scaled_side};
 
 /// Largest N of the scaled scenes of Figures 11 and 12, as in the paper
 /// (the 10⁶-polygon sweep alone takes several minutes on a 2-core machine).
@@ -301,13 +302,8 @@ pub(crate) fn fig12(
     let mut csv = String::from(
         "family,N,ns_total,ns_irreducible,ns_overhead,irreducible_fraction,pred_total,pred_irreducible,pred_fraction\n",
     );
-    let mut series = Vec::new();
-    for (c, f) in ["scaled", "unscaled"].iter().enumerate() {
-        let mut total = Vec::new();
-        let mut irr = Vec::new();
-        let mut pirr = Vec::new();
-        let mut ptot = Vec::new();
-        for r in rows.iter().filter(|r| r.family == *f) {
+    for f in ["scaled", "unscaled"] {
+        for r in rows.iter().filter(|r| r.family == f) {
             // Irreducible: set-up, the ending (sky or lighting) and, for a
             // ray that hits, the one successful intersection.
             let i = cal.t0_measured(r.best.hits) + r.best.hits * cal.t_i_polygon;
@@ -316,7 +312,6 @@ pub(crate) fn fig12(
             // initial checks of the objects a ray actually crosses.
             let pi = cal.t0(set.delta())
                 + cal.t_i_polygon * 1.5 * set.big_n() * set.rho() * set.geometry.area / 2.0;
-            let x = r.big_n as f64;
             let _ = writeln!(
                 csv,
                 "{f},{},{:.3},{:.3},{:.3},{:.4},{:.3},{:.3},{:.4}",
@@ -329,30 +324,147 @@ pub(crate) fn fig12(
                 pi,
                 pi / r.t_pred
             );
-            total.push((x, r.best.ns));
-            irr.push((x, i));
-            pirr.push((x, pi));
-            ptot.push((x, r.t_pred));
         }
-        series.push(Series::points(&format!("{f} measured total"), total, c));
-        series.push(Series::dashed(
-            &format!("{f} irreducible (calibrated)"),
-            irr,
-            c,
-        ));
-        series.push(Series::line(&format!("{f} model total (10)"), ptot, c + 2));
-        series.push(Series::line(&format!("{f} model irreducible"), pirr, c + 2));
     }
     ctx.write("fig12.csv", &csv)?;
+    fig12_fraction(ctx)
+}
+
+/// Figure 12 as the paper means it: the irreducible fraction of the time,
+/// with t₀'s lighting term measured from the renderer (`shading`) rather
+/// than the synthetic trace's stand-in. Reads `fig12.csv` and `fig11.csv`
+/// (the sweep's measured rows, from `analyze fig11`), measures the
+/// shading, and writes `fig12_fraction.csv` and the figure. A renderer
+/// shading every hit adds its cost t_shade to both the irreducible part
+/// and the total of a ray that hits: the fraction is (irreducible + h ·
+/// t_shade) / (total + h · t_shade) for a hit fraction h (measured, or the
+/// model's 1 − e^(−δ)).
+pub(crate) fn fig12_fraction(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
+    let input = |name: &str| -> Result<Vec<Vec<String>>, AnalysisError> {
+        let rows = ctx.read_rows(name);
+        if rows.is_empty() {
+            return Err(AnalysisError::Input {
+                file: ctx.path(name),
+                what: "no rows: `gridtrace analyze fig11` writes it".into(),
+            });
+        }
+        Ok(rows)
+    };
+    let (fig12, fig11) = (input("fig12.csv")?, input("fig11.csv")?);
+    let costs = shading::shading(ctx)?;
+    let num = |row: &[String], i: usize| row.get(i).and_then(|v| v.parse::<f64>().ok());
+    let rho0 = measure_rho0(&ctx.beam());
+    let mut csv = String::from(FRACTION_HEADER);
+    let mut series = Vec::new();
+    for (c, family) in ["scaled", "unscaled"].iter().enumerate() {
+        let mut trace = Vec::new();
+        let (mut shaded, mut shadows, mut model, mut model_trace) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for row in fig12
+            .iter()
+            .filter(|r| r.first().is_some_and(|f| f == family))
+        {
+            let (Some(big_n), Some(total), Some(irr), Some(pred_total), Some(pred_irr)) = (
+                num(row, 1),
+                num(row, 2),
+                num(row, 3),
+                num(row, 6),
+                num(row, 7),
+            ) else {
+                continue;
+            };
+            let Some(hits) = fig11
+                .iter()
+                .find(|r| r.first() == row.first() && r.get(1) == row.get(1))
+                .and_then(|r| num(r, 8))
+            else {
+                continue;
+            };
+            let side = if *family == "scaled" {
+                scaled_side(SQUARE_SIDE_AT_MATCH, big_n as usize)
+            } else {
+                SQUARE_SIDE_AT_MATCH
+            };
+            let delta = objects_crossed(big_n, f64::from(side) * f64::from(side), rho0);
+            let pred_hits = 1.0 - (-delta).exp();
+            let frac = |i: f64, t: f64, h: f64, shade: f64| (i + h * shade) / (t + h * shade);
+            let x = big_n;
+            trace.push((x, irr / total));
+            model_trace.push((x, pred_irr / pred_total));
+            for cost in &costs {
+                for (variant, q) in [("local", cost.local), ("shadows", cost.shadows)] {
+                    let m = q.map(|t| frac(irr, total, hits, t));
+                    let p = frac(pred_irr, pred_total, pred_hits, q[1]);
+                    let _ = writeln!(
+                        csv,
+                        "{family},{big_n},{hits:.4},{pred_hits:.4},{},{variant},{:.1},{:.1},{:.1},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+                        cost.scene,
+                        q[0],
+                        q[1],
+                        q[2],
+                        irr / total,
+                        m[0],
+                        m[1],
+                        m[2],
+                        pred_irr / pred_total,
+                        p
+                    );
+                    if cost.scene == shading::BUILT_IN {
+                        if variant == "local" {
+                            shaded.push((x, m[1]));
+                            model.push((x, p));
+                        } else {
+                            shadows.push((x, m[1]));
+                        }
+                    }
+                }
+            }
+        }
+        series.push(Series::points(
+            &format!("{family}: trace only (measured)"),
+            trace,
+            c,
+        ));
+        series.push(Series::dashed(
+            &format!("{family}: trace only (model)"),
+            model_trace,
+            c,
+        ));
+        series.push(Series::points(
+            &format!("{family}: + renderer's local shading (measured)"),
+            shaded,
+            c + 2,
+        ));
+        series.push(Series::line(
+            &format!("{family}: + local shading (model)"),
+            model,
+            c + 2,
+        ));
+        series.push(Series::points(
+            &format!("{family}: + shading with shadow rays (measured)"),
+            shadows,
+            c + 4,
+        ));
+    }
+    let xs = [10.0, 1e6];
+    series.push(Series::dashed(
+        "the paper: one half",
+        xs.map(|x| (x, 0.5)).to_vec(),
+        7,
+    ));
+    ctx.write("fig12_fraction.csv", &csv)?;
     ctx.figure(
         "fig12",
         &[Panel::new(
-            "Fig. 12: total time and its irreducible part",
+            "Fig. 12: irreducible fraction of the time per ray",
             "N (objects)",
-            "ns per ray",
+            "irreducible time / total time",
             true,
             false,
             series,
         )],
     )
 }
+
+/// The header of `fig12_fraction.csv`.
+pub(crate) const FRACTION_HEADER: &str = "family,N,hits,pred_hits,shading_scene,shading,t_shade_q1,t_shade_median,t_shade_q3,fraction_trace_only,fraction_q1,fraction_median,fraction_q3,pred_fraction_trace_only,pred_fraction\n";
