@@ -21,6 +21,9 @@
 //!   in full (edges: every count, and that both tracers found the same
 //!   hit on every ray), `threads.csv`'s rows of the two small scenes.
 //!
+//! - `shell.csv`'s rows at N = 10⁴ (the counted ρ and hits, and (16)'s
+//!   three predictions, the generator's shell among them).
+//!
 //! Timed CSVs (fig10, fig11, fig12, examples, polygons, auto, calibration,
 //! and `*_cost.csv`) are not checked: their numbers are measurements of a
 //! machine, and their instruction counts need valgrind and a release build.
@@ -30,9 +33,9 @@
 use std::path::{Path, PathBuf};
 
 use analysis::{
-    COUNTS_HEADER, EDGES_HEADER, Experiment, HASH_HEADER, Options, RULES_HEADER, SIGNATURES_HEADER,
-    STEP_HEADER, THREADS_HEADER, THREE_HEADER, counts_rows, edges_csv, hash_csv, sheet_csv,
-    signatures_rows, step_csv, threads_rows, three_csv,
+    COUNTS_HEADER, EDGES_HEADER, Experiment, HASH_HEADER, Options, RULES_HEADER, SHELL_HEADER,
+    SIGNATURES_HEADER, STEP_HEADER, THREADS_HEADER, THREE_HEADER, counts_rows, edges_csv, hash_csv,
+    sheet_csv, shell_rows, signatures_rows, step_csv, threads_rows, three_csv,
 };
 
 /// Rays per set of the committed files: `gridtrace analyze`'s default.
@@ -206,4 +209,16 @@ fn threads_csv_is_current_on_the_small_scenes() {
     let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared");
     let ours = threads_rows(&shared, &small).unwrap();
     assert_rows_current("threads.csv", THREADS_HEADER, &small, &ours);
+}
+
+/// (16)'s ray length against the counts with the generator's shell
+/// accounted for: the rows at N = 10⁴ (the other sizes take a minute).
+#[test]
+fn shell_csv_is_current_at_ten_thousand() {
+    let ours = shell_rows(RAYS, &[10_000]).unwrap();
+    let all = committed("shell.csv");
+    assert!(all.starts_with(SHELL_HEADER));
+    let theirs: Vec<&str> = all.lines().filter(|l| l.contains(",10000,")).collect();
+    assert_eq!(theirs.len(), 2);
+    assert_eq!(ours.lines().collect::<Vec<_>>(), theirs);
 }

@@ -31,6 +31,7 @@
 //! | `step`, `signatures`, `hashing`, `termination`, `edges` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
 //! | `three` | the voxels a ray meets its struck object in, at large n·side |
 //! | `shading` | the renderer's shading cost per hit, t₀'s lighting term (Figure 12) |
+//! | `shell` | (16) with the synthetic generator's thin shell accounted for |
 //! | `threads` | 1 and 2 threads on the shared scenes (the paper's multiprocessor remark) |
 //! | `dda` | Amanatides and Woo's float walk, the step's alternative |
 //! | `callgrind`, `harness` | instruction and misprediction counts of one pass, under callgrind |
@@ -76,6 +77,7 @@ mod run;
 mod scaling;
 mod shading;
 mod sheet;
+mod shell;
 mod signatures;
 mod step;
 mod synth;
@@ -97,6 +99,7 @@ pub use sheet::{
     SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,
     along_rays, sheet_box, sheet_csv, sheet_laws, sheet_squares,
 };
+pub use shell::{SHELL_HEADER, SHELL_NS, SHELL_SAMPLES, shell_rows};
 pub use signatures::{SIGNATURES_HEADER, signatures_rows};
 pub use step::{STEP_HEADER, step_csv};
 pub use synth::{

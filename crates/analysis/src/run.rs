@@ -8,7 +8,7 @@ use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
 use crate::{
-    auto, counts, edges, examples, fig10, hashing, optimum, polygons, rules, scaling, sheet,
+    auto, counts, edges, examples, fig10, hashing, optimum, polygons, rules, scaling, sheet, shell,
     signatures, step, termination, terms, threads, three,
 };
 
@@ -59,13 +59,15 @@ pub enum Experiment {
     Edges,
     /// 1 and 2 threads on the shared scenes.
     Threads,
+    /// (16)'s ray length with the generator's thin shell accounted for.
+    Shell,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 20] = [
+    pub const ALL: [Experiment; 21] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -85,6 +87,7 @@ impl Experiment {
         Experiment::Three,
         Experiment::Edges,
         Experiment::Threads,
+        Experiment::Shell,
         Experiment::All,
     ];
 
@@ -110,12 +113,13 @@ impl Experiment {
             Experiment::Three => "three",
             Experiment::Edges => "edges",
             Experiment::Threads => "threads",
+            Experiment::Shell => "shell",
             Experiment::All => "all",
         }
     }
 
     /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
-    /// `optimum`, `terms`, `rules`, `threads` and the mechanism
+    /// `optimum`, `terms`, `rules`, `threads`, `shell` and the mechanism
     /// experiments write only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
@@ -132,6 +136,7 @@ impl Experiment {
                 | Experiment::Termination
                 | Experiment::Edges
                 | Experiment::Threads
+                | Experiment::Shell
         )
     }
 
@@ -186,6 +191,9 @@ impl Experiment {
             }
             Experiment::Threads => {
                 "1 and 2 threads on the shared scenes: ns per ray, speedup against the model's P"
+            }
+            Experiment::Shell => {
+                "(16)'s ray length against the counts, the generator's thinly populated shell accounted for"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -284,6 +292,7 @@ pub fn run(
         Experiment::Three => three::three(&ctx)?,
         Experiment::Edges => edges::edges(&ctx)?,
         Experiment::Threads => threads::threads(&ctx)?,
+        Experiment::Shell => shell::shell(&ctx)?,
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -307,6 +316,7 @@ pub fn run(
             three::three(&ctx)?;
             edges::edges(&ctx)?;
             threads::threads(&ctx)?;
+            shell::shell(&ctx)?;
         }
     }
     Ok(())

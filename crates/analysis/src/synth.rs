@@ -161,7 +161,7 @@ impl SynthScene {
 /// object's circumradius `r` (so the object lies inside it), and an
 /// orthonormal in-plane pair, the normal uniform on the sphere and the
 /// rotation about it uniform.
-fn random_frame(rng: &mut SplitMix64, r: f32) -> (Vec3, Vec3, Vec3) {
+pub(crate) fn random_frame(rng: &mut SplitMix64, r: f32) -> (Vec3, Vec3, Vec3) {
     let margin = f64::from(r.min(0.499));
     let c = Vec3::new(
         rng.range(margin, 1.0 - margin) as f32,

@@ -111,7 +111,7 @@ pub fn threads_rows(shared: &Path, scenes: &[&str]) -> Result<String, AnalysisEr
 
 /// The load average over the last minute (`/proc/loadavg`), or NaN where
 /// there is none.
-fn load_average() -> f64 {
+pub(crate) fn load_average() -> f64 {
     std::fs::read_to_string("/proc/loadavg")
         .ok()
         .and_then(|t| t.split_whitespace().next()?.parse().ok())
