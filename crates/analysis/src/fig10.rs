@@ -22,7 +22,6 @@ pub(crate) fn fig10(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisErro
     let mut csv = String::from(
         "n,ns_per_ray,ns_median,ns_worst,pred_ns,t0_meas,t0_pred,x_meas,x_pred,i_meas,i_pred,r_meas,r_pred,steps,initial,repeated,edges,hits,rho,rho_pred,bytes_per_object,bits_b,hash_b,refs_b,objects_b,pred_bytes_per_object,refs_per_object,pred_refs_per_object\n",
     );
-    let mut rows = Vec::new();
     let ns: &[u32] = if ctx.quick {
         &[4, 8, 16, 32, 64, 128]
     } else {
@@ -81,9 +80,19 @@ pub(crate) fn fig10(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisErro
             "  n={n:4} {:8.1} ns/ray (model {:8.1}), {:7.1} B/object (model {:7.1})",
             me.ns, row[4], row[20], pred_s
         ));
-        rows.push(row);
     }
     ctx.write("fig10.csv", &csv)?;
+    figure(ctx)
+}
+
+/// Figure 10, drawn from `fig10.csv` in the output directory (written by
+/// [`fig10`] just before, or committed: `analyze redraw`).
+pub(crate) fn figure(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
+    let rows: Vec<Vec<f64>> = ctx
+        .read_rows("fig10.csv")
+        .iter()
+        .map(|r| r.iter().map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .collect();
     let col = |i: usize| -> Vec<(f64, f64)> { rows.iter().map(|r| (r[0], r[i])).collect() };
     let sum = |is: &[usize]| -> Vec<(f64, f64)> {
         rows.iter()

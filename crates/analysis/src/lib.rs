@@ -31,6 +31,7 @@
 //! | `step`, `signatures`, `hashing`, `termination`, `edges` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
 //! | `three` | the voxels a ray meets its struck object in, at large n·side |
 //! | `shading` | the renderer's shading cost per hit, t₀'s lighting term (Figure 12) |
+//! | `intervals` | Figures 10–12 and the polygon sweep re-timed interleaved, with intervals |
 //! | `shell` | (16) with the synthetic generator's thin shell accounted for |
 //! | `threads` | 1 and 2 threads on the shared scenes (the paper's multiprocessor remark) |
 //! | `dda` | Amanatides and Woo's float walk, the step's alternative |
@@ -65,6 +66,7 @@ mod figure;
 mod fit;
 mod harness;
 mod hashing;
+mod intervals;
 mod measure;
 mod mechanism;
 mod model;
@@ -91,6 +93,7 @@ pub use edges::{EDGES_HEADER, edges_csv};
 pub use error::AnalysisError;
 pub use harness::harness;
 pub use hashing::{HASH_HEADER, hash_csv};
+pub use intervals::INTERVALS_HEADER;
 pub use optimum::{OPTIMUM_HEADER, SLOPES_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
 pub use rules::{BOUNDS_HEADER, RULES_HEADER, pbrt_v2_resolution};
 pub use run::{Experiment, Options, PLOTS, run};

@@ -82,7 +82,7 @@ pub(crate) fn chord(b: &Aabb, ray: &Ray) -> Option<(f32, f32)> {
 /// Stands for the paper's "lighting calculations" (t_l) and background
 /// (t_e): a Lambert term for a hit, a sky gradient for a miss. Small, but
 /// it makes t_l ≠ t_e as in the paper's (15).
-fn shade(grid: &Grid, ray: &Ray, hit: Option<Hit>) -> f32 {
+pub(crate) fn shade(grid: &Grid, ray: &Ray, hit: Option<Hit>) -> f32 {
     const LIGHT: Vec3 = Vec3::new(0.48, 0.6, 0.64);
     match hit {
         Some(h) => {
@@ -109,18 +109,6 @@ pub(crate) fn measure(grid: &Grid, rays: &[Ray], repeats: usize) -> Measure {
 /// machine then falls on all of them alike instead of on whichever grid
 /// happened to be measured during it.
 pub(crate) fn measure_interleaved(grids: &[&Grid], rays: &[Ray], repeats: usize) -> Vec<Measure> {
-    measure_rounds(grids, rays, repeats).0
-}
-
-/// [`measure_interleaved`], with each grid's whole-pass ns per ray in
-/// every round (`rounds[grid][round]`): grids timed in the same round
-/// shared the machine's state, so per-round ratios between them are the
-/// comparison an interval is read from.
-pub(crate) fn measure_rounds(
-    grids: &[&Grid],
-    rays: &[Ray],
-    repeats: usize,
-) -> (Vec<Measure>, Vec<Vec<f64>>) {
     let mut scratch = Scratch::new();
     let k = rays.len().max(1) as f64;
     let mut out: Vec<Measure> = grids
@@ -160,10 +148,10 @@ pub(crate) fn measure_rounds(
     std::hint::black_box(sink);
     for (i, m) in out.iter_mut().enumerate() {
         m.ns = fastest[i].iter().sum::<f64>() / k;
-        m.ns_median = median(&mut passes[i].clone());
+        m.ns_median = median(&mut passes[i]);
         m.ns_worst = passes[i].iter().copied().fold(0.0, f64::max);
     }
-    (out, passes)
+    out
 }
 
 /// Times each of `passes` over `items` (rays) in every round, `repeats`

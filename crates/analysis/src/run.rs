@@ -8,8 +8,8 @@ use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
 use crate::{
-    auto, counts, edges, examples, fig10, hashing, optimum, polygons, rules, scaling, sheet, shell,
-    signatures, step, termination, terms, threads, three,
+    auto, counts, edges, examples, fig10, hashing, intervals, optimum, polygons, rules, scaling,
+    sheet, shell, signatures, step, termination, terms, threads, three,
 };
 
 /// Whether this build can draw figures (the crate's `plots` feature).
@@ -61,13 +61,19 @@ pub enum Experiment {
     Threads,
     /// (16)'s ray length with the generator's thin shell accounted for.
     Shell,
+    /// Figures 10–12 and the polygon sweep re-timed interleaved, with
+    /// intervals and verdicts.
+    Intervals,
+    /// Figures 10 and 11 and the polygon figure drawn again from the CSVs
+    /// in the output directory (no timing).
+    Redraw,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 21] = [
+    pub const ALL: [Experiment; 23] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -88,6 +94,8 @@ impl Experiment {
         Experiment::Edges,
         Experiment::Threads,
         Experiment::Shell,
+        Experiment::Intervals,
+        Experiment::Redraw,
         Experiment::All,
     ];
 
@@ -114,12 +122,14 @@ impl Experiment {
             Experiment::Edges => "edges",
             Experiment::Threads => "threads",
             Experiment::Shell => "shell",
+            Experiment::Intervals => "intervals",
+            Experiment::Redraw => "redraw",
             Experiment::All => "all",
         }
     }
 
     /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
-    /// `optimum`, `terms`, `rules`, `threads`, `shell` and the mechanism
+    /// `optimum`, `terms`, `rules`, `threads`, `shell`, `intervals` and the mechanism
     /// experiments write only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
@@ -137,6 +147,7 @@ impl Experiment {
                 | Experiment::Edges
                 | Experiment::Threads
                 | Experiment::Shell
+                | Experiment::Intervals
         )
     }
 
@@ -194,6 +205,12 @@ impl Experiment {
             }
             Experiment::Shell => {
                 "(16)'s ray length against the counts, the generator's thinly populated shell accounted for"
+            }
+            Experiment::Intervals => {
+                "Figures 10-12 and the polygon sweep re-timed interleaved: median and quartiles of the rounds, verdicts"
+            }
+            Experiment::Redraw => {
+                "Figures 10, 11 and the polygon figure drawn again from fig10.csv, fig11.csv and polygons.csv in --out (no timing)"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -276,7 +293,7 @@ pub fn run(
             // One sweep serves both figures.
             let cal = load_or_calibrate(&ctx)?;
             let rows = scaling::scaling(&ctx, &cal)?;
-            scaling::fig11(&ctx, &rows)?;
+            scaling::fig11(&ctx)?;
             scaling::fig12(&ctx, &cal, &rows)?;
         }
         Experiment::Examples => examples::examples(&ctx, &load_or_calibrate(&ctx)?)?,
@@ -293,6 +310,12 @@ pub fn run(
         Experiment::Edges => edges::edges(&ctx)?,
         Experiment::Threads => threads::threads(&ctx)?,
         Experiment::Shell => shell::shell(&ctx)?,
+        Experiment::Intervals => intervals::intervals(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Redraw => {
+            fig10::figure(&ctx)?;
+            scaling::fig11(&ctx)?;
+            polygons::figure(&ctx)?;
+        }
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -302,7 +325,7 @@ pub fn run(
             auto::auto(&ctx, &cal)?;
             polygons::polygons(&ctx)?;
             let rows = scaling::scaling(&ctx, &cal)?;
-            scaling::fig11(&ctx, &rows)?;
+            scaling::fig11(&ctx)?;
             scaling::fig12(&ctx, &cal, &rows)?;
             examples::examples(&ctx, &cal)?;
             // Last: it reads the best n that fig10, fig11 and auto measured.
@@ -317,6 +340,8 @@ pub fn run(
             edges::edges(&ctx)?;
             threads::threads(&ctx)?;
             shell::shell(&ctx)?;
+            // Last: it reads fig11's best n and the shading cost.
+            intervals::intervals(&ctx, &cal)?;
         }
     }
     Ok(())

@@ -200,14 +200,20 @@ pub(crate) fn scaling(ctx: &Ctx<'_>, cal: &Calibration) -> Result<Vec<ScaleRow>,
     Ok(rows)
 }
 
-fn by_family(rows: &[ScaleRow], family: &str, f: impl Fn(&ScaleRow) -> f64) -> Vec<(f64, f64)> {
+/// `fig11.csv`'s column `col` against N for one family.
+fn by_family(rows: &[Vec<String>], family: &str, col: usize) -> Vec<(f64, f64)> {
+    let num = |r: &[String], i: usize| r.get(i).and_then(|v| v.parse::<f64>().ok());
     rows.iter()
-        .filter(|r| r.family == family)
-        .map(|r| (r.big_n as f64, f(r)))
+        .filter(|r| r.first().is_some_and(|f| f == family))
+        .filter_map(|r| Some((num(r, 1)?, num(r, col)?)))
         .collect()
 }
 
-pub(crate) fn fig11(ctx: &Ctx<'_>, rows: &[ScaleRow]) -> Result<(), AnalysisError> {
+/// Figure 11, drawn from `fig11.csv` in the output directory (written by
+/// `scaling` just before, or committed: `analyze redraw`).
+pub(crate) fn fig11(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
+    let rows = ctx.read_rows("fig11.csv");
+    let rows = &rows;
     let mut panels = Vec::new();
     let fams = ["scaled", "unscaled"];
     let mut t = Vec::new();
@@ -216,46 +222,46 @@ pub(crate) fn fig11(ctx: &Ctx<'_>, rows: &[ScaleRow]) -> Result<(), AnalysisErro
     for (c, f) in fams.iter().enumerate() {
         t.push(Series::points(
             &format!("{f} measured (best n)"),
-            by_family(rows, f, |r| r.best.ns),
+            by_family(rows, f, 5),
             c,
         ));
         t.push(Series::line(
             &format!("{f} model (10)"),
-            by_family(rows, f, |r| r.t_pred),
+            by_family(rows, f, 7),
             c,
         ));
         n.push(Series::points(
             &format!("{f} best n (timed sweep)"),
-            by_family(rows, f, |r| f64::from(r.n_best)),
+            by_family(rows, f, 3),
             c,
         ));
         n.push(Series::dashed(
             &format!("{f} best n (counted cost)"),
-            by_family(rows, f, |r| f64::from(r.n_counted)),
+            by_family(rows, f, 4),
             c,
         ));
         n.push(Series::line(
             &format!("{f} model n_opt"),
-            by_family(rows, f, |r| r.n_model),
+            by_family(rows, f, 2),
             c,
         ));
         s.push(Series::points(
             &format!("{f} measured"),
-            by_family(rows, f, |r| r.bytes_per_object),
+            by_family(rows, f, 11),
             c,
         ));
         s.push(Series::line(
             &format!("{f} model (13)"),
-            by_family(rows, f, |r| r.bytes_pred),
+            by_family(rows, f, 12),
             c,
         ));
     }
-    let xs: Vec<f64> = by_family(rows, "scaled", |_| 0.0)
-        .iter()
-        .map(|p| p.0)
-        .collect();
+    let xs: Vec<f64> = by_family(rows, "scaled", 1).iter().map(|p| p.0).collect();
     if let Some(&x0) = xs.first() {
-        let n0 = rows.first().map_or(1.0, |r| f64::from(r.n_best)).max(1.0);
+        let n0 = by_family(rows, "scaled", 3)
+            .first()
+            .map_or(1.0, |p| p.1)
+            .max(1.0);
         n.push(Series::dashed(
             "c·N^(1/3), through the first best n",
             xs.iter().map(|&x| (x, n0 * (x / x0).cbrt())).collect(),
