@@ -1,6 +1,7 @@
-//! The timed verdicts of Figures 10–12 and the polygon sweep, re-timed
-//! interleaved with intervals (issue 17: those figures were timed one grid
-//! after another, and two identical scenes in one run came out 40% apart).
+//! The timed verdicts of Figures 10–12, the Examples and the polygon
+//! sweep, re-timed interleaved with intervals (issue 17: those figures
+//! were timed one grid after another, and two identical scenes in one run
+//! came out 40% apart).
 //!
 //! Each comparison's grids are built first and then timed in turns
 //! (`time_in_turns`: the order rotating each round; within a round each
@@ -15,9 +16,11 @@
 //! The figures' own CSVs (the sweeps that chose the best n) are not
 //! re-timed; the grids here are at the n those files name.
 //!
+//! The Examples' exponents are fitted per round: t − t₀ of the three
+//! sizes of a family, timed in the same round, against N.
+//!
 //! Not here: Figure 11 at N = 10⁶ (a grid near its best n takes about
-//! 1 GB, two cannot be held at once under the sweep's budget) and the
-//! Examples' exponents (a fit over three sizes per family; not done).
+//! 1 GB, two cannot be held at once under the sweep's budget).
 //!
 //! Written: `intervals.csv`.
 
@@ -28,11 +31,11 @@ use grid_core::{Grid, Layout, Ray, Scratch};
 
 use crate::AnalysisError;
 use crate::context::Ctx;
-use crate::fit::quartiles;
+use crate::fit::{exponent, quartiles};
 use crate::measure::{counted, measure_rho0, shade, time_in_turns};
 use crate::mechanism::Pass;
 use crate::model::{Setting, sweep_around};
-use crate::synth::{Prims, SEED, SQUARES_MATCH_N, SynthScene};
+use crate::synth::{Prims, RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, random_rays};
 use crate::threads::load_average;
 
 /// Rounds at least, whatever `--repeats` says: a quartile of fewer rounds
@@ -139,7 +142,7 @@ fn ratio(a: &[f64], b: &[f64]) -> Vec<f64> {
 
 /// Runs the experiment: `intervals.csv`.
 pub(crate) fn intervals(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisError> {
-    ctx.log("intervals: Figures 10-12 and the polygon sweep re-timed interleaved");
+    ctx.log("intervals: Figures 10-12, the Examples and the polygon sweep re-timed interleaved");
     let rounds = ctx.repeats.max(MIN_ROUNDS);
     let mut rows = Rows {
         csv: String::from(INTERVALS_HEADER),
@@ -149,6 +152,7 @@ pub(crate) fn intervals(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), Analysis
     fig10(ctx, cal, &rays, &mut rows)?;
     polygons(ctx, &rays, &mut rows)?;
     fig11(ctx, cal, &rays, &mut rows)?;
+    examples(ctx, cal, &rays, &mut rows)?;
     ctx.write("intervals.csv", &rows.csv)
 }
 
@@ -361,6 +365,96 @@ fn fig11(
                 load,
             );
         }
+    }
+    Ok(())
+}
+
+/// Examples 2 and 3: each family's three sizes at the best n
+/// `examples_points.csv` names (the model's where it names none), in
+/// turns; per round the exponent of t − t₀ against N, against the
+/// prediction (within 20% of it), and for the dots against Example 3's
+/// N^1/4 as well.
+fn examples(
+    ctx: &Ctx<'_>,
+    cal: &Calibration,
+    beam: &[Ray],
+    rows: &mut Rows,
+) -> Result<(), AnalysisError> {
+    let points = ctx.read_rows("examples_points.csv");
+    let inside = random_rays(ctx.rays, RAY_SEED);
+    let m = cal.polygon_model();
+    let sizes: &[usize] = if ctx.quick {
+        &[100, 1_000]
+    } else {
+        &[100, 1_000, 10_000]
+    };
+    // (family, predicted exponent, rays, where the rays start).
+    let families: [(&str, f64, &[Ray], RayStarts); 4] = [
+        ("web scaled", 1.0 / 3.0, beam, RayStarts::Outside),
+        ("web unscaled", 0.5, beam, RayStarts::Outside),
+        ("dots beam", 1.0 / 3.0, beam, RayStarts::Outside),
+        ("dots inside", 1.0 / 3.0, &inside, RayStarts::Inside),
+    ];
+    for (family, predicted, rays, starts) in families {
+        let mut grids = Vec::new();
+        let mut big_ns = Vec::new();
+        for &size in sizes {
+            let seed = SEED + size as u64;
+            let (s, big_n) = match family {
+                "web scaled" => {
+                    let len = WEB_LENGTH * (SQUARES_MATCH_N as f32 / size as f32).cbrt();
+                    (SynthScene::spiders_web(size, len.min(0.9), seed), size)
+                }
+                "web unscaled" => (SynthScene::spiders_web(size, WEB_LENGTH, seed), size),
+                _ => (SynthScene::stellar_dots(size * 10, seed), size * 10),
+            };
+            let n_best = points
+                .iter()
+                .find(|r| {
+                    r.first().is_some_and(|f| f == family)
+                        && r.get(1).is_some_and(|v| *v == big_n.to_string())
+                })
+                .and_then(|r| r.get(3)?.parse::<u32>().ok());
+            let n = n_best.unwrap_or_else(|| {
+                let set = Setting::of(&s, measure_rho0(rays), starts);
+                sweep_around(set.n_opt(cal, &m), 0, 1024.0)[0]
+            });
+            grids.push(s.required_grid(n, Prims::Polygons, Layout::Hashed, "an Examples grid")?);
+            big_ns.push(big_n as f64);
+        }
+        let refs: Vec<&Grid> = grids.iter().collect();
+        let (t, hits, load) = timed(&refs, rays, rows.rounds);
+        let exponents: Vec<f64> = (0..rows.rounds)
+            .map(|r| {
+                let pts: Vec<(f64, f64)> = (0..grids.len())
+                    .map(|i| (big_ns[i], t[i][r] - cal.t0_measured(hits[i])))
+                    .collect();
+                exponent(&pts)
+            })
+            .collect();
+        let mut claims = vec![(predicted, "the paper's")];
+        if family.starts_with("dots") {
+            claims.push((0.25, "Example 3's"));
+        }
+        for (p, whose) in claims {
+            rows.add(
+                ctx,
+                [
+                    "examples",
+                    &format!("{family}: t - t0 grows as {whose} N^{p:.3} (within 20%)"),
+                    "fitted exponent / predicted",
+                ],
+                exponents.iter().map(|e| e / p).collect(),
+                Side::Near,
+                0.2,
+                load,
+            );
+        }
+        let q = quartiles(&mut exponents.clone());
+        ctx.log(&format!(
+            "  {family}: t - t0 exponent {:.3} [{:.3}, {:.3}]",
+            q[1], q[0], q[2]
+        ));
     }
     Ok(())
 }

@@ -31,7 +31,7 @@
 //! | `step`, `signatures`, `hashing`, `termination`, `edges` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
 //! | `three` | the voxels a ray meets its struck object in, at large n·side |
 //! | `shading` | the renderer's shading cost per hit, t₀'s lighting term (Figure 12) |
-//! | `intervals` | Figures 10–12 and the polygon sweep re-timed interleaved, with intervals |
+//! | `intervals` | Figures 10–12, the Examples and the polygon sweep re-timed interleaved, with intervals |
 //! | `shell` | (16) with the synthetic generator's thin shell accounted for |
 //! | `threads` | 1 and 2 threads on the shared scenes (the paper's multiprocessor remark) |
 //! | `dda` | Amanatides and Woo's float walk, the step's alternative |

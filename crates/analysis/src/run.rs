@@ -61,7 +61,7 @@ pub enum Experiment {
     Threads,
     /// (16)'s ray length with the generator's thin shell accounted for.
     Shell,
-    /// Figures 10–12 and the polygon sweep re-timed interleaved, with
+    /// Figures 10–12, the Examples and the polygon sweep re-timed interleaved, with
     /// intervals and verdicts.
     Intervals,
     /// Figures 10 and 11 and the polygon figure drawn again from the CSVs
@@ -207,7 +207,7 @@ impl Experiment {
                 "(16)'s ray length against the counts, the generator's thinly populated shell accounted for"
             }
             Experiment::Intervals => {
-                "Figures 10-12 and the polygon sweep re-timed interleaved: median and quartiles of the rounds, verdicts"
+                "Figures 10-12, the Examples and the polygon sweep re-timed interleaved: median and quartiles of the rounds, verdicts"
             }
             Experiment::Redraw => {
                 "Figures 10, 11 and the polygon figure drawn again from fig10.csv, fig11.csv and polygons.csv in --out (no timing)"
