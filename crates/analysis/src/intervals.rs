@@ -296,18 +296,8 @@ fn fig11(
             } else {
                 SynthScene::unscaled_squares(big_n, SEED + big_n as u64)
             };
-            let n_best = fig11
-                .iter()
-                .find(|r| {
-                    r.first().is_some_and(|f| f == family)
-                        && r.get(1).is_some_and(|v| *v == big_n.to_string())
-                })
-                .and_then(|r| r.get(3)?.parse::<u32>().ok());
-            let n = n_best.unwrap_or_else(|| {
-                let set = Setting::of(&s, rho0, RayStarts::Outside);
-                sweep_around(set.n_opt(cal, &m), 0, 1024.0)[0]
-            });
-            let g = s.required_grid(n, Prims::Polygons, Layout::Hashed, "a Figure 11 grid")?;
+            let set = Setting::of(&s, rho0, RayStarts::Outside);
+            let g = at_best_n(&fig11, family, big_n, &s, set.n_opt(cal, &m))?;
             scenes.push((family, big_n, g));
         }
     }
@@ -408,18 +398,8 @@ fn examples(
                 "web unscaled" => (SynthScene::spiders_web(size, WEB_LENGTH, seed), size),
                 _ => (SynthScene::stellar_dots(size * 10, seed), size * 10),
             };
-            let n_best = points
-                .iter()
-                .find(|r| {
-                    r.first().is_some_and(|f| f == family)
-                        && r.get(1).is_some_and(|v| *v == big_n.to_string())
-                })
-                .and_then(|r| r.get(3)?.parse::<u32>().ok());
-            let n = n_best.unwrap_or_else(|| {
-                let set = Setting::of(&s, measure_rho0(rays), starts);
-                sweep_around(set.n_opt(cal, &m), 0, 1024.0)[0]
-            });
-            grids.push(s.required_grid(n, Prims::Polygons, Layout::Hashed, "an Examples grid")?);
+            let set = Setting::of(&s, measure_rho0(rays), starts);
+            grids.push(at_best_n(&points, family, big_n, &s, set.n_opt(cal, &m))?);
             big_ns.push(big_n as f64);
         }
         let refs: Vec<&Grid> = grids.iter().collect();
@@ -457,6 +437,32 @@ fn examples(
         ));
     }
     Ok(())
+}
+
+/// The grid of `s` at the best n a sweep's per-N rows (`fig11.csv`,
+/// `examples_points.csv`: family, N, n_model, n_best, …) name for
+/// `family` at `big_n`, or at the model's `n_model` where they name none.
+fn at_best_n(
+    rows: &[Vec<String>],
+    family: &str,
+    big_n: usize,
+    s: &SynthScene,
+    n_model: f64,
+) -> Result<Grid, AnalysisError> {
+    let n = rows
+        .iter()
+        .find(|r| {
+            r.first().is_some_and(|f| f == family)
+                && r.get(1).is_some_and(|v| *v == big_n.to_string())
+        })
+        .and_then(|r| r.get(3)?.parse::<u32>().ok())
+        .unwrap_or_else(|| sweep_around(n_model, 0, 1024.0)[0]);
+    s.required_grid(
+        n,
+        Prims::Polygons,
+        Layout::Hashed,
+        "a grid at a sweep's best n",
+    )
 }
 
 /// The renderer's local shading per hit (`shading.csv`, the built-in
