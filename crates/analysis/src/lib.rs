@@ -30,6 +30,9 @@
 //! | `calibrate`, `fig10`, `scaling` (Figures 11, 12), `examples`, `counts`, `polygons`, `auto` | one experiment each |
 //! | `step`, `signatures`, `hashing`, `termination`, `edges` | §II's mechanisms against their alternatives (issue 17), on `mechanism`'s rays and verdict rule |
 //! | `three` | the voxels a ray meets its struck object in, at large n·side |
+//! | `shading` | the renderer's shading cost per hit, t₀'s lighting term (Figure 12) |
+//! | `intervals` | Figures 10–12, the Examples and the polygon sweep re-timed interleaved, with intervals |
+//! | `shell` | (16) with the synthetic generator's thin shell accounted for |
 //! | `threads` | 1 and 2 threads on the shared scenes (the paper's multiprocessor remark) |
 //! | `dda` | Amanatides and Woo's float walk, the step's alternative |
 //! | `callgrind`, `harness` | instruction and misprediction counts of one pass, under callgrind |
@@ -63,6 +66,7 @@ mod figure;
 mod fit;
 mod harness;
 mod hashing;
+mod intervals;
 mod measure;
 mod mechanism;
 mod model;
@@ -73,7 +77,9 @@ mod polygons;
 mod rules;
 mod run;
 mod scaling;
+mod shading;
 mod sheet;
+mod shell;
 mod signatures;
 mod step;
 mod synth;
@@ -87,13 +93,16 @@ pub use edges::{EDGES_HEADER, edges_csv};
 pub use error::AnalysisError;
 pub use harness::harness;
 pub use hashing::{HASH_HEADER, hash_csv};
+pub use intervals::INTERVALS_HEADER;
 pub use optimum::{OPTIMUM_HEADER, SLOPES_HEADER, n_11a, n_11a_printed, n_12a, t_11b};
 pub use rules::{BOUNDS_HEADER, RULES_HEADER, pbrt_v2_resolution};
 pub use run::{Experiment, Options, PLOTS, run};
+pub use shading::SHADING_HEADER;
 pub use sheet::{
     SHEET_HEADER, SHEET_NS, SHEET_SIDE, SHEET_SQUARES, SHEET_THICKNESS, SheetLaw, across_rays,
     along_rays, sheet_box, sheet_csv, sheet_laws, sheet_squares,
 };
+pub use shell::{SHELL_HEADER, SHELL_NS, SHELL_SAMPLES, shell_rows};
 pub use signatures::{SIGNATURES_HEADER, signatures_rows};
 pub use step::{STEP_HEADER, step_csv};
 pub use synth::{

@@ -82,7 +82,7 @@ pub(crate) fn chord(b: &Aabb, ray: &Ray) -> Option<(f32, f32)> {
 /// Stands for the paper's "lighting calculations" (t_l) and background
 /// (t_e): a Lambert term for a hit, a sky gradient for a miss. Small, but
 /// it makes t_l ≠ t_e as in the paper's (15).
-fn shade(grid: &Grid, ray: &Ray, hit: Option<Hit>) -> f32 {
+pub(crate) fn shade(grid: &Grid, ray: &Ray, hit: Option<Hit>) -> f32 {
     const LIGHT: Vec3 = Vec3::new(0.48, 0.6, 0.64);
     match hit {
         Some(h) => {

@@ -8,8 +8,8 @@ use crate::AnalysisError;
 use crate::calibrate::{calibrate, load_or_calibrate};
 use crate::context::Ctx;
 use crate::{
-    auto, counts, edges, examples, fig10, hashing, optimum, polygons, rules, scaling, sheet,
-    signatures, step, termination, terms, threads, three,
+    auto, counts, edges, examples, fig10, hashing, intervals, optimum, polygons, rules, scaling,
+    sheet, shell, signatures, step, termination, terms, threads, three,
 };
 
 /// Whether this build can draw figures (the crate's `plots` feature).
@@ -59,13 +59,21 @@ pub enum Experiment {
     Edges,
     /// 1 and 2 threads on the shared scenes.
     Threads,
+    /// (16)'s ray length with the generator's thin shell accounted for.
+    Shell,
+    /// Figures 10–12, the Examples and the polygon sweep re-timed interleaved, with
+    /// intervals and verdicts.
+    Intervals,
+    /// Figures 10 and 11 and the polygon figure drawn again from the CSVs
+    /// in the output directory (no timing).
+    Redraw,
     /// Every experiment.
     All,
 }
 
 impl Experiment {
     /// Every experiment, in the order the docs list them.
-    pub const ALL: [Experiment; 20] = [
+    pub const ALL: [Experiment; 23] = [
         Experiment::Calibrate,
         Experiment::Fig10,
         Experiment::Fig11,
@@ -85,6 +93,9 @@ impl Experiment {
         Experiment::Three,
         Experiment::Edges,
         Experiment::Threads,
+        Experiment::Shell,
+        Experiment::Intervals,
+        Experiment::Redraw,
         Experiment::All,
     ];
 
@@ -110,12 +121,15 @@ impl Experiment {
             Experiment::Three => "three",
             Experiment::Edges => "edges",
             Experiment::Threads => "threads",
+            Experiment::Shell => "shell",
+            Experiment::Intervals => "intervals",
+            Experiment::Redraw => "redraw",
             Experiment::All => "all",
         }
     }
 
     /// It draws figures besides its CSV (`calibrate`, `auto`, `sheet`,
-    /// `optimum`, `terms`, `rules`, `threads` and the mechanism
+    /// `optimum`, `terms`, `rules`, `threads`, `shell`, `intervals` and the mechanism
     /// experiments write only CSV).
     pub fn has_figures(self) -> bool {
         !matches!(
@@ -132,6 +146,8 @@ impl Experiment {
                 | Experiment::Termination
                 | Experiment::Edges
                 | Experiment::Threads
+                | Experiment::Shell
+                | Experiment::Intervals
         )
     }
 
@@ -145,7 +161,9 @@ impl Experiment {
             Experiment::Fig11 => {
                 "Figure 11: time, optimum n and space against N, scaled and unscaled"
             }
-            Experiment::Fig12 => "Figure 12: irreducible time and overhead against N",
+            Experiment::Fig12 => {
+                "Figure 12: the irreducible fraction against N, from fig11's sweep (fig12.csv, fig11.csv in --out) and the renderer's shading cost per hit"
+            }
             Experiment::Examples => {
                 "Examples 2 and 3: exponents for the spider's web and stellar dots"
             }
@@ -184,6 +202,15 @@ impl Experiment {
             }
             Experiment::Threads => {
                 "1 and 2 threads on the shared scenes: ns per ray, speedup against the model's P"
+            }
+            Experiment::Shell => {
+                "(16)'s ray length against the counts, the generator's thinly populated shell accounted for"
+            }
+            Experiment::Intervals => {
+                "Figures 10-12, the Examples and the polygon sweep re-timed interleaved: median and quartiles of the rounds, verdicts"
+            }
+            Experiment::Redraw => {
+                "Figures 10, 11 and the polygon figure drawn again from fig10.csv, fig11.csv and polygons.csv in --out (no timing)"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -259,11 +286,14 @@ pub fn run(
         Experiment::Counts => counts::counts(&ctx)?,
         Experiment::Sheet => sheet::sheet(&ctx)?,
         Experiment::Fig10 => fig10::fig10(&ctx, &load_or_calibrate(&ctx)?)?,
-        Experiment::Fig11 | Experiment::Fig12 => {
+        // From fig11's committed sweep (fig12.csv, fig11.csv in --out) and
+        // the renderer's shading cost, measured now.
+        Experiment::Fig12 => scaling::fig12_fraction(&ctx)?,
+        Experiment::Fig11 => {
             // One sweep serves both figures.
             let cal = load_or_calibrate(&ctx)?;
             let rows = scaling::scaling(&ctx, &cal)?;
-            scaling::fig11(&ctx, &rows)?;
+            scaling::fig11(&ctx)?;
             scaling::fig12(&ctx, &cal, &rows)?;
         }
         Experiment::Examples => examples::examples(&ctx, &load_or_calibrate(&ctx)?)?,
@@ -279,6 +309,13 @@ pub fn run(
         Experiment::Three => three::three(&ctx)?,
         Experiment::Edges => edges::edges(&ctx)?,
         Experiment::Threads => threads::threads(&ctx)?,
+        Experiment::Shell => shell::shell(&ctx)?,
+        Experiment::Intervals => intervals::intervals(&ctx, &load_or_calibrate(&ctx)?)?,
+        Experiment::Redraw => {
+            fig10::figure(&ctx)?;
+            scaling::fig11(&ctx)?;
+            polygons::figure(&ctx)?;
+        }
         Experiment::All => {
             let cal = calibrate(&ctx)?;
             // Quick, deterministic and most important first.
@@ -288,7 +325,7 @@ pub fn run(
             auto::auto(&ctx, &cal)?;
             polygons::polygons(&ctx)?;
             let rows = scaling::scaling(&ctx, &cal)?;
-            scaling::fig11(&ctx, &rows)?;
+            scaling::fig11(&ctx)?;
             scaling::fig12(&ctx, &cal, &rows)?;
             examples::examples(&ctx, &cal)?;
             // Last: it reads the best n that fig10, fig11 and auto measured.
@@ -302,6 +339,9 @@ pub fn run(
             three::three(&ctx)?;
             edges::edges(&ctx)?;
             threads::threads(&ctx)?;
+            shell::shell(&ctx)?;
+            // Last: it reads fig11's best n and the shading cost.
+            intervals::intervals(&ctx, &cal)?;
         }
     }
     Ok(())
@@ -350,6 +390,21 @@ mod tests {
             )
         );
         assert!(!out.join("fig10.csv").exists());
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// Figure 12 reads the sweep's rows: without them it stops, naming
+    /// the file and the experiment that writes it, before measuring.
+    #[test]
+    fn figure_12_without_the_sweep_is_an_error() {
+        let out = std::env::temp_dir().join(format!("analysis-fig12-{}", std::process::id()));
+        let e = run(Experiment::Fig12, &tiny(out.clone(), false), &|_| {}).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`gridtrace analyze fig11` writes it"),
+            "{e}"
+        );
+        assert!(!out.join("shading.csv").exists());
         std::fs::remove_dir_all(&out).unwrap();
     }
 
