@@ -580,8 +580,18 @@ fn command_out(cmd: &str, args: &[&str]) -> String {
 }
 
 /// How this binary was compiled, for the report: gridtrace and the Rust
-/// peers are one compilation, so they get the same CPU features.
+/// peers are one compilation, so they get the same CPU features; and the
+/// width of gridtrace's lane tests, which it chooses at run time.
 fn build_description() -> String {
+    format!(
+        "{}; gridtrace's triangle lane tests {} lanes wide (chosen at run time)",
+        compilation(),
+        grid_core::Lanes::preferred().name()
+    )
+}
+
+/// The compiler's CPU features.
+fn compilation() -> String {
     #[cfg(target_arch = "x86_64")]
     {
         if cfg!(target_feature = "avx2") {
