@@ -411,8 +411,9 @@ impl<'a> GridView<'a> {
 
     fn closest<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> Option<Hit> {
         // One walk per lane width (`simd`), each with its own lane tests
-        // compiled in: no per-voxel choice on the four-lane path.
-        let best = if scratch.lanes == Lanes::Eight {
+        // compiled in: no per-voxel choice on the four-lane path (and no
+        // eight-lane walk at all off x86-64).
+        let best = if cfg!(target_arch = "x86_64") && scratch.lanes == Lanes::Eight {
             self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT, true>::new, |n| n.best)
         } else {
             self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT, false>::new, |n| n.best)
@@ -424,7 +425,7 @@ impl<'a> GridView<'a> {
     }
 
     fn any<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> bool {
-        if scratch.lanes == Lanes::Eight {
+        if cfg!(target_arch = "x86_64") && scratch.lanes == Lanes::Eight {
             self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT, true>::new, |o| o.hit)
         } else {
             self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT, false>::new, |o| o.hit)

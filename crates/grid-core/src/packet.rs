@@ -943,7 +943,7 @@ impl Grid {
             };
             match walked {
                 Some(packet) => {
-                    if packet.eight {
+                    if cfg!(target_arch = "x86_64") && packet.eight {
                         packet.walk::<ANY, true>(scratch);
                     } else {
                         packet.walk::<ANY, false>(scratch);
