@@ -11,7 +11,7 @@ use crate::AnalysisError;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::fit::exponent;
-use crate::scaling::{SWEEP_HEADER, ScaleRow, sweep_scene};
+use crate::scaling::{SWEEP_HEADER, ScaleRow, family_points, sweep_scene};
 use crate::synth::{RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, random_rays};
 
 /// Largest N of the Examples 2 and 3 sweeps (dots go to ten times this).
@@ -102,24 +102,18 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
     let mut csv = String::from(
         "family,claim,n_exponent_pred,n_exponent_timed,n_exponent_counted,n_exponent_model,t_exponent_pred,t_exponent_measured,t_exponent_model\n",
     );
-    let mut per_n = String::from("family,N,n_model,n_best,n_counted,ns_best,t0,overhead,ns_pred\n");
-    let mut ns_series = Vec::new();
-    let mut t_series = Vec::new();
-    for (c, (f, claim, pn, pt)) in families.iter().enumerate() {
+    let mut per_n = String::from(POINTS_HEADER);
+    for (f, claim, pn, pt) in &families {
         let rs: Vec<&ScaleRow> = rows.iter().filter(|r| r.family == *f).collect();
         let over = |r: &ScaleRow| r.best.ns - cal.t0_measured(r.best.hits);
+        let t0_pred = |r: &ScaleRow| cal.t0(r.setting.delta());
         let pts = |g: &dyn Fn(&ScaleRow) -> f64| -> Vec<(f64, f64)> {
             rs.iter().map(|r| (r.big_n as f64, g(r))).collect()
         };
-        let timed = pts(&|r| f64::from(r.n_best));
-        let counted = pts(&|r| f64::from(r.n_counted));
-        let model = pts(&|r| r.n_model);
-        let t = pts(&over);
-        let tm = pts(&|r| r.t_pred - cal.t0(r.setting.delta()));
         for r in &rs {
             let _ = writeln!(
                 per_n,
-                "{f},{},{:.2},{},{},{:.3},{:.3},{:.3},{:.3}",
+                "{f},{},{:.2},{},{},{:.3},{:.3},{:.3},{:.3},{:.3}",
                 r.big_n,
                 r.n_model,
                 r.n_best,
@@ -127,25 +121,70 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
                 r.best.ns,
                 cal.t0_measured(r.best.hits),
                 over(r),
-                r.t_pred
+                r.t_pred,
+                t0_pred(r)
             );
         }
         let _ = writeln!(
             csv,
             "{f},\"{claim}\",{pn:.3},{:.3},{:.3},{:.3},{pt:.3},{:.3},{:.3}",
-            exponent(&timed),
-            exponent(&counted),
-            exponent(&model),
-            exponent(&t),
-            exponent(&tm)
+            exponent(&pts(&|r| f64::from(r.n_best))),
+            exponent(&pts(&|r| f64::from(r.n_counted))),
+            exponent(&pts(&|r| r.n_model)),
+            exponent(&pts(&over)),
+            exponent(&pts(&|r| r.t_pred - t0_pred(r)))
         );
-        ns_series.push(Series::points(&format!("{f}: best n (timed)"), timed, c));
-        ns_series.push(Series::line(&format!("{f}: model n_opt"), model, c));
-        t_series.push(Series::points(&format!("{f}: measured t − t0"), t, c));
-        t_series.push(Series::line(&format!("{f}: model t − t0"), tm, c));
     }
     ctx.write("examples.csv", &csv)?;
     ctx.write("examples_points.csv", &per_n)?;
+    figure(ctx)
+}
+
+/// The header of `examples_points.csv`: per family and N, the model's,
+/// the timed and the counted best n, the time at the best n, the measured
+/// t₀ (at the measured hit fraction) and the time above it, and the
+/// model's time (10) and t₀ (at the model's δ), so that the figure can be
+/// drawn from the file alone.
+const POINTS_HEADER: &str =
+    "family,N,n_model,n_best,n_counted,ns_best,t0,overhead,ns_pred,t0_pred\n";
+
+/// The figure of Examples 2 and 3, drawn from `examples_points.csv` in the
+/// output directory (written by [`examples`] just before, or committed:
+/// `analyze redraw`).
+pub(crate) fn figure(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
+    let rows = ctx.read_rows("examples_points.csv");
+    let mut families: Vec<&str> = Vec::new();
+    for f in rows.iter().filter_map(|r| r.first()) {
+        if !families.contains(&f.as_str()) {
+            families.push(f);
+        }
+    }
+    let num = |v: &[Option<f64>], i: usize| v.get(i).copied().flatten();
+    let mut ns_series = Vec::new();
+    let mut t_series = Vec::new();
+    for (c, f) in families.iter().enumerate() {
+        let pts = |g: &dyn Fn(&[Option<f64>]) -> Option<f64>| family_points(&rows, f, g);
+        ns_series.push(Series::points(
+            &format!("{f}: best n (timed)"),
+            pts(&|v| num(v, 3)),
+            c,
+        ));
+        ns_series.push(Series::line(
+            &format!("{f}: model n_opt"),
+            pts(&|v| num(v, 2)),
+            c,
+        ));
+        t_series.push(Series::points(
+            &format!("{f}: measured t − t0"),
+            pts(&|v| num(v, 7)),
+            c,
+        ));
+        t_series.push(Series::line(
+            &format!("{f}: model t − t0"),
+            pts(&|v| Some(num(v, 8)? - num(v, 9)?)),
+            c,
+        ));
+    }
     ctx.figure(
         "examples",
         &[

@@ -34,7 +34,7 @@ use crate::context::Ctx;
 use crate::fit::{exponent, quartiles};
 use crate::measure::{counted, measure_rho0, shade, time_in_turns};
 use crate::mechanism::Pass;
-use crate::model::{Setting, sweep_around};
+use crate::model::{SWEEP_MAX_N, Setting, sweep_around};
 use crate::synth::{Prims, RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, random_rays};
 use crate::threads::load_average;
 
@@ -167,7 +167,7 @@ fn fig10(
     let s = SynthScene::unscaled_squares(SQUARES_MATCH_N, SEED);
     let set = Setting::of(&s, measure_rho0(rays), RayStarts::Outside);
     let m = cal.polygon_model();
-    let n_model = sweep_around(set.n_opt(cal, &m), 0, 1024.0)[0];
+    let n_model = sweep_around(set.n_opt(cal, &m), 0, SWEEP_MAX_N)[0];
     let mut ns: Vec<u32> = if ctx.quick {
         vec![16, 32, 64]
     } else {
@@ -456,7 +456,7 @@ fn at_best_n(
                 && r.get(1).is_some_and(|v| *v == big_n.to_string())
         })
         .and_then(|r| r.get(3)?.parse::<u32>().ok())
-        .unwrap_or_else(|| sweep_around(n_model, 0, 1024.0)[0]);
+        .unwrap_or_else(|| sweep_around(n_model, 0, SWEEP_MAX_N)[0]);
     s.required_grid(
         n,
         Prims::Polygons,

@@ -13,6 +13,9 @@ use crate::synth::SynthScene;
 /// Sweep points either side of the model's optimum, a factor √2 apart.
 pub(crate) const SWEEP_HALF_WIDTH: i32 = 4;
 
+/// The finest n a sweep tries.
+pub(crate) const SWEEP_MAX_N: f64 = 1024.0;
+
 /// Largest n the model's minimisation considers (the paper: 50–1000).
 const MODEL_MAX_N: f64 = 2000.0;
 

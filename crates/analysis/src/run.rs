@@ -64,8 +64,8 @@ pub enum Experiment {
     /// Figures 10–12, the Examples and the polygon sweep re-timed interleaved, with
     /// intervals and verdicts.
     Intervals,
-    /// Figures 10 and 11 and the polygon figure drawn again from the CSVs
-    /// in the output directory (no timing).
+    /// Figures 10 and 11, the Examples' and the polygon figure drawn again
+    /// from the CSVs in the output directory (no timing).
     Redraw,
     /// Every experiment.
     All,
@@ -210,7 +210,7 @@ impl Experiment {
                 "Figures 10-12, the Examples and the polygon sweep re-timed interleaved: median and quartiles of the rounds, verdicts"
             }
             Experiment::Redraw => {
-                "Figures 10, 11 and the polygon figure drawn again from fig10.csv, fig11.csv and polygons.csv in --out (no timing)"
+                "Figures 10, 11, the Examples' and the polygon figure drawn again from fig10.csv, fig11.csv with fig11_sweep.csv, examples_points.csv and polygons.csv in --out (no timing)"
             }
             Experiment::All => "Every experiment, calibrating first",
         }
@@ -314,6 +314,7 @@ pub fn run(
         Experiment::Redraw => {
             fig10::figure(&ctx)?;
             scaling::fig11(&ctx)?;
+            examples::figure(&ctx)?;
             polygons::figure(&ctx)?;
         }
         Experiment::All => {

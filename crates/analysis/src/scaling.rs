@@ -12,7 +12,7 @@ use crate::AnalysisError;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::measure::{Measure, measure, measure_rho0};
-use crate::model::{SWEEP_HALF_WIDTH, Setting, Sizes, sweep_around};
+use crate::model::{SWEEP_HALF_WIDTH, SWEEP_MAX_N, Setting, Sizes, sweep_around};
 use crate::shading;
 use crate::synth::{Prims, SEED, SQUARE_SIDE_AT_MATCH, SYNTH_BUDGET, SynthScene, scaled_side};
 
@@ -60,7 +60,7 @@ pub(crate) fn sweep_scene(
     let mut best: Option<(u32, Measure, f64)> = None;
     let mut counted: Option<(u32, f64)> = None;
     let mut at_model = None;
-    let mut ns = sweep_around(n_model, SWEEP_HALF_WIDTH, 1024.0);
+    let mut ns = sweep_around(n_model, SWEEP_HALF_WIDTH, SWEEP_MAX_N);
     let mut i = 0;
     while i < ns.len() {
         let n = ns[i];
@@ -87,7 +87,7 @@ pub(crate) fn sweep_scene(
             me.rho,
             mem
         );
-        if n == sweep_around(n_model, 0, 1024.0)[0] {
+        if n == sweep_around(n_model, 0, SWEEP_MAX_N)[0] {
             at_model = Some(me);
         }
         if best.as_ref().is_none_or(|b| me.ns < b.1.ns) {
@@ -200,13 +200,41 @@ pub(crate) fn scaling(ctx: &Ctx<'_>, cal: &Calibration) -> Result<Vec<ScaleRow>,
     Ok(rows)
 }
 
-/// `fig11.csv`'s column `col` against N for one family.
-fn by_family(rows: &[Vec<String>], family: &str, col: usize) -> Vec<(f64, f64)> {
-    let num = |r: &[String], i: usize| r.get(i).and_then(|v| v.parse::<f64>().ok());
+/// One family's points (N, value) from the rows of a per-N CSV (the
+/// family in the first field, N in the second): `value` reads the row's
+/// fields as numbers (`None` where a field is not one) and leaves the row
+/// out by returning `None`.
+pub(crate) fn family_points(
+    rows: &[Vec<String>],
+    family: &str,
+    value: impl Fn(&[Option<f64>]) -> Option<f64>,
+) -> Vec<(f64, f64)> {
     rows.iter()
         .filter(|r| r.first().is_some_and(|f| f == family))
-        .filter_map(|r| Some((num(r, 1)?, num(r, col)?)))
+        .filter_map(|r| {
+            let v: Vec<Option<f64>> = r.iter().map(|f| f.parse::<f64>().ok()).collect();
+            Some((v.get(1).copied().flatten()?, value(&v)?))
+        })
         .collect()
+}
+
+/// `fig11.csv`'s column `col` against N for one family.
+fn by_family(rows: &[Vec<String>], family: &str, col: usize) -> Vec<(f64, f64)> {
+    family_points(rows, family, |v| v.get(col).copied().flatten())
+}
+
+/// Column `col` of the sweep point (`fig11_sweep.csv`'s rows) of family
+/// `f` at the model's n of the `fig11.csv` row `v`: the n the sweep
+/// rounded the model's to. `None` where that n was over budget.
+fn at_model_n(sweep: &[Vec<String>], f: &str, v: &[Option<f64>], col: usize) -> Option<f64> {
+    let (big_n, n_model) = (v.get(1).copied().flatten()?, v.get(2).copied().flatten()?);
+    let n = sweep_around(n_model, 0, SWEEP_MAX_N)[0];
+    let row = sweep.iter().find(|r| {
+        r.first().is_some_and(|g| g == f)
+            && r.get(1).and_then(|x| x.parse::<f64>().ok()) == Some(big_n)
+            && r.get(2).and_then(|x| x.parse::<u32>().ok()) == Some(n)
+    })?;
+    row.get(col)?.parse().ok()
 }
 
 /// Figure 11, drawn from `fig11.csv` in the output directory (written by
@@ -214,6 +242,7 @@ fn by_family(rows: &[Vec<String>], family: &str, col: usize) -> Vec<(f64, f64)> 
 pub(crate) fn fig11(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     let rows = ctx.read_rows("fig11.csv");
     let rows = &rows;
+    let sweep = ctx.read_rows("fig11_sweep.csv");
     let mut panels = Vec::new();
     let fams = ["scaled", "unscaled"];
     let mut t = Vec::new();
@@ -246,12 +275,12 @@ pub(crate) fn fig11(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
             c,
         ));
         s.push(Series::points(
-            &format!("{f} measured"),
-            by_family(rows, f, 11),
+            &format!("{f} measured at the model's n"),
+            family_points(rows, f, |v| at_model_n(&sweep, f, v, 12)),
             c,
         ));
         s.push(Series::line(
-            &format!("{f} model (13)"),
+            &format!("{f} (13) at the model's n"),
             by_family(rows, f, 12),
             c,
         ));
@@ -290,7 +319,7 @@ pub(crate) fn fig11(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
         n,
     ));
     panels.push(Panel::new(
-        "Fig. 11c: space per object at the best n",
+        "Fig. 11c: space per object at the model's n",
         "N (objects)",
         "bytes per object",
         true,
@@ -474,3 +503,39 @@ pub(crate) fn fig12_fraction(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
 
 /// The header of `fig12_fraction.csv`.
 pub(crate) const FRACTION_HEADER: &str = "family,N,hits,pred_hits,shading_scene,shading,t_shade_q1,t_shade_median,t_shade_q3,fraction_trace_only,fraction_q1,fraction_median,fraction_q3,pred_fraction_trace_only,pred_fraction\n";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(text: &str) -> Vec<Vec<String>> {
+        text.lines()
+            .map(|l| l.split(',').map(str::to_owned).collect())
+            .collect()
+    }
+
+    /// Fig. 11c's measured point is the sweep's at the n the sweep rounded
+    /// the model's to, of the same family and N; none where that n was
+    /// over budget.
+    #[test]
+    fn the_measured_space_is_the_sweeps_at_the_models_n() {
+        let sweep = rows(
+            "scaled,1000,20,1,2,3,4,5,6,7,8,9,500.00\n\
+             scaled,1000,21,1,2,3,4,5,6,7,8,9,595.16\n\
+             unscaled,1000,21,1,2,3,4,5,6,7,8,9,463.15\n\
+             scaled,10,21,1,2,3,4,5,6,7,8,9,1.00\n\
+             unscaled,1000000,333,over budget",
+        );
+        let fig11 = rows(
+            "scaled,1000,20.71,x\n\
+             unscaled,1000000,333.34,x\n\
+             scaled,100,21.00,x",
+        );
+        let got = family_points(&fig11, "scaled", |v| at_model_n(&sweep, "scaled", v, 12));
+        assert_eq!(got, vec![(1000.0, 595.16)]);
+        let got = family_points(&fig11, "unscaled", |v| {
+            at_model_n(&sweep, "unscaled", v, 12)
+        });
+        assert!(got.is_empty());
+    }
+}
