@@ -11,7 +11,7 @@ use crate::AnalysisError;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::fit::exponent;
-use crate::scaling::{SWEEP_HEADER, ScaleRow, family_points, sweep_scene};
+use crate::scaling::{SWEEP_HEADER, ScaleRow, at_model_n, family_points, sweep_scene};
 use crate::synth::{RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, random_rays};
 
 /// Largest N of the Examples 2 and 3 sweeps (dots go to ten times this).
@@ -148,11 +148,13 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
 const POINTS_HEADER: &str =
     "family,N,n_model,n_best,n_counted,ns_best,t0,overhead,ns_pred,t0_pred\n";
 
-/// The figure of Examples 2 and 3, drawn from `examples_points.csv` in the
+/// The figure of Examples 2 and 3, drawn from `examples_points.csv` and
+/// (the measured time at the model's n) `examples_sweep.csv` in the
 /// output directory (written by [`examples`] just before, or committed:
 /// `analyze redraw`).
 pub(crate) fn figure(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     let rows = ctx.read_rows("examples_points.csv");
+    let sweep = ctx.read_rows("examples_sweep.csv");
     let mut families: Vec<&str> = Vec::new();
     for f in rows.iter().filter_map(|r| r.first()) {
         if !families.contains(&f.as_str()) {
@@ -174,13 +176,15 @@ pub(crate) fn figure(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
             pts(&|v| num(v, 2)),
             c,
         ));
+        // The measured time at the model's n (the sweep's point there),
+        // less t₀ at the scene's hit fraction, which n does not change.
         t_series.push(Series::points(
-            &format!("{f}: measured t − t0"),
-            pts(&|v| num(v, 7)),
+            &format!("{f}: measured t − t0 at the model's n"),
+            pts(&|v| Some(at_model_n(&sweep, f, v, 3)? - num(v, 6)?)),
             c,
         ));
         t_series.push(Series::line(
-            &format!("{f}: model t − t0"),
+            &format!("{f}: (10) t − t0 at the model's n"),
             pts(&|v| Some(num(v, 8)? - num(v, 9)?)),
             c,
         ));
@@ -197,7 +201,7 @@ pub(crate) fn figure(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
                 ns_series,
             ),
             Panel::new(
-                "Examples 2, 3: time above t0",
+                "Examples 2, 3: time above t0 at the model's n",
                 "N (objects)",
                 "ns per ray",
                 true,

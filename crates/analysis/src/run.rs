@@ -210,7 +210,7 @@ impl Experiment {
                 "Figures 10-12, the Examples and the polygon sweep re-timed interleaved: median and quartiles of the rounds, verdicts"
             }
             Experiment::Redraw => {
-                "Figures 10, 11, the Examples' and the polygon figure drawn again from fig10.csv, fig11.csv with fig11_sweep.csv, examples_points.csv and polygons.csv in --out (no timing)"
+                "Figures 10, 11, the Examples' and the polygon figure drawn again from fig10.csv, fig11.csv with fig11_sweep.csv, examples_points.csv with examples_sweep.csv and polygons.csv in --out (no timing)"
             }
             Experiment::All => "Every experiment, calibrating first",
         }

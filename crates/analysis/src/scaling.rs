@@ -97,7 +97,11 @@ pub(crate) fn sweep_scene(
             counted = Some((n, cost));
         }
         // A minimum on the sweep's edge: extend it by one step.
-        if i == ns.len() && best.as_ref().is_some_and(|b| b.0 == n) && n < 1024 && ns.len() < 14 {
+        if i == ns.len()
+            && best.as_ref().is_some_and(|b| b.0 == n)
+            && f64::from(n) < SWEEP_MAX_N
+            && ns.len() < 14
+        {
             let next = (f64::from(n) * 2f64.sqrt()).round() as u32;
             if next > n {
                 ns.push(next);
@@ -223,10 +227,17 @@ fn by_family(rows: &[Vec<String>], family: &str, col: usize) -> Vec<(f64, f64)> 
     family_points(rows, family, |v| v.get(col).copied().flatten())
 }
 
-/// Column `col` of the sweep point (`fig11_sweep.csv`'s rows) of family
-/// `f` at the model's n of the `fig11.csv` row `v`: the n the sweep
-/// rounded the model's to. `None` where that n was over budget.
-fn at_model_n(sweep: &[Vec<String>], f: &str, v: &[Option<f64>], col: usize) -> Option<f64> {
+/// Column `col` of the sweep point (`fig11_sweep.csv`'s or
+/// `examples_sweep.csv`'s rows) of family `f` at the model's n of the row
+/// `v` (`fig11.csv`'s or `examples_points.csv`'s: family, N, n_model, …):
+/// the n the sweep rounded the model's to. `None` where that n was over
+/// budget.
+pub(crate) fn at_model_n(
+    sweep: &[Vec<String>],
+    f: &str,
+    v: &[Option<f64>],
+    col: usize,
+) -> Option<f64> {
     let (big_n, n_model) = (v.get(1).copied().flatten()?, v.get(2).copied().flatten()?);
     let n = sweep_around(n_model, 0, SWEEP_MAX_N)[0];
     let row = sweep.iter().find(|r| {
@@ -250,12 +261,12 @@ pub(crate) fn fig11(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
     let mut s = Vec::new();
     for (c, f) in fams.iter().enumerate() {
         t.push(Series::points(
-            &format!("{f} measured (best n)"),
-            by_family(rows, f, 5),
+            &format!("{f} measured at the model's n"),
+            by_family(rows, f, 6),
             c,
         ));
         t.push(Series::line(
-            &format!("{f} model (10)"),
+            &format!("{f} (10) at the model's n"),
             by_family(rows, f, 7),
             c,
         ));
@@ -303,7 +314,7 @@ pub(crate) fn fig11(ctx: &Ctx<'_>) -> Result<(), AnalysisError> {
         ));
     }
     panels.push(Panel::new(
-        "Fig. 11a: time per ray at the best n",
+        "Fig. 11a: time per ray at the model's n",
         "N (objects)",
         "ns per ray",
         true,
