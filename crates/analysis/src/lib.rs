@@ -36,7 +36,7 @@
 //! | `threads` | 1 and 2 threads on the shared scenes (the paper's multiprocessor remark) |
 //! | `dda` | Amanatides and Woo's float walk, the step's alternative |
 //! | `callgrind`, `harness` | instruction and misprediction counts of one pass, under callgrind |
-//! | `figure`, `plot` | what a figure shows; drawing it (`plots` feature) |
+//! | `figure`, `plot`, `glyphs` | what a figure shows; drawing it, its PNG text glyph by glyph (`plots` feature) |
 //! | `context` | an experiment's settings, log and output files |
 //!
 //! ```
@@ -64,6 +64,8 @@ mod examples;
 mod fig10;
 mod figure;
 mod fit;
+#[cfg(feature = "plots")]
+mod glyphs;
 mod harness;
 mod hashing;
 mod intervals;

@@ -18,6 +18,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::AnalysisError;
 use crate::figure::{Panel, Series, Style};
+use crate::glyphs::Glyphs;
 
 /// Width of one panel, pixels.
 const PANEL_W: u32 = 720;
@@ -103,7 +104,10 @@ pub(crate) fn plot(png: &Path, svg: &Path, panels: &[Panel]) -> Result<(), Analy
     }
     let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        let font = ab_glyph::FontRef::try_from_slice(epaint_default_fonts::UBUNTU_LIGHT)
+            .map_err(|e| error(png, &e))?;
+        let inner = BitMapBackend::with_buffer(&mut buf, size);
+        let root = Glyphs { inner, font }.into_drawing_area();
         draw(&root, panels).map_err(|e| error(png, &e))?;
         root.present().map_err(|e| error(png, &e))?;
     }
@@ -339,6 +343,51 @@ mod tests {
             missing_glyph(&[panel("∝ N^1/3")]),
             Some(('∝', "∝ N^1/3".to_owned()))
         );
+    }
+
+    /// The first inked column of "1" drawn at x = 0, with or without
+    /// [`Glyphs`].
+    fn first_inked_column(glyph_by_glyph: bool) -> Option<usize> {
+        register_font();
+        let (w, h) = (80u32, 60u32);
+        let mut buf = vec![255u8; (w * h * 3) as usize];
+        let style = TextStyle::from(("sans-serif", 40).into_font());
+        {
+            let inner = BitMapBackend::with_buffer(&mut buf, (w, h));
+            let text = Text::new("1", (0, 10), style);
+            if glyph_by_glyph {
+                let font =
+                    ab_glyph::FontRef::try_from_slice(epaint_default_fonts::UBUNTU_LIGHT).ok()?;
+                let root = Glyphs { inner, font }.into_drawing_area();
+                root.draw(&text).ok()?;
+                root.present().ok()?;
+            } else {
+                let root = inner.into_drawing_area();
+                root.draw(&text).ok()?;
+                root.present().ok()?;
+            }
+        }
+        (0..w as usize).find(|&x| (0..h as usize).any(|y| buf[(y * w as usize + x) * 3] < 128))
+    }
+
+    /// plotters' own text drawing puts the ink of "1" at the pen, losing
+    /// the digit's left side bearing ("(13)" read "(1 3)"); [`Glyphs`]
+    /// keeps it: the ink starts where the font's outline does.
+    #[test]
+    fn a_glyph_keeps_its_left_side_bearing() {
+        let font = ab_glyph::FontRef::try_from_slice(epaint_default_fonts::UBUNTU_LIGHT)
+            .expect("the bundled font parses");
+        let one = ab_glyph::Font::outline_glyph(
+            &font,
+            font.glyph_id('1')
+                .with_scale_and_position(40.0, ab_glyph::point(0.0, 20.0)),
+        )
+        .expect("\"1\" has an outline");
+        let bearing = one.px_bounds().min.x as usize;
+        assert!(bearing >= 2, "the test needs a visible bearing: {bearing}");
+        let kept = first_inked_column(true).expect("drawn");
+        assert!(kept.abs_diff(bearing) <= 1, "{kept} vs {bearing}");
+        assert!(first_inked_column(false).expect("drawn") + 2 <= kept);
     }
 
     #[test]
