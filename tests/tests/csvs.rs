@@ -24,6 +24,10 @@
 //! - `shell.csv`'s rows at N = 10⁴ (the counted ρ and hits, and (16)'s
 //!   three predictions, the generator's shell among them).
 //!
+//! - `examples_points.csv`'s model columns (n_model, ns_pred, t0_pred),
+//!   from the committed `calibration.csv` and the scenes; its other
+//!   columns are timed.
+//!
 //! Timed CSVs (fig10, fig11, fig12, examples, polygons, auto, calibration,
 //! and `*_cost.csv`) are not checked: their numbers are measurements of a
 //! machine, and their instruction counts need valgrind and a release build.
@@ -34,8 +38,9 @@ use std::path::{Path, PathBuf};
 
 use analysis::{
     COUNTS_HEADER, EDGES_HEADER, Experiment, HASH_HEADER, Options, RULES_HEADER, SHELL_HEADER,
-    SIGNATURES_HEADER, STEP_HEADER, THREADS_HEADER, THREE_HEADER, counts_rows, edges_csv, hash_csv,
-    sheet_csv, shell_rows, signatures_rows, step_csv, threads_rows, three_csv,
+    SIGNATURES_HEADER, STEP_HEADER, THREADS_HEADER, THREE_HEADER, counts_rows, edges_csv,
+    examples_model_rows, hash_csv, sheet_csv, shell_rows, signatures_rows, step_csv, threads_rows,
+    three_csv,
 };
 
 /// Rays per set of the committed files: `gridtrace analyze`'s default.
@@ -221,4 +226,27 @@ fn shell_csv_is_current_at_ten_thousand() {
     let theirs: Vec<&str> = all.lines().filter(|l| l.contains(",10000,")).collect();
     assert_eq!(theirs.len(), 2);
     assert_eq!(ours.lines().collect::<Vec<_>>(), theirs);
+}
+
+/// The model's columns of `examples_points.csv` (family, N, n_model,
+/// ns_pred, t0_pred: no timing) from the committed calibration.
+#[test]
+fn examples_points_model_columns_are_current() {
+    let cal = grid_build::Calibration::read(&docs().join("calibration.csv")).unwrap();
+    let ours = examples_model_rows(&cal, RAYS);
+    let all = committed("examples_points.csv");
+    // The file groups the rows by family; the sweep goes by N.
+    let mut ours: Vec<&str> = ours.lines().collect();
+    ours.sort_unstable();
+    let mut theirs: Vec<String> = all
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            [f[0], f[1], f[2], f[8], f[9]].join(",")
+        })
+        .collect();
+    theirs.sort_unstable();
+    assert_eq!(theirs.len(), 12);
+    assert_eq!(ours, theirs);
 }

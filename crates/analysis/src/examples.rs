@@ -5,14 +5,20 @@
 
 use std::fmt::Write as _;
 
+use glam::Vec3;
 use grid_build::{Calibration, RayStarts};
 
 use crate::AnalysisError;
 use crate::context::Ctx;
 use crate::figure::{Panel, Series};
 use crate::fit::exponent;
+use crate::measure::measure_rho0;
+use crate::model::Setting;
 use crate::scaling::{SWEEP_HEADER, ScaleRow, at_model_n, family_points, sweep_scene};
-use crate::synth::{RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, random_rays};
+use crate::synth::{
+    BEAM_DIRECTION, RAY_SEED, SEED, SQUARES_MATCH_N, SynthScene, WEB_LENGTH, parallel_rays,
+    random_rays,
+};
 
 /// Largest N of the Examples 2 and 3 sweeps (dots go to ten times this).
 const EXAMPLES_MAX_N: usize = 10_000;
@@ -26,50 +32,15 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
     let mut sweep = String::from(SWEEP_HEADER);
     let max = if ctx.quick { 1_000 } else { EXAMPLES_MAX_N };
     let mut rows: Vec<ScaleRow> = Vec::new();
-    let mut big_n = 100;
-    while big_n <= max {
-        let seed = SEED + big_n as u64;
-        let len = WEB_LENGTH * (SQUARES_MATCH_N as f32 / big_n as f32).cbrt();
-        let web_scaled = SynthScene::spiders_web(big_n, len.min(0.9), seed);
+    for (family, scene, starts) in scenes(max) {
+        let rays = if starts == RayStarts::Inside {
+            &inside
+        } else {
+            &beam
+        };
         rows.push(sweep_scene(
-            ctx,
-            cal,
-            "web scaled",
-            &web_scaled,
-            &beam,
-            RayStarts::Outside,
-            &mut sweep,
+            ctx, cal, family, &scene, rays, starts, &mut sweep,
         )?);
-        let web = SynthScene::spiders_web(big_n, WEB_LENGTH, seed);
-        rows.push(sweep_scene(
-            ctx,
-            cal,
-            "web unscaled",
-            &web,
-            &beam,
-            RayStarts::Outside,
-            &mut sweep,
-        )?);
-        let dots = SynthScene::stellar_dots(big_n * 10, seed);
-        rows.push(sweep_scene(
-            ctx,
-            cal,
-            "dots beam",
-            &dots,
-            &beam,
-            RayStarts::Outside,
-            &mut sweep,
-        )?);
-        rows.push(sweep_scene(
-            ctx,
-            cal,
-            "dots inside",
-            &dots,
-            &inside,
-            RayStarts::Inside,
-            &mut sweep,
-        )?);
-        big_n *= 10;
     }
     ctx.write("examples_sweep.csv", &sweep)?;
     // Predicted exponents: Example 2 and (12a)/(12b) vs Example 3.
@@ -138,6 +109,55 @@ pub(crate) fn examples(ctx: &Ctx<'_>, cal: &Calibration) -> Result<(), AnalysisE
     ctx.write("examples.csv", &csv)?;
     ctx.write("examples_points.csv", &per_n)?;
     figure(ctx)
+}
+
+/// The Examples' scenes in the order of the sweep, N = 100 … `max` (the
+/// dots ten times that): family, scene, and where its rays start (beam
+/// rays from outside, or random rays inside the box).
+fn scenes(max: usize) -> Vec<(&'static str, SynthScene, RayStarts)> {
+    let mut v = Vec::new();
+    let mut big_n = 100;
+    while big_n <= max {
+        let seed = SEED + big_n as u64;
+        let len = WEB_LENGTH * (SQUARES_MATCH_N as f32 / big_n as f32).cbrt();
+        let web_scaled = SynthScene::spiders_web(big_n, len.min(0.9), seed);
+        v.push(("web scaled", web_scaled, RayStarts::Outside));
+        let web = SynthScene::spiders_web(big_n, WEB_LENGTH, seed);
+        v.push(("web unscaled", web, RayStarts::Outside));
+        let dots = SynthScene::stellar_dots(big_n * 10, seed);
+        v.push(("dots beam", dots.clone(), RayStarts::Outside));
+        v.push(("dots inside", dots, RayStarts::Inside));
+        big_n *= 10;
+    }
+    v
+}
+
+/// The model's columns of `examples_points.csv` (family, N, n_model,
+/// ns_pred, t0_pred), recomputed from a calibration and the scenes with
+/// `rays` rays per set, as the run that wrote the file had them: no
+/// timing, so `tests/tests/csvs.rs` can hold the committed file to it.
+pub fn examples_model_rows(cal: &Calibration, rays: usize) -> String {
+    let beam = parallel_rays(rays, Vec3::from_array(BEAM_DIRECTION), RAY_SEED);
+    let inside = random_rays(rays, RAY_SEED);
+    let m = cal.polygon_model();
+    let mut out = String::new();
+    for (family, scene, starts) in scenes(EXAMPLES_MAX_N) {
+        let rays = if starts == RayStarts::Inside {
+            &inside
+        } else {
+            &beam
+        };
+        let set = Setting::of(&scene, measure_rho0(rays), starts);
+        let n_model = set.n_opt(cal, &m);
+        let _ = writeln!(
+            out,
+            "{family},{},{n_model:.2},{:.3},{:.3}",
+            scene.len(),
+            set.time(cal, &m, n_model),
+            cal.t0(set.delta())
+        );
+    }
+    out
 }
 
 /// The header of `examples_points.csv`: per family and N, the model's,

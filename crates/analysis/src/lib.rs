@@ -93,6 +93,7 @@ mod three;
 pub use counts::{COUNTS_HEADER, COUNTS_NS, counts_rows};
 pub use edges::{EDGES_HEADER, edges_csv};
 pub use error::AnalysisError;
+pub use examples::examples_model_rows;
 pub use harness::harness;
 pub use hashing::{HASH_HEADER, hash_csv};
 pub use intervals::INTERVALS_HEADER;
