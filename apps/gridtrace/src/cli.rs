@@ -29,9 +29,11 @@ pub struct Global {
     /// Print the summary as one JSON object on stdout.
     #[arg(long, global = true)]
     pub json: bool,
-    /// The SIMD width of the triangle lane tests: `auto` takes 8 (AVX2)
-    /// where the CPU has it, else 4; `4` forces the portable baseline. Every
-    /// width gives the same hits, bit for bit.
+    /// The SIMD width of the packets' lane tests (`--packets`, and
+    /// `render --packets`): `auto` takes 8 (AVX2) where the CPU has it,
+    /// else 4; `4` forces the portable baseline. Every width gives the same
+    /// hits, bit for bit; single rays test four triangles at a time on any
+    /// CPU.
     #[arg(long, global = true, value_enum, default_value_t = LanesArg::Auto)]
     pub lanes: LanesArg,
 }

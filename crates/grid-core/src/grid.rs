@@ -30,7 +30,6 @@ use crate::query::{Collect, Hit, Nearest, Occluded, Query, Records};
 use crate::ray::Ray;
 use crate::refs::References;
 use crate::scratch::ScratchView;
-use crate::simd::Lanes;
 use crate::spec::GridSpec;
 use crate::stats::{Stats, count};
 use crate::uniform::Uniform;
@@ -410,14 +409,7 @@ impl<'a> GridView<'a> {
     }
 
     fn closest<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> Option<Hit> {
-        // One walk per lane width (`simd`), each with its own lane tests
-        // compiled in: no per-voxel choice on the four-lane path (and no
-        // eight-lane walk at all off x86-64).
-        let best = if cfg!(target_arch = "x86_64") && scratch.lanes == Lanes::Eight {
-            self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT, true>::new, |n| n.best)
-        } else {
-            self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT, false>::new, |n| n.best)
-        }?;
+        let best = self.query::<_, _, COUNT>(ray, scratch, Nearest::<COUNT>::new, |n| n.best)?;
         best.map(|h| Hit {
             primitive: self.primitive_id(h.primitive),
             ..h
@@ -425,12 +417,8 @@ impl<'a> GridView<'a> {
     }
 
     fn any<const COUNT: bool>(&self, ray: &Ray, scratch: &mut ScratchView<'_>) -> bool {
-        if cfg!(target_arch = "x86_64") && scratch.lanes == Lanes::Eight {
-            self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT, true>::new, |o| o.hit)
-        } else {
-            self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT, false>::new, |o| o.hit)
-        }
-        .unwrap_or(false)
+        self.query::<_, _, COUNT>(ray, scratch, Occluded::<COUNT>::new, |o| o.hit)
+            .unwrap_or(false)
     }
 
     /// One query: a new signature for the ray, the walk through the
@@ -915,11 +903,12 @@ mod tests {
         }
 
         /// The lane tests' two widths (`simd`) give the same answers bit
-        /// for bit, single rays and packets, on uniform and nested grids
-        /// whose voxels list many triangles (so that most lists fill
-        /// batches of eight, with remainders of every length). Where the
-        /// CPU lacks AVX2 (or the build has `baseline-lanes`), both
-        /// scratches take four lanes and this checks nothing new.
+        /// for bit, packets (whose lanes hold the rays) and single rays
+        /// (four lanes on every CPU: they must not depend on the scratch's
+        /// width either), on uniform and nested grids whose voxels list many
+        /// triangles. Where the CPU lacks AVX2 (or the build has
+        /// `baseline-lanes`), both scratches take four lanes and this checks
+        /// nothing new.
         #[test]
         fn lane_widths_agree(
             tris in proptest::collection::vec(triangle_strategy(), 0..160),

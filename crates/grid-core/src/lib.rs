@@ -21,7 +21,7 @@
 //! | ray signatures | `mailbox` (the records), [`Scratch`] (one per thread) |
 //! | polygons: plane once per ray, only the edges crossing the voxel | [`Polygon`] |
 //! | the operation counts of §III | `Stats`, `Grid::closest_hit_counted` (feature `stats`) |
-//! | (beyond the paper) the lane tests' SIMD width, 4 or 8 (AVX2) chosen at run time | `simd` ([`Lanes`]), `wide` |
+//! | (beyond the paper) the packets' lane-test SIMD width, 4 or 8 (AVX2) chosen at run time | `simd` ([`Lanes`]), `wide` |
 //!
 //! Triangles use the watertight test of Woop, Benthin and Wald (2013), so
 //! rays through shared edges and vertices of a closed mesh never slip through.

@@ -138,25 +138,6 @@ impl<'a> Query<'a> {
         triangle::candidates4(&self.sheared, [tri(a), tri(b), tri(c), tri(d)])
     }
 
-    /// [`Query::candidates`] for a batch of `W` fresh triangles, `W` the
-    /// lane width (4, or 8 on the AVX2 path, [`triangle::candidates8`]).
-    #[inline(always)]
-    fn batch<const W: usize>(&self, ids: &[u32; W]) -> u32 {
-        #[cfg(target_arch = "x86_64")]
-        if W == 8 {
-            let tris = self.triangles;
-            let tri = |i: usize| &tris[ids[i] as usize];
-            // SAFETY: batches of eight are made only by the collectors
-            // with `WIDE` set, which `Grid::closest_hit` and
-            // `Grid::any_hit` make only when the scratch's lanes are
-            // `Lanes::Eight`, which
-            // `ScratchView::set_lanes` and `Lanes::preferred` give only
-            // where `Lanes::is_supported` found AVX2 by CPUID.
-            return unsafe { triangle::candidates8(&self.sheared, core::array::from_fn(tri)) };
-        }
-        self.candidates([ids[0], ids[1], ids[2], ids[3]])
-    }
-
     /// A polygon in one voxel (paper §II, "Intersection calculations"):
     /// the plane is intersected once per ray (cached under the signature);
     /// only in the voxel the plane point lies in are the edges that cross
@@ -217,7 +198,7 @@ impl<'a> Query<'a> {
 /// source"). We keep the nearest hit found so far and stop at the first
 /// voxel whose far side lies beyond it: the same answer, and a hit found
 /// early (an object reaching into a later voxel) need not be looked up again.
-pub(crate) struct Nearest<'a, const COUNT: bool, const WIDE: bool> {
+pub(crate) struct Nearest<'a, const COUNT: bool> {
     q: Query<'a>,
     /// The nearest hit so far, with the stored primitive number.
     pub(crate) best: Option<Hit>,
@@ -227,7 +208,7 @@ pub(crate) struct Nearest<'a, const COUNT: bool, const WIDE: bool> {
     best_fixed: Fixed,
 }
 
-impl<'a, const COUNT: bool, const WIDE: bool> Nearest<'a, COUNT, WIDE> {
+impl<'a, const COUNT: bool> Nearest<'a, COUNT> {
     /// Nothing found yet.
     #[inline(always)]
     pub(crate) fn new(q: Query<'a>) -> Self {
@@ -250,71 +231,16 @@ impl<'a, const COUNT: bool, const WIDE: bool> Nearest<'a, COUNT, WIDE> {
         }
     }
 
-    /// Tests the fresh triangles gathered so far, in list order (a
-    /// remainder of the eight-lane batches of four or more: the first four
-    /// by the four-lane test).
+    /// Tests the fresh triangles gathered so far, in list order.
     #[inline]
-    fn flush<const W: usize>(&mut self, batch: &[u32]) {
-        let mut rest = batch;
-        if let [a, b, c, d, tail @ ..] = batch
-            && W == 8
-        {
-            let four = [*a, *b, *c, *d];
-            let mut lanes = self.q.candidates(four);
-            while lanes != 0 {
-                self.consider(four[lanes.trailing_zeros() as usize]);
-                lanes &= lanes - 1;
-            }
-            rest = tail;
-        }
-        for &id in rest {
+    fn flush(&mut self, batch: &[u32]) {
+        for &id in batch {
             self.consider(id);
-        }
-    }
-
-    /// [`Collect::cell`] with batches of `W` fresh triangles.
-    #[inline(always)]
-    fn cell_in<const W: usize>(&mut self, list: &[u32], cell: CellSpan) -> ControlFlow<()> {
-        // Fresh triangles are tested W at a time; the candidates, and a
-        // remainder of fewer than W, in list order, so the hits are
-        // exactly those of testing the list one by one.
-        let mut batch = [0u32; W];
-        let mut len = 0;
-        for &r in list {
-            if r & POLYGON_REF == 0 {
-                if !self.q.fresh::<COUNT>(r) {
-                    continue;
-                }
-                batch[len] = r;
-                len += 1;
-                if len == W {
-                    len = 0;
-                    let mut lanes = self.q.batch(&batch);
-                    while lanes != 0 {
-                        self.consider(batch[lanes.trailing_zeros() as usize]);
-                        lanes &= lanes - 1;
-                    }
-                }
-            } else {
-                self.flush::<W>(&batch[..len]);
-                len = 0;
-                if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, cell, self.tmax) {
-                    self.best = Some(h);
-                    self.tmax = h.t;
-                    self.best_fixed = at;
-                }
-            }
-        }
-        self.flush::<W>(&batch[..len]);
-        if self.best_fixed <= cell.exit() {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
         }
     }
 }
 
-impl<const COUNT: bool, const WIDE: bool> Collect for Nearest<'_, COUNT, WIDE> {
+impl<const COUNT: bool> Collect for Nearest<'_, COUNT> {
     const COUNT: bool = COUNT;
 
     fn stats(&mut self) -> &mut Stats {
@@ -323,24 +249,53 @@ impl<const COUNT: bool, const WIDE: bool> Collect for Nearest<'_, COUNT, WIDE> {
 
     #[inline]
     fn cell(&mut self, list: &[u32], cell: CellSpan) -> ControlFlow<()> {
-        // Eight lanes only for a list that can fill a batch of eight: a
-        // shorter one is tested four at a time on either path.
-        if WIDE && list.len() >= 8 {
-            self.cell_in::<8>(list, cell)
+        // Fresh triangles are tested four at a time; the candidates, and a
+        // remainder of fewer than four, one at a time in list order, so the
+        // hits are exactly those of testing the list one by one.
+        let mut batch = [0u32; 4];
+        let mut len = 0;
+        for &r in list {
+            if r & POLYGON_REF == 0 {
+                if !self.q.fresh::<COUNT>(r) {
+                    continue;
+                }
+                batch[len] = r;
+                len += 1;
+                if len == 4 {
+                    len = 0;
+                    let mut lanes = self.q.candidates(batch);
+                    while lanes != 0 {
+                        self.consider(batch[lanes.trailing_zeros() as usize]);
+                        lanes &= lanes - 1;
+                    }
+                }
+            } else {
+                self.flush(&batch[..len]);
+                len = 0;
+                if let Some((h, at)) = self.q.polygon::<COUNT>(r & !POLYGON_REF, cell, self.tmax) {
+                    self.best = Some(h);
+                    self.tmax = h.t;
+                    self.best_fixed = at;
+                }
+            }
+        }
+        self.flush(&batch[..len]);
+        if self.best_fixed <= cell.exit() {
+            ControlFlow::Break(())
         } else {
-            self.cell_in::<4>(list, cell)
+            ControlFlow::Continue(())
         }
     }
 }
 
 /// `any_hit`'s collector: stops at the first hit.
-pub(crate) struct Occluded<'a, const COUNT: bool, const WIDE: bool> {
+pub(crate) struct Occluded<'a, const COUNT: bool> {
     q: Query<'a>,
     /// Whether a hit was found.
     pub(crate) hit: bool,
 }
 
-impl<'a, const COUNT: bool, const WIDE: bool> Occluded<'a, COUNT, WIDE> {
+impl<'a, const COUNT: bool> Occluded<'a, COUNT> {
     /// Nothing found yet.
     #[inline(always)]
     pub(crate) fn new(q: Query<'a>) -> Self {
@@ -348,7 +303,7 @@ impl<'a, const COUNT: bool, const WIDE: bool> Occluded<'a, COUNT, WIDE> {
     }
 }
 
-impl<const COUNT: bool, const WIDE: bool> Collect for Occluded<'_, COUNT, WIDE> {
+impl<const COUNT: bool> Collect for Occluded<'_, COUNT> {
     const COUNT: bool = COUNT;
 
     fn stats(&mut self) -> &mut Stats {
@@ -361,27 +316,13 @@ impl<const COUNT: bool, const WIDE: bool> Collect for Occluded<'_, COUNT, WIDE> 
     // conference room's shadow rays).
     #[inline(always)]
     fn cell(&mut self, list: &[u32], cell: CellSpan) -> ControlFlow<()> {
-        // Eight lanes only for a list that can fill a batch of eight: a
-        // shorter one is tested four at a time on either path.
-        if WIDE && list.len() >= 8 {
-            self.cell_in::<8>(list, cell)
-        } else {
-            self.cell_in::<4>(list, cell)
-        }
-    }
-}
-
-impl<const COUNT: bool, const WIDE: bool> Occluded<'_, COUNT, WIDE> {
-    /// [`Collect::cell`] with batches of `W` fresh triangles.
-    #[inline(always)]
-    fn cell_in<const W: usize>(&mut self, list: &[u32], cell: CellSpan) -> ControlFlow<()> {
         let tmax = self.q.ray.tmax();
-        // As in `Nearest`: W fresh triangles at a time. The shape of this
-        // loop is measured, not just tidy: the same loop with the batch
-        // tests moved into helper methods executed the same instructions
-        // (callgrind) but traced shadow rays 16–38% slower on the project
-        // machine (docs/benchmarks.md, performance log).
-        let mut batch = [0u32; W];
+        // As in `Nearest`: four fresh triangles at a time. The shape of
+        // this loop is measured, not just tidy: the same loop with the
+        // batch tests moved into helper methods executed the same
+        // instructions (callgrind) but traced shadow rays 16–38% slower on
+        // the project machine (docs/benchmarks.md, performance log).
+        let mut batch = [0u32; 4];
         let mut len = 0;
         for &r in list {
             let hit = if r & POLYGON_REF == 0 {
@@ -390,11 +331,11 @@ impl<const COUNT: bool, const WIDE: bool> Occluded<'_, COUNT, WIDE> {
                 }
                 batch[len] = r;
                 len += 1;
-                if len < W {
+                if len < 4 {
                     continue;
                 }
                 len = 0;
-                let mut lanes = self.q.batch(&batch);
+                let mut lanes = self.q.candidates(batch);
                 let mut hit = false;
                 while lanes != 0 && !hit {
                     hit = self
@@ -420,26 +361,10 @@ impl<const COUNT: bool, const WIDE: bool> Occluded<'_, COUNT, WIDE> {
                 return ControlFlow::Break(());
             }
         }
-        // An eight-lane remainder of four or more: its first four by the
-        // four-lane test.
-        let mut rest = &batch[..len];
-        if W == 8 && len >= 4 {
-            let four = [batch[0], batch[1], batch[2], batch[3]];
-            let mut lanes = self.q.candidates(four);
-            while lanes != 0 {
-                if self
-                    .q
-                    .triangle(four[lanes.trailing_zeros() as usize], tmax)
-                    .is_some()
-                {
-                    self.hit = true;
-                    return ControlFlow::Break(());
-                }
-                lanes &= lanes - 1;
-            }
-            rest = &batch[4..len];
-        }
-        if rest.iter().any(|&id| self.q.triangle(id, tmax).is_some()) {
+        if batch[..len]
+            .iter()
+            .any(|&id| self.q.triangle(id, tmax).is_some())
+        {
             self.hit = true;
             return ControlFlow::Break(());
         }

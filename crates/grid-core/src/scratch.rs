@@ -54,14 +54,14 @@ impl<'b> ScratchView<'b> {
         }
     }
 
-    /// The width of the lane tests this scratch's queries use: from
+    /// The width of the lane tests this scratch's packet queries use: from
     /// [`Lanes::preferred`] when it was made, or [`ScratchView::set_lanes`].
     pub fn lanes(&self) -> Lanes {
         self.lanes
     }
 
-    /// Makes the queries traced with this scratch use lane tests of this
-    /// width; false, and nothing changes, if the CPU cannot run it. Every
+    /// Makes the packet queries traced with this scratch use lane tests of
+    /// this width; false, and nothing changes, if the CPU cannot run it. Every
     /// width gives the same answers, bit for bit (`simd`): this changes
     /// only the speed, e.g. to compare the widths in one process.
     pub fn set_lanes(&mut self, lanes: Lanes) -> bool {

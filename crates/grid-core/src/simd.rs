@@ -3,12 +3,21 @@
 //! AVX2, four lanes (glam's `Vec4`: SSE2 on x86-64, scalar f32 on the
 //! Cortex-M4F and on WASM) everywhere else.
 //!
+//! The width applies to the packet queries ([`crate::Grid::closest_hits`],
+//! [`crate::Grid::any_hits`]), whose lane test puts a packet's rays in the
+//! lanes: two halves of eight rays, or four groups of four, against each
+//! triangle. The single-ray queries test a voxel's triangles four at a
+//! time on every CPU: an eight-triangle test for lists of 8 or more was
+//! built and measured (docs/benchmarks.md, performance log) and cut 1.4–5.9%
+//! of the instructions, but its loop made primary rays 3–6% slower in the
+//! wall clock on this project's machine, so it was not kept.
+//!
 //! Both widths compute, lane for lane, the same f32 operations in the same
 //! order (`triangle::candidate_lanes` is one generic function over
 //! [`Lane`]), and a lane test only ever clears lanes the full scalar test
-//! would reject: the width changes how many triangles (or rays) one test
-//! covers, never an answer. The tests compare the two widths on random
-//! scenes wherever the CPU has AVX2.
+//! would reject: the width changes how many rays one test covers, never an
+//! answer. The tests compare the two widths on random scenes wherever the
+//! CPU has AVX2.
 //!
 //! The choice lives in each [`crate::Scratch`] (set from
 //! [`Lanes::preferred`] when it is made, or by [`crate::ScratchView::set_lanes`]),

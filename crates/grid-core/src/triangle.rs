@@ -444,7 +444,7 @@ pub(crate) fn candidate_lanes<L: Lane>(v: [[L; 4]; 3], box_bound: L, sigma: L) -
     let det = eu + ev + ew;
     let finite = det.abs().lt(L::splat(f32::INFINITY));
     // A function, not a closure: a closure would not be inlined into the
-    // eight-lane test's AVX2 code (`candidates8`).
+    // packets' eight-lane AVX2 code (`packet_lanes::RayLanes8`).
     #[inline(always)]
     fn rejected<L: Lane>([eu, ev, ew]: [L; 3], finite: L::Mask, bound: L) -> u32 {
         let below = -bound;
@@ -470,29 +470,6 @@ pub(crate) fn candidate_lanes<L: Lane>(v: [[L; 4]; 3], box_bound: L, sigma: L) -
     // rays 91.3M → 92.4M, shadow rays unchanged at 75.8M).
     let own = error_bound(r0.max(r1).max(r2), z0.max(z1).max(z2), sigma);
     !(rejected | rejected_by(own)) & L::ALL
-}
-
-/// [`candidates4`] for eight triangles at once, in AVX2 registers
-/// ([`crate::Lanes::Eight`]): lane i computes the same f32 operations as
-/// lane i of [`candidates4`] would for triangle i, so the bits are the
-/// ones two calls of [`candidates4`] give.
-///
-/// Safe to call only where the CPU has AVX2 (`Lanes::is_supported`).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-pub(crate) fn candidates8(ray: &ShearedRay, tris: [&[Vec3; 3]; 8]) -> u32 {
-    use crate::wide::F8;
-    let [kx, ky, kz] = ray.k;
-    let lanes = |j: usize, k: usize| F8::new(tris.map(|t| AsRef::<[f32; 3]>::as_ref(&t[j])[k]));
-    let o = ray.o.map(|o| F8::splat(o.x));
-    let s = ray.s.map(|s| F8::splat(s.x));
-    let sheared = |j: usize| shear_lanes(o, s, [lanes(j, kx), lanes(j, ky), lanes(j, kz)]);
-    candidate_lanes(
-        [sheared(0), sheared(1), sheared(2)],
-        F8::splat(ray.box_bound.x),
-        F8::splat(ray.sigma.x),
-    )
 }
 
 /// The exact decision, for a triangle some edge function of which lies

@@ -8,9 +8,9 @@
 //!
 //! Every operation is `#[inline(always)]` and calls its intrinsic in an
 //! `unsafe` block: a [`F8`] is made only inside functions compiled with
-//! `#[target_feature(enable = "avx2")]` (`triangle::candidates8`,
-//! `packet_lanes::RayLanes::candidates8`), which the queries call only
-//! when the scratch's [`crate::Lanes`] is `Eight`, which
+//! `#[target_feature(enable = "avx2")]` (`packet_lanes::RayLanes8`'s
+//! `new8` and `candidates8`), which the packet queries call only when the
+//! scratch's [`crate::Lanes`] is `Eight`, which
 //! [`crate::Lanes::is_supported`] allows only where CPUID reports AVX2;
 //! inlined there, the intrinsics compile to single AVX instructions.
 
